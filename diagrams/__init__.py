@@ -1,0 +1,1 @@
+"""Everything Drake: the grasp station, its LeafSystems, rollouts, evaluation and the CLI."""

@@ -1,0 +1,54 @@
+"""The ``palmgrasp`` command: ``demo`` and ``eval``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="palmgrasp", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    demo = commands.add_parser("demo", help="heuristic grasps on the bundled object, with replays and PNGs")
+    demo.add_argument("--out", type=Path, default=Path("demo_out"))
+    demo.add_argument("--object", default=None, help="object id (default: the bundled procedural can)")
+    demo.add_argument("--grasps", type=int, default=4)
+    evaluate = commands.add_parser("eval", help="evaluate a grasp method under protocol v1")
+    evaluate.add_argument("--method", required=True)
+    evaluate.add_argument("--split", required=True, choices=["seen", "unseen"])
+    evaluate.add_argument("--objects", type=int, required=True, help="number of objects of the split")
+    evaluate.add_argument("--grasps", type=int, default=8, help="G, grasps executed per object")
+    evaluate.add_argument("--candidates", type=int, default=64, help="candidate budget per object")
+    evaluate.add_argument("--out", type=Path, required=True)
+    evaluate.add_argument("--seed", type=int, default=0)
+    evaluate.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    evaluate.add_argument("--no-disturbance", action="store_true", help="skip the six-direction test")
+    evaluate.add_argument("--config", default=None, help="station YAML (default: protocol v1)")
+    evaluate.add_argument("--time-step", type=float, default=None, help="override plant.time_step (s)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "demo":
+            from diagrams.demo import run_demo
+            from object_models import DEFAULT_OBJECT_ID
+            run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps)
+        else:
+            from diagrams.evaluation import EvalSettings, run_evaluation
+            settings = EvalSettings(args.method, args.split, args.objects, args.grasps, args.candidates,
+                                    seed=args.seed, disturbance=not args.no_disturbance,
+                                    config=args.config, time_step=args.time_step)
+            summary = run_evaluation(settings, args.out, workers=args.workers)
+            print(json.dumps(summary, indent=2))
+    except (ValueError, KeyError, FileNotFoundError) as error:
+        print(f"palmgrasp {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

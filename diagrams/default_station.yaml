@@ -1,0 +1,19 @@
+# The grasp station under the evaluation protocol v1 (shared/design/protocol.md).
+plant:
+  time_step: 0.002
+  discrete_contact_approximation: lagged
+  friction: 0.8
+protocol:
+  version: v1
+  max_penetration: 0.005       # m; deeper at q fails the pre-check as `penetration`
+  joint_limit_tolerance: 0.001 # rad; farther outside the limits fails as `invalid`
+  settle_duration: 0.1         # s, object gravity off, joints held at theta
+  close_max_duration: 1.0      # s
+  closing_speed: 2.0           # rad/s of the flexion targets along the closing directions
+  stall_speed: 0.05            # rad/s; closing ends once every joint is slower ...
+  stall_duration: 0.1          # ... for this long after the first contact
+  squeeze_offset: 0.1          # rad beyond the reached flexion angles
+  hold_duration: 2.0           # s with gravity on the object
+  success_displacement: 0.02   # m of object displacement over the hold
+  gravity: 9.81                # m/s^2
+  control_period: 0.005        # s; the controller's update period (a multiple of time_step)

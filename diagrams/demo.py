@@ -1,0 +1,63 @@
+"""``palmgrasp demo``: the heuristic method on the bundled default object, executed under
+settle-close-hold, with a Meshcat HTML replay per grasp and a PNG of the best final grasp."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import StartMeshcat
+
+from diagrams.evaluation import object_rng
+from diagrams.methods import GraspRequest, make_method
+from diagrams.render import render_grasp_png
+from diagrams.rollout import RolloutRunner
+from hand_models import HandSpec
+from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
+
+
+def link_poses_W(runner: RolloutRunner) -> dict[str, np.ndarray]:
+    """X_WL (4x4) of every hand link in the runner's current state."""
+    plant = runner.plant
+    context = plant.GetMyContextFromRoot(runner.context)
+    hand_instance = plant.GetModelInstanceByName("hand")
+    return {link: plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(link, hand_instance)).GetAsMatrix4()
+            for link in runner.hand.link_names}
+
+
+def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 4, candidates: int = 32,
+             seed: int = 0) -> list[dict]:
+    """Runs the demo into ``out`` and returns one record per grasp."""
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    hand, asset = HandSpec.load(), ObjectLibrary.default().load(object_id)
+    ranked = make_method("heuristic").propose(GraspRequest(
+        asset.points_O, asset.normals_O, asset, hand, candidates, grasps, object_rng(seed, object_id)))
+    meshcat = StartMeshcat()
+    runner = RolloutRunner(hand, asset, meshcat=meshcat)
+    visualizer = runner.diagram.GetSubsystemByName("meshcat_visualizer")
+    records = []
+    for index, q in enumerate(ranked.q):
+        visualizer.DeleteRecording()
+        visualizer.StartRecording()
+        result = runner.run(q)
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
+        replay = out / f"grasp_{index}_replay.html"
+        replay.write_text(meshcat.StaticHtml())
+        record = {"grasp": index, **result.to_record(), "replay": str(replay)}
+        X_WO = runner.plant.GetFreeBodyPose(runner.plant.GetMyContextFromRoot(runner.context),
+                                            runner.plant.GetBodyByName("object")).GetAsMatrix4()
+        png = render_grasp_png(out / f"grasp_{index}_final.png", hand, link_poses_W(runner), asset, X_WO,
+                               title=f"{object_id} grasp {index}: {result.outcome.reason} "
+                                     f"(moved {1e3 * (result.outcome.displacement or 0):.1f} mm)")
+        record["png"] = str(png)
+        records.append(record)
+        print(f"grasp {index}: {result.outcome.reason:<11} displacement "
+              f"{1e3 * np.nan_to_num(result.outcome.displacement):6.1f} mm  penetration "
+              f"{1e3 * np.nan_to_num(result.penetration):4.1f} mm  ({result.cpu_s:.2f} core-s)")
+    successes = sum(r["success"] for r in records)
+    print(f"{object_id}: {successes}/{len(records)} grasps held; replays and PNGs in {out} "
+          f"({time.perf_counter() - start:.0f} s)")
+    return records

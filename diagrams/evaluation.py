@@ -1,0 +1,196 @@
+"""``palmgrasp eval``: grasps of one method on a split, executed under protocol v1 in worker
+processes, written as per-grasp JSONL and a summary; an interrupted run resumes.
+
+Files in the output directory:
+- ``run.json``: the run's settings; a resumed run must match them.
+- ``grasps.jsonl``: one record per executed grasp (object id, category, grasp index, q,
+  success, reason, displacement, penetration, closing time, disturbance, timings).
+- ``errors.jsonl``: one record per object that could not be evaluated, with its reason.
+- ``summary.json``: the metrics of ``diagrams.metrics.summarize`` plus the protocol version.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import dataclasses
+import json
+import multiprocessing
+import os
+import zlib
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from diagrams.config import load_station_config
+from diagrams.methods import GraspRequest, make_method, method_names
+from diagrams.metrics import summarize
+from diagrams.rollout import RolloutRunner
+from hand_models import HandSpec
+from object_models import ObjectLibrary
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalSettings:
+    """Everything that determines a run's records; a resumed run must have the same."""
+
+    method: str
+    split: str
+    objects: int
+    grasps: int
+    candidates: int
+    seed: int = 0
+    disturbance: bool = True
+    config: str | None = None
+    time_step: float | None = None
+    object_ids: tuple[str, ...] | None = None
+
+    def __post_init__(self):
+        if self.method not in method_names():
+            raise ValueError(f"--method '{self.method}': unknown (known: {', '.join(method_names())})")
+        if self.split not in ("seen", "unseen"):
+            raise ValueError(f"--split '{self.split}': must be 'seen' or 'unseen'")
+        if self.objects <= 0 or self.grasps <= 0 or self.candidates < self.grasps:
+            raise ValueError(f"need --objects > 0, --grasps > 0 and --candidates >= --grasps; got "
+                             f"{self.objects}, {self.grasps}, {self.candidates}")
+
+
+def select_objects(library: ObjectLibrary, split: str, count: int, seed: int) -> list[str]:
+    """``count`` ids of ``split``, a seeded shuffle of the sorted ids (stable across runs)."""
+    ids = library.ids(split=split)
+    if count > len(ids):
+        raise ValueError(f"--objects {count}: the '{split}' split has only {len(ids)} objects")
+    order = np.random.default_rng(seed).permutation(len(ids))[:count]
+    return [ids[i] for i in order]
+
+
+def object_rng(seed: int, object_id: str) -> np.random.Generator:
+    """The generator of one object's candidates: the same on every run and every resume."""
+    return np.random.default_rng([seed, zlib.crc32(object_id.encode())])
+
+
+@dataclasses.dataclass(frozen=True)
+class _ObjectTask:
+    object_id: str
+    settings: EvalSettings
+    skip: frozenset[int]
+
+
+_WORKER_CACHE: dict = {}
+
+
+def _station_config(settings: EvalSettings):
+    config = load_station_config(settings.config)
+    if settings.time_step is not None:
+        config.plant.time_step = settings.time_step
+    return config
+
+
+def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
+    """Runs one object's G grasps in a worker; returns (id, records, error reason or None)."""
+    settings = task.settings
+    try:
+        if "library" not in _WORKER_CACHE:
+            _WORKER_CACHE.update(library=ObjectLibrary.default(), hand=HandSpec.load())
+        library, hand = _WORKER_CACHE["library"], _WORKER_CACHE["hand"]
+        asset = library.load(task.object_id)
+        request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, settings.candidates,
+                               settings.grasps, object_rng(settings.seed, task.object_id))
+        ranked = make_method(settings.method).propose(request)
+        runner = RolloutRunner(hand, asset, _station_config(settings))
+    except Exception as error:  # one bad object is recorded and the run goes on
+        return task.object_id, [], f"{type(error).__name__}: {error}"
+    records = []
+    for index, q in enumerate(ranked.q):
+        if index in task.skip:
+            continue
+        record = runner.run(q, disturbance=settings.disturbance).to_record()
+        records.append({"object_id": asset.id, "category": asset.category, "split": asset.split,
+                        "grasp_index": index, "score": float(ranked.scores[index]), **record})
+    return task.object_id, records, None
+
+
+def _read_jsonl(path: Path) -> list[dict]:
+    """Records of a JSONL file; a torn last line (a crash mid-write) is dropped from the file."""
+    if not path.exists():
+        return []
+    lines = path.read_text().splitlines(keepends=True)
+    records, good = [], 0
+    for line in lines:
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+        good += len(line)
+    if good < path.stat().st_size:
+        with open(path, "r+") as f:
+            f.truncate(good)
+    return records
+
+
+def _append(path: Path, records: list[dict]) -> None:
+    with open(path, "a") as f:
+        for record in records:
+            f.write(json.dumps(record) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _results(tasks: list[_ObjectTask], workers: int):
+    """Per-object results as they complete: in this process for one worker, else in a pool
+    of spawned processes, each of which builds its own stations."""
+    if workers == 1:
+        yield from map(_evaluate_object, tasks)
+        return
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+        futures = [pool.submit(_evaluate_object, task) for task in tasks]
+        for future in concurrent.futures.as_completed(futures):
+            yield future.result()
+
+
+def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None,
+                   progress: bool = True) -> dict:
+    """Runs (or resumes) an evaluation into ``out`` and returns its summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    library = ObjectLibrary.default()
+    object_ids = list(settings.object_ids) if settings.object_ids else select_objects(
+        library, settings.split, settings.objects, settings.seed)
+    settings = dataclasses.replace(settings, object_ids=tuple(object_ids))
+    manifest = out / "run.json"
+    wanted = dataclasses.asdict(settings)
+    wanted["object_ids"] = list(object_ids)
+    if manifest.exists():
+        found = json.loads(manifest.read_text())
+        if found != wanted:
+            differing = sorted(k for k in wanted if found.get(k) != wanted[k])
+            raise ValueError(f"output directory '{out}' holds a different run (differs in: "
+                             f"{', '.join(differing)}); choose another --out")
+    else:
+        manifest.write_text(json.dumps(wanted, indent=2))
+    grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
+    records = _read_jsonl(grasps_path)
+    errors = _read_jsonl(errors_path)
+    done: dict[str, set[int]] = {}
+    for record in records:
+        done.setdefault(record["object_id"], set()).add(record["grasp_index"])
+    failed = {e["object_id"] for e in errors}
+    tasks = [_ObjectTask(oid, settings, frozenset(done.get(oid, ())))
+             for oid in object_ids if oid not in failed and len(done.get(oid, ())) < settings.grasps]
+    total = len(object_ids) * settings.grasps
+    bar = tqdm(total=total, initial=len(records), unit="grasp", disable=not progress, desc=settings.method)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(tasks) or 1))
+    for object_id, new_records, error in _results(tasks, workers):
+        if error is not None:
+            _append(errors_path, [{"object_id": object_id, "reason": error}])
+            errors.append({"object_id": object_id, "reason": error})
+            bar.write(f"object '{object_id}' skipped: {error}")
+        _append(grasps_path, new_records)
+        records.extend(new_records)
+        bar.update(len(new_records))
+    bar.close()
+    summary = summarize(records, settings.disturbance, seed=settings.seed)
+    summary.update(protocol_version=load_station_config(settings.config).protocol.version,
+                   method=settings.method, split=settings.split, object_errors=len(errors))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

@@ -1,0 +1,52 @@
+"""Protocol v1 metrics over per-grasp records: SR per object averaged over objects, with a
+95% bootstrap interval over objects, robust SR, reasons, penetration and cost."""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+
+PRECHECK_REASONS = ("penetration", "invalid")
+
+
+def _per_object_rate(records: list[dict], key: str) -> dict[str, float]:
+    by_object = collections.defaultdict(list)
+    for record in records:
+        by_object[record["object_id"]].append(bool(record[key]))
+    return {object_id: float(np.mean(values)) for object_id, values in by_object.items()}
+
+
+def bootstrap_interval(values: np.ndarray, seed: int = 0, resamples: int = 2000) -> tuple[float, float]:
+    """95% percentile bootstrap interval of the mean of ``values`` (NaNs when empty)."""
+    if len(values) == 0:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = rng.choice(values, size=(resamples, len(values)), replace=True).mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def summarize(records: list[dict], disturbance: bool, seed: int = 0) -> dict:
+    """The summary of one evaluation run from its per-grasp records; robust SR when the run
+    had the disturbance test (a grasp that failed or was not simulated is not robust)."""
+    sr = np.array(list(_per_object_rate(records, "success").values()))
+    summary = {
+        "objects": len(sr),
+        "grasps": len(records),
+        "sr": float(sr.mean()) if len(sr) else float("nan"),
+        "sr_ci95": bootstrap_interval(sr, seed),
+        "reasons": dict(sorted(collections.Counter(r["reason"] for r in records).items())),
+    }
+    if disturbance:
+        robust = np.array(list(_per_object_rate(
+            [dict(r, robust=bool(r.get("robust"))) for r in records], "robust").values()))
+        summary["robust_sr"] = float(robust.mean()) if len(robust) else float("nan")
+        summary["robust_sr_ci95"] = bootstrap_interval(robust, seed)
+    depths = np.array([r["penetration"] for r in records if r["penetration"] is not None])
+    if len(depths):
+        summary["penetration_m"] = {"mean": float(depths.mean()), "median": float(np.median(depths)),
+                                    "p95": float(np.percentile(depths, 95)), "max": float(depths.max())}
+    simulated = [r["cpu_s"] for r in records if r["reason"] not in PRECHECK_REASONS]
+    summary["core_seconds_per_rollout"] = float(np.mean(simulated)) if simulated else float("nan")
+    return summary
