@@ -30,7 +30,7 @@ class ProtocolConfig:
     joint_limit_tolerance: float = 1e-3
     settle_duration: float = 0.1
     close_max_duration: float = 1.0
-    closing_speed: float = 2.0
+    closing_speed: float = 3.0
     stall_speed: float = 0.05
     stall_duration: float = 0.1
     squeeze_offset: float = 0.1

@@ -9,7 +9,7 @@ protocol:
   joint_limit_tolerance: 0.001 # rad; farther outside the limits fails as `invalid`
   settle_duration: 0.1         # s, object gravity off, joints held at theta
   close_max_duration: 1.0      # s
-  closing_speed: 2.0           # rad/s of the flexion targets along the closing directions
+  closing_speed: 3.0           # rad/s of the flexion targets along the closing directions
   stall_speed: 0.05            # rad/s; closing ends once every joint is slower ...
   stall_duration: 0.1          # ... for this long after the first contact
   squeeze_offset: 0.1          # rad beyond the reached flexion angles

@@ -25,7 +25,8 @@ from tqdm import tqdm
 from diagrams.config import load_station_config
 from diagrams.methods import GraspRequest, make_method, method_names
 from diagrams.metrics import summarize
-from diagrams.rollout import RolloutRunner
+from diagrams.outcome import INVALID, GraspOutcome
+from diagrams.rollout import RolloutResult, RolloutRunner
 from hand_models import HandSpec
 from object_models import ObjectLibrary
 
@@ -104,7 +105,11 @@ def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
     for index, q in enumerate(ranked.q):
         if index in task.skip:
             continue
-        record = runner.run(q, disturbance=settings.disturbance).to_record()
+        try:
+            result = runner.run(q, disturbance=settings.disturbance)
+        except ValueError as error:  # a malformed grasp is recorded and the object goes on
+            result = RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan"))
+        record = result.to_record()
         records.append({"object_id": asset.id, "category": asset.category, "split": asset.split,
                         "grasp_index": index, "score": float(ranked.scores[index]), **record})
     return task.object_id, records, None

@@ -41,6 +41,15 @@ class Progress:
     closed_at: float = float("nan")
     outcome: GraspOutcome | None = None
 
+    def __deepcopy__(self, memo):
+        # Drake clones abstract state every step; copying the three arrays is all it takes.
+        def copied(array):
+            return None if array is None else array.copy()
+        return dataclasses.replace(self, theta_desired=self.theta_desired.copy(),
+                                   hold_direction_W=self.hold_direction_W.copy(),
+                                   theta_start=copied(self.theta_start),
+                                   p_WO_hold_start=copied(self.p_WO_hold_start))
+
 
 class SettleCloseHoldController(LeafSystem):
     """Runs the protocol's phases 2-5 on a position-controlled hand holding one free object.

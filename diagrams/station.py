@@ -95,8 +95,9 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
     if not verification:
         builder.ExportOutput(controller.GetOutputPort("grasp.outcome"), "grasp.outcome")
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                       MeshcatVisualizerParams(prefix="station"))
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                                    MeshcatVisualizerParams(prefix="station"))
+        visualizer.set_name("meshcat_visualizer")
     diagram = builder.Build()
     diagram.set_name("GraspStation")
     return diagram

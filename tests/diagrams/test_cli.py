@@ -1,0 +1,15 @@
+from diagrams.cli import main
+
+
+def test_unknown_method_exits_with_a_named_error(tmp_path, capsys):
+    code = main(["eval", "--method", "nope", "--split", "seen", "--objects", "1", "--out", str(tmp_path)])
+    assert code == 2
+    assert "--method 'nope': unknown" in capsys.readouterr().err
+
+
+def test_demo_writes_replay_and_picture(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--grasps", "1"]) == 0
+    assert (tmp_path / "grasp_0_final.png").stat().st_size > 10_000
+    html = (tmp_path / "grasp_0_replay.html").read_text()
+    assert "meshcat" in html.lower() and len(html) > 100_000
+    assert "grasp 0:" in capsys.readouterr().out
