@@ -1,5 +1,5 @@
 """``palmgrasp demo``: the heuristic method on the bundled default object, executed under
-settle-close-hold, with a Meshcat HTML replay per grasp and a PNG of the best final grasp."""
+settle-close-hold, with a Meshcat HTML replay and a PNG of the closed grasp for each grasp."""
 
 from __future__ import annotations
 
@@ -17,13 +17,14 @@ from hand_models import HandSpec
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 
 
-def link_poses_W(runner: RolloutRunner) -> dict[str, np.ndarray]:
-    """X_WL (4x4) of every hand link in the runner's current state."""
+def poses_W(runner: RolloutRunner, root_context) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """X_WL (4x4) of every hand link and X_WO of the object in a station context."""
     plant = runner.plant
-    context = plant.GetMyContextFromRoot(runner.context)
+    context = plant.GetMyContextFromRoot(root_context)
     hand_instance = plant.GetModelInstanceByName("hand")
-    return {link: plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(link, hand_instance)).GetAsMatrix4()
+    X_WL = {link: plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(link, hand_instance)).GetAsMatrix4()
             for link in runner.hand.link_names}
+    return X_WL, plant.GetFreeBodyPose(context, plant.GetBodyByName("object")).GetAsMatrix4()
 
 
 def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 4, candidates: int = 32,
@@ -47,12 +48,12 @@ def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 4, can
         replay = out / f"grasp_{index}_replay.html"
         replay.write_text(meshcat.StaticHtml())
         record = {"grasp": index, **result.to_record(), "replay": str(replay)}
-        X_WO = runner.plant.GetFreeBodyPose(runner.plant.GetMyContextFromRoot(runner.context),
-                                            runner.plant.GetBodyByName("object")).GetAsMatrix4()
-        png = render_grasp_png(out / f"grasp_{index}_final.png", hand, link_poses_W(runner), asset, X_WO,
-                               title=f"{object_id} grasp {index}: {result.outcome.reason} "
-                                     f"(moved {1e3 * (result.outcome.displacement or 0):.1f} mm)")
-        record["png"] = str(png)
+        if runner.settled_context is not None:  # the grasp as closed, before the hold judged it
+            X_WL, X_WO = poses_W(runner, runner.settled_context)
+            png = render_grasp_png(out / f"grasp_{index}_final.png", hand, X_WL, asset, X_WO,
+                                   title=f"{object_id} grasp {index} after closing: {result.outcome.reason} "
+                                         f"in the hold (moved {1e3 * result.outcome.displacement:.1f} mm)")
+            record["png"] = str(png)
         records.append(record)
         print(f"grasp {index}: {result.outcome.reason:<11} displacement "
               f"{1e3 * np.nan_to_num(result.outcome.displacement):6.1f} mm  penetration "

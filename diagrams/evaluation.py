@@ -111,7 +111,8 @@ def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
             result = RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan"))
         record = result.to_record()
         records.append({"object_id": asset.id, "category": asset.category, "split": asset.split,
-                        "grasp_index": index, "score": float(ranked.scores[index]), **record})
+                        "grasp_index": index, "score": float(ranked.scores[index]),
+                        "protocol_version": runner.config.protocol.version, **record})
     return task.object_id, records, None
 
 

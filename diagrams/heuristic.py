@@ -5,9 +5,11 @@ normal z_H = -n_i, a random roll about n_i, and the hand's open pre-shape; it is
 that the palm point p_HA = (a, 0, h) (on the palmar face, a towards the finger bases, where
 a power grasp presses the object) lies at p_i + c n_i: p_OH = p_i + (h + c) n_i - a x_H
 (h: half the palm's thickness, c: clearance). Candidates are
-ranked by score = -d_COM - w_clear * max(0, -phi_min): d_COM is the distance from the
-object's centre of mass to the approach line through p_i along n_i, phi_min the smallest
-clearance of the hand's collision primitives to the object (from its SDF grid) at q.
+ranked by score = -d_COM - w_wrap |x_H . a| - w_clear max(0, -phi_min): d_COM is the
+distance from the object's centre of mass to the approach line through p_i along n_i, a the
+object's principal axis of largest extent (so fingers that wrap around it score higher),
+phi_min the smallest clearance of the hand's collision primitives to the object (from its
+SDF grid) at q.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from hand_models import HandKinematics, HandSpec, transform_to_grasp
 CLEARANCE = 0.01
 ANCHOR_TOWARD_FINGERS = 0.03
 CLEARANCE_WEIGHT = 10.0
+WRAP_WEIGHT = 0.02
 
 
 def _frames_facing(normals_O: np.ndarray, roll: np.ndarray) -> np.ndarray:
@@ -34,6 +37,12 @@ def _frames_facing(normals_O: np.ndarray, roll: np.ndarray) -> np.ndarray:
     x = c * x0 + s * y0
     y = np.cross(z, x)
     return np.stack([x, y, z], axis=2)
+
+
+def _longest_axis(points_O: np.ndarray) -> np.ndarray:
+    """Unit principal axis of largest variance of a point cloud."""
+    centred = points_O - points_O.mean(axis=0)
+    return np.linalg.eigh(centred.T @ centred)[1][:, -1]
 
 
 class _HandSamplePoints:
@@ -92,7 +101,8 @@ class NormalStandoffHeuristic(GraspMethod):
         points_O = samples.in_object_frame(kinematics.link_poses(X_OH_t, theta_t))
         phi = request.asset.sdf.query(points_O.reshape(-1, 3)).reshape(n, -1) - samples.radii
         d_com = np.linalg.norm(np.cross(-p_i, n_i), axis=1)
-        scores = -d_com - CLEARANCE_WEIGHT * np.maximum(0.0, -phi.min(axis=1))
+        wrap = np.abs(X_OH[:, :3, 0] @ _longest_axis(request.points_O))
+        scores = -d_com - WRAP_WEIGHT * wrap - CLEARANCE_WEIGHT * np.maximum(0.0, -phi.min(axis=1))
         order = np.argsort(-scores, kind="stable")[: request.num_grasps]
         q = transform_to_grasp(X_OH_t[order], theta_t[order]).numpy()
         return RankedGrasps(q, scores[order])

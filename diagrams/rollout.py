@@ -105,6 +105,11 @@ class RolloutRunner:
     def context(self):
         return self.simulator.get_context()
 
+    @property
+    def settled_context(self):
+        """The diagram context at the end of the last grasp's closing (None before that)."""
+        return self._settled
+
     def _monitor(self, root_context):
         progress = self.controller.progress(self.controller.GetMyContextFromRoot(root_context))
         if progress.phase == Phase.HOLD and self._settled is None:

@@ -5,6 +5,7 @@ import pytest
 
 from diagrams.outcome import DROPPED, INVALID, PENETRATION, SUCCESS
 from diagrams.rollout import RolloutRunner
+from diagrams.settle_close_hold import SettleCloseHoldController
 
 
 def test_power_grasp_around_can_holds(can_runner, power_grasp):
@@ -73,3 +74,11 @@ def test_verification_mode_has_no_outcome_and_cannot_hold(hand, can, power_grasp
         runner.run(power_grasp)
     settled = runner.verify(power_grasp)
     assert settled.X_WO is not None and np.isfinite(settled.closed_at)
+
+
+def test_simulation_that_raises_is_recorded_as_sim_error(can_runner, power_grasp, monkeypatch):
+    def explode(*args):
+        raise RuntimeError("solver failed to converge")
+    monkeypatch.setattr(SettleCloseHoldController, "_advance_close", explode)
+    result = can_runner.run(power_grasp)
+    assert result.outcome.reason == "sim_error" and "converge" in result.outcome.detail
