@@ -15,11 +15,17 @@ DEFAULT_STATION_YAML = Path(__file__).with_name("default_station.yaml")
 
 @dataclasses.dataclass
 class PlantConfig:
-    """The MultibodyPlant: step, discrete solver and hand-object friction."""
+    """The MultibodyPlant: step, discrete solver, and the contact material of every hand and
+    object geometry (friction; point-contact stiffness in N/m, combined in series, so a
+    hand-object pair has half of it; Hunt-Crossley dissipation in s/m). Explicit stiffness
+    and dissipation keep outcomes independent of the time step (protocol v1's 3-point rule),
+    which Drake's estimates from the penetration allowance did not, with gravity off."""
 
     time_step: float = 0.002
     discrete_contact_approximation: str = "lagged"
     friction: float = 0.8
+    point_contact_stiffness: float = 2.0e4
+    hunt_crossley_dissipation: float = 5.0
 
 @dataclasses.dataclass
 class ProtocolConfig:
@@ -37,7 +43,7 @@ class ProtocolConfig:
     hold_duration: float = 2.0
     success_displacement: float = 0.02
     gravity: float = 9.81
-    control_period: float = 0.005
+    control_period: float = 0.004
 
 @dataclasses.dataclass
 class StationConfig:
@@ -57,9 +63,15 @@ def load_station_config(filename: Path | str | None = None) -> StationConfig:
             f"station config '{path}': protocol version '{config.protocol.version}' is not the "
             f"one this code implements ('{PROTOCOL_VERSION}')"
         )
-    if config.plant.time_step <= 0 or config.protocol.control_period < config.plant.time_step:
-        raise ValueError(
-            f"station config '{path}': need 0 < plant.time_step <= protocol.control_period, got "
-            f"{config.plant.time_step} and {config.protocol.control_period}"
-        )
+    check_station_config(config, str(path))
     return config
+
+
+def check_station_config(config: StationConfig, source: str = "station config") -> None:
+    """The control period must be a whole number of plant steps, so that the controller
+    samples the plant at step boundaries whatever the step."""
+    step, period = config.plant.time_step, config.protocol.control_period
+    steps = period / step if step > 0 else 0.0
+    if step <= 0 or steps < 1 or abs(steps - round(steps)) > 1e-9:
+        raise ValueError(f"{source}: protocol.control_period {period} must be a positive whole "
+                         f"multiple of plant.time_step {step}")

@@ -3,6 +3,8 @@ plant:
   time_step: 0.002
   discrete_contact_approximation: lagged
   friction: 0.8
+  point_contact_stiffness: 2.0e4  # N/m per geometry (a hand-object pair: 1e4 N/m in series)
+  hunt_crossley_dissipation: 5.0  # s/m
 protocol:
   version: v1
   max_penetration: 0.005       # m; deeper at q fails the pre-check as `penetration`
@@ -16,4 +18,4 @@ protocol:
   hold_duration: 2.0           # s with gravity on the object
   success_displacement: 0.02   # m of object displacement over the hold
   gravity: 9.81                # m/s^2
-  control_period: 0.005        # s; the controller's update period (a multiple of time_step)
+  control_period: 0.004        # s; the controller's update period (a multiple of time_step)

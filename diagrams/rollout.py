@@ -15,7 +15,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from diagrams.config import StationConfig, load_station_config
-from diagrams.outcome import INVALID, PENETRATION, SIM_ERROR, GraspOutcome
+from diagrams.outcome import INVALID, PENETRATION, SIM_ERROR, SUCCESS, GraspOutcome
 from diagrams.settle_close_hold import Phase
 from diagrams.station import OBJECT_INSTANCE, MakeGraspStation
 from hand_models import HandSpec, grasp_to_rigid_transform
@@ -203,7 +203,8 @@ class RolloutRunner:
         return outcome
 
     def _disturbance_test(self, main: GraspOutcome):
-        """Repeats the hold from the settled state along the other five directions of O."""
+        """Repeats the hold from the settled state along the other five directions of O (all
+        of them, so each direction's reason is recorded), once the main hold succeeded."""
         by_direction = {"-z": main.reason}
         if not main.success:
             return False, by_direction
@@ -219,6 +220,4 @@ class RolloutRunner:
                 progress, hold_direction_W=self._R_WO0 @ np.asarray(d_O)))
             self._settled = settled
             by_direction[name] = self._simulate().reason
-            if by_direction[name] != "success":
-                return False, by_direction
-        return True, by_direction
+        return all(reason == SUCCESS for reason in by_direction.values()), by_direction

@@ -29,7 +29,7 @@ from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.body_pose import BodyPoseSelector
-from diagrams.config import StationConfig
+from diagrams.config import PlantConfig, StationConfig, check_station_config
 from diagrams.settle_close_hold import SettleCloseHoldController
 from hand_models import HandSpec
 from object_models import ObjectAsset
@@ -59,6 +59,7 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
     Subsystems are named ``plant``, ``scene_graph``, ``controller`` and, with Meshcat,
     ``meshcat_visualizer``.
     """
+    check_station_config(config)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=config.plant.time_step,
@@ -66,11 +67,11 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
                              contact_model="point"),
         builder)
     hand_instance = _add_hand(plant, hand)
-    object_body = _add_object(plant, asset, config.plant.friction)
+    object_body = _add_object(plant, asset, config.plant)
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
     _check_joint_order(plant, hand_instance, hand)
-    _set_hand_friction(plant, scene_graph, hand_instance, config.plant.friction)
+    _set_hand_contact(plant, scene_graph, hand_instance, config.plant)
 
     controller = builder.AddNamedSystem("controller", SettleCloseHoldController(
         hand, object_body.index(), asset.mass, config.protocol, verification=verification))
@@ -110,14 +111,23 @@ def _add_hand(plant, hand: HandSpec):
     return instance
 
 
-def _add_object(plant, asset: ObjectAsset, friction: float):
+def _contact_properties(config: PlantConfig, properties: ProximityProperties | None = None):
+    """Proximity properties with the configured contact material."""
+    properties = ProximityProperties() if properties is None else ProximityProperties(properties)
+    properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(config.friction, config.friction))
+    properties.UpdateProperty("material", "point_contact_stiffness", config.point_contact_stiffness)
+    properties.UpdateProperty("material", "hunt_crossley_dissipation", config.hunt_crossley_dissipation)
+    return properties
+
+
+def _add_object(plant, asset: ObjectAsset, config: PlantConfig):
     instance = plant.AddModelInstance(OBJECT_INSTANCE)
     inertia = RotationalInertia(*np.asarray(asset.I_OOo_O)[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
     body = plant.AddRigidBody(OBJECT_INSTANCE, instance,
                               SpatialInertia.MakeFromCentralInertia(asset.mass, np.zeros(3), inertia))
-    mu = CoulombFriction(friction, friction)
+    properties = _contact_properties(config)
     for k, piece in enumerate(asset.convex_piece_paths):
-        plant.RegisterCollisionGeometry(body, RigidTransform(), Convex(str(piece)), f"piece_{k:03d}", mu)
+        plant.RegisterCollisionGeometry(body, RigidTransform(), Convex(str(piece)), f"piece_{k:03d}", properties)
     plant.RegisterVisualGeometry(body, RigidTransform(), Mesh(str(asset.mesh_path)), "visual", OBJECT_COLOR)
     return body
 
@@ -134,11 +144,10 @@ def _check_joint_order(plant, instance, hand: HandSpec) -> None:
                              f"differs from the hand model's joint order {expected}")
 
 
-def _set_hand_friction(plant, scene_graph, instance, friction: float) -> None:
-    """Gives every hand collision geometry the configured Coulomb friction."""
+def _set_hand_contact(plant, scene_graph, instance, config: PlantConfig) -> None:
+    """Gives every hand collision geometry the configured contact material."""
     inspector = scene_graph.model_inspector()
     for body_index in plant.GetBodyIndices(instance):
         for geometry_id in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
-            props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
-            props.UpdateProperty("material", "coulomb_friction", CoulombFriction(friction, friction))
-            scene_graph.AssignRole(plant.get_source_id(), geometry_id, props, RoleAssign.kReplace)
+            properties = _contact_properties(config, inspector.GetProximityProperties(geometry_id))
+            scene_graph.AssignRole(plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace)

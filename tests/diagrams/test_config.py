@@ -1,6 +1,6 @@
 import pytest
 
-from diagrams.config import PROTOCOL_VERSION, load_station_config
+from diagrams.config import PROTOCOL_VERSION, check_station_config, load_station_config
 
 
 def test_default_config_is_protocol_v1():
@@ -27,3 +27,14 @@ def test_unknown_key_is_refused(tmp_path):
     path.write_text("plant:\n  time_stepp: 0.001\n")
     with pytest.raises(RuntimeError, match="time_stepp"):
         load_station_config(path)
+
+
+@pytest.mark.parametrize("time_step, ok", [(0.002, True), (0.001, True), (0.003, False), (0.008, False)])
+def test_control_period_must_be_whole_plant_steps(time_step, ok):
+    config = load_station_config()
+    config.plant.time_step = time_step
+    if ok:
+        check_station_config(config)
+    else:
+        with pytest.raises(ValueError, match="whole multiple of plant.time_step"):
+            check_station_config(config)

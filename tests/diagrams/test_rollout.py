@@ -55,10 +55,17 @@ def test_joint_angles_outside_limits_are_invalid(hand, can_runner, power_grasp):
     assert hand.joint_names[5] in result.outcome.detail
 
 
-def test_disturbance_test_runs_all_six_directions_on_a_robust_grasp(can_runner, power_grasp):
+def test_disturbance_test_runs_all_six_directions_after_a_successful_hold(can_runner, power_grasp):
     result = can_runner.run(power_grasp, disturbance=True)
+    assert result.outcome.success
     assert set(result.disturbance) == {"-z", "+z", "+x", "-x", "+y", "-y"}
+    assert result.disturbance["-z"] == SUCCESS
     assert result.robust == all(reason == SUCCESS for reason in result.disturbance.values())
+
+
+def test_failed_grasp_is_not_robust_and_skips_the_other_directions(can_runner, grasp_at):
+    result = can_runner.run(grasp_at([0.0, 0.0, 0.25]), disturbance=True)
+    assert result.robust is False and result.disturbance == {"-z": DROPPED}
 
 
 def test_wrong_length_grasp_is_rejected(can_runner, power_grasp):
