@@ -29,6 +29,7 @@ from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.body_pose import BodyPoseSelector
+from diagrams.contact_wrenches import LinkContactWrenches
 from diagrams.config import PlantConfig, StationConfig, check_station_config
 from diagrams.settle_close_hold import SettleCloseHoldController
 from hand_models import HandSpec
@@ -49,6 +50,7 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
         output_ports:
         - hand.state
         - hand.desired_state
+        - hand.contact_wrenches
         - object.pose
         - object.state
         - contact_results
@@ -56,8 +58,9 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
         - query_object
         - grasp.outcome (absent in verification mode)
 
-    Subsystems are named ``plant``, ``scene_graph``, ``controller`` and, with Meshcat,
-    ``meshcat_visualizer``.
+    ``hand.contact_wrenches`` holds the net contact wrench on each of the hand's tactile links
+    (see ``LinkContactWrenches``). Subsystems are named ``plant``, ``scene_graph``,
+    ``controller``, ``contact_wrenches`` and, with Meshcat, ``meshcat_visualizer``.
     """
     check_station_config(config)
     builder = DiagramBuilder()
@@ -85,7 +88,13 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
     builder.Connect(controller.GetOutputPort("object.applied_force"),
                     plant.get_applied_spatial_force_input_port())
 
+    wrenches = builder.AddNamedSystem("contact_wrenches", LinkContactWrenches(
+        [plant.GetBodyByName(link, hand_instance).index() for link in hand.tactile_links]))
+    builder.Connect(plant.get_contact_results_output_port(), wrenches.GetInputPort("contact_results"))
+    builder.Connect(plant.get_body_poses_output_port(), wrenches.GetInputPort("body_poses"))
+
     builder.ExportOutput(plant.get_state_output_port(hand_instance), "hand.state")
+    builder.ExportOutput(wrenches.get_output_port(), "hand.contact_wrenches")
     builder.ExportOutput(controller.GetOutputPort("hand.desired_state"), "hand.desired_state")
     builder.ExportOutput(object_pose.get_output_port(), "object.pose")
     builder.ExportOutput(plant.get_state_output_port(plant.GetModelInstanceByName(OBJECT_INSTANCE)),
