@@ -15,6 +15,7 @@ from diagrams.tactile_sensor import TactileReading
 from hand_models.tactile_layout import TactileLayout
 
 COLORMAP = "inferno"
+SHRINK = 0.92  # each sensor drawn at this scale about its centre, leaving gaps between links
 
 
 def render_tactile_png(path: Path, layout: TactileLayout, readings: Sequence[TactileReading],
@@ -45,8 +46,10 @@ def render_tactile_png(path: Path, layout: TactileLayout, readings: Sequence[Tac
     for ax, reading, title in zip(axes, readings, titles):
         ax.set_facecolor((0.82, 0.82, 0.85))
         for taxels, grid in zip(layout.links, reading.pressure_grids):
+            centre = taxels.sheet_H.reshape(-1, 2).mean(axis=0)
+            sheet = centre + SHRINK * (taxels.sheet_H - centre)
             # Palmar view: x_H up, and y_H to the left (z_H toward the viewer).
-            ax.pcolormesh(-taxels.sheet_H[..., 1], taxels.sheet_H[..., 0], grid, cmap=cmap, norm=norm,
+            ax.pcolormesh(-sheet[..., 1], sheet[..., 0], grid, cmap=cmap, norm=norm,
                           edgecolors=(0.3, 0.3, 0.3), linewidth=0.2)
         margin = 0.01
         ax.set_xlim(-corners[:, 1].max() - margin, -corners[:, 1].min() + margin)
