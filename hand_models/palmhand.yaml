@@ -20,6 +20,14 @@ tactile_links:
   - little_proximal
   - little_middle
   - little_distal
+# Taxel grids on the collision surfaces of the tactile links (hand_models/tactile_layout.py).
+# `palm` applies to palm_link, `phalanx` to every other tactile link. `face` is the link-frame
+# direction the sensor faces (+x, -x, +y, -y, +z, -z); `grid` is [rows, columns]: on a box,
+# rows along the face's first box axis (cyclic after the normal) and columns along the second;
+# on a capsule, rows along its axis (cap to cap) and columns around the half facing `face`.
+tactile_layout:
+  palm: {grid: [8, 8], face: "+z"}
+  phalanx: {grid: [6, 4], face: "+z"}
 # Canonical open pre-shape (rad): fingers nearly straight, no spread, thumb opposed and ready to close.
 open_pose:
   thumb_cmc_abd: 0.6

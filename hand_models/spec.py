@@ -24,6 +24,7 @@ DEFAULT_YAML = Path(__file__).with_name("palmhand.yaml")
 
 _DRAKE_NS = "{http://drake.mit.edu}"
 _YAML_KEYS = {"model_file", "palm_link", "tactile_links", "open_pose", "closing_direction"}
+_YAML_OPTIONAL_KEYS = {"tactile_layout"}
 
 
 def rpy_to_matrix(rpy) -> np.ndarray:
@@ -126,7 +127,9 @@ class HandSpec:
 
     All per-joint arrays have shape (20,) in `joint_names` order (the URDF's joint order);
     `kp`, `kd` are the actuators' <drake:controller_gains>; `joints` the kinematic tree (in
-    file order); `link_names` every URDF link in file order, palm first.
+    file order); `link_names` every URDF link in file order, palm first; `tactile_layout`
+    the sidecar's optional section of that name, read-only and unchecked (None when absent;
+    `hand_models.tactile_layout.TactileLayout.from_hand` interprets it).
     """
 
     model_path: Path
@@ -143,6 +146,7 @@ class HandSpec:
     closing_direction: np.ndarray
     is_flexion: np.ndarray
     tactile_links: tuple[str, ...]
+    tactile_layout: Mapping | None
     link_names: tuple[str, ...]
     joints: tuple[JointSpec, ...]
     _collisions: Mapping[str, tuple[CollisionPrimitive, ...]] = field(repr=False)
@@ -157,7 +161,7 @@ class HandSpec:
             cfg = yaml.safe_load(f)
         if not isinstance(cfg, dict):
             raise ValueError(f"{src}: expected a mapping at top level")
-        unknown = sorted(set(cfg) - _YAML_KEYS)
+        unknown = sorted(set(cfg) - _YAML_KEYS - _YAML_OPTIONAL_KEYS)
         missing = sorted(_YAML_KEYS - set(cfg))
         if unknown:
             raise ValueError(f"{src}: unknown keys {unknown}")
@@ -211,6 +215,7 @@ class HandSpec:
             closing_direction=_readonly(closing),
             is_flexion=_readonly(closing != 0),
             tactile_links=tactile,
+            tactile_layout=_frozen(cfg.get("tactile_layout")),
             link_names=links,
             joints=urdf["joints"],
             _collisions=MappingProxyType(urdf["collisions"]),
@@ -249,6 +254,15 @@ class HandSpec:
             link: [(g.kind, g.X_LG.copy(), g.size) for g in self._collisions[link]]
             for link in self.link_names
         }
+
+
+def _frozen(value):
+    """A read-only copy of parsed YAML: mappings become MappingProxyType, lists tuples."""
+    if isinstance(value, Mapping):
+        return MappingProxyType({k: _frozen(v) for k, v in value.items()})
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    return value
 
 
 def _vector_from_mapping(mapping, names: tuple[str, ...], what: str) -> np.ndarray:

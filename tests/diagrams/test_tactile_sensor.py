@@ -52,19 +52,18 @@ def station(hand, layout, sphere_grid):
     builder.Connect(plant.get_body_poses_output_port(), pose.get_input_port())
     builder.Connect(pose.get_output_port(), sensor.GetInputPort("object.pose"))
     diagram = builder.Build()
-    return diagram, plant, sensor, sphere, links
+    return diagram, plant, model, sensor, sphere, links, layout
 
 
 def _read(station, p_WO, theta=None):
     """The reading with the sphere's centre at p_WO, and every taxel's position in W."""
-    diagram, plant, sensor, sphere, links = station
+    diagram, plant, model, sensor, sphere, links, layout = station
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     if theta is not None:
-        plant.SetPositions(plant_context, plant.GetModelInstanceByName("palmhand"), theta)
+        plant.SetPositions(plant_context, model, theta)
     plant.SetFreeBodyPose(plant_context, sphere, RigidTransform(p_WO))
     reading = sensor.GetOutputPort("hand.tactile").Eval(sensor.GetMyContextFromRoot(context))
-    layout = sensor._layout
     X_WL = np.stack([plant.EvalBodyPoseInWorld(plant_context, b).GetAsMatrix4() for b in links])[layout.link_row]
     p_WT = np.einsum("tij,tj->ti", X_WL[:, :3, :3], layout.p_LT) + X_WL[:, :3, 3]
     return reading, p_WT
@@ -72,7 +71,7 @@ def _read(station, p_WO, theta=None):
 
 def test_sphere_pressed_into_the_palm_reads_the_skin_model(station, hand, sphere_grid):
     config = TactileConfig()
-    p_WO = np.array([0.0, 0.0, 0.0125 + RADIUS - 0.001])  # 1 mm into the palm's inner face
+    p_WO = np.array([0.0, 0.0, 0.0125 + RADIUS - 0.002])  # 2 mm into the palm's inner face
     reading, p_WT = _read(station, p_WO)
     assert isinstance(reading, TactileReading) and reading.link_names == hand.tactile_links
     assert reading.pressure.shape == (424,) and reading.n_O.shape == (424, 3)
@@ -104,8 +103,8 @@ def test_sphere_far_from_the_hand_reads_exactly_zero(station):
 
 
 def test_fingertip_pressed_reads_on_its_own_link(station, hand):
-    # Sphere under the index fingertip (open hand, fingers along +x_H): only index_distal reads.
-    reading, p_WT = _read(station, [0.15, 0.0315, 0.0], theta=np.zeros(hand.num_joints))
+    # Straight fingers along +x_H; the sphere 1 mm into the index distal's palmar side.
+    reading, _ = _read(station, [0.135, 0.0315, 0.01 + RADIUS - 0.001], theta=np.zeros(hand.num_joints))
     touched = [name for name, grid in zip(reading.link_names, reading.pressure_grids) if grid.max() > 0]
     assert touched == ["index_distal"]
 
