@@ -10,6 +10,8 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_load_typed
 
+from diagrams.tactile_field import TactileConfig
+
 PROTOCOL_VERSION = "v1"
 DEFAULT_STATION_YAML = Path(__file__).with_name("default_station.yaml")
 
@@ -51,6 +53,7 @@ class StationConfig:
 
     plant: PlantConfig = dataclasses.field(default_factory=PlantConfig)
     protocol: ProtocolConfig = dataclasses.field(default_factory=ProtocolConfig)
+    tactile: TactileConfig = dataclasses.field(default_factory=TactileConfig)
 
 def load_station_config(filename: Path | str | None = None) -> StationConfig:
     """Reads a StationConfig from YAML (default: the packaged protocol v1 file)."""

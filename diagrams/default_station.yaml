@@ -19,3 +19,7 @@ protocol:
   success_displacement: 0.02   # m of object displacement over the hold
   gravity: 9.81                # m/s^2
   control_period: 0.004        # s; the controller's update period (a multiple of time_step)
+tactile:                       # the skin model of the read-only sensors (diagrams/tactile_field.py)
+  skin_thickness: 0.002        # m
+  stiffness: 1000.0            # N/cm^2 per m of skin compression
+  device: cpu

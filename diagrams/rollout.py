@@ -18,6 +18,7 @@ from diagrams.config import StationConfig, load_station_config
 from diagrams.outcome import INVALID, PENETRATION, SIM_ERROR, SUCCESS, GraspOutcome
 from diagrams.settle_close_hold import Phase
 from diagrams.station import OBJECT_INSTANCE, MakeGraspStation
+from diagrams.tactile_sensor import TactileReading
 from hand_models import HandSpec, grasp_to_rigid_transform
 from object_models import ObjectAsset
 
@@ -29,11 +30,45 @@ DISTURBANCE_DIRECTIONS_O = {
 
 
 @dataclasses.dataclass
+class TactileSignature:
+    """What the closed hand feels: the tactile reading (None for a station without sensors)
+    and the net contact wrench on each tactile link, (16, 6) rows [tau_LLo_L, f_L]."""
+
+    reading: TactileReading | None
+    contact_wrenches: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Flat arrays for storage: pressure (T,), n_O (T, 3), contact_wrenches (16, 6)."""
+        arrays = {"contact_wrenches": self.contact_wrenches}
+        if self.reading is not None:
+            arrays.update(pressure=self.reading.pressure, n_O=self.reading.n_O)
+        return arrays
+
+
+@dataclasses.dataclass
+class TimeSeries:
+    """Samples every ``record_period`` until the end of closing: times t (K,), plant state
+    x (K, nq + nv), and per sample the pressure (K, T) (if sensors) and wrenches (K, 16, 6)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    pressure: np.ndarray | None
+    contact_wrenches: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        arrays = {"series_t": self.t, "series_x": self.x, "series_contact_wrenches": self.contact_wrenches}
+        if self.pressure is not None:
+            arrays["series_pressure"] = self.pressure
+        return arrays
+
+
+@dataclasses.dataclass
 class RolloutResult:
     """One executed grasp. ``penetration`` is the deepest hand-object overlap at q (m);
     ``closed_at`` the simulated time at which closing ended (s); ``disturbance`` maps each
     hold direction of O to its reason when the disturbance test ran (``robust`` then says
-    whether all six succeeded)."""
+    whether all six succeeded); ``signature`` is the settled tactile signature at the end of
+    closing and ``series`` the optional time series up to then (arrays, not in the record)."""
 
     q: np.ndarray
     outcome: GraspOutcome
@@ -43,6 +78,8 @@ class RolloutResult:
     disturbance: dict[str, str] | None = None
     wall_s: float = 0.0
     cpu_s: float = 0.0
+    signature: TactileSignature | None = None
+    series: TimeSeries | None = None
 
     def to_record(self) -> dict:
         """A JSON-serialisable record (NaN written as null)."""
@@ -65,8 +102,9 @@ class RolloutResult:
 
 @dataclasses.dataclass
 class SettledGrasp:
-    """The state after settle and close (verification mode): joint angles, X_WO, and the
-    time closing ended; ``precheck_failure`` is the phase-1 reason when q was not simulated."""
+    """The state after settle and close (verification mode): joint angles, X_WO, the time
+    closing ended and the settled tactile signature; ``precheck_failure`` is the phase-1
+    reason when q was not simulated (the other fields are then None)."""
 
     q: np.ndarray
     penetration: float
@@ -74,21 +112,31 @@ class SettledGrasp:
     X_WO: RigidTransform | None
     closed_at: float
     precheck_failure: str | None
+    signature: TactileSignature | None = None
+    series: TimeSeries | None = None
 
 
 class RolloutRunner:
     """Settle-close-hold rollouts of grasps on one object.
 
     With ``verification=True`` the station stops after closing and ``run`` returns the
-    settled plant state instead of an outcome (see ``verify``).
+    settled plant state instead of an outcome (see ``verify``). ``tactile=False`` builds the
+    station without tactile sensors; ``record_period`` (s) records a ``TimeSeries`` of each
+    grasp until the end of closing.
     """
 
     def __init__(self, hand: HandSpec, asset: ObjectAsset, config: StationConfig | None = None,
-                 meshcat=None, verification: bool = False):
+                 meshcat=None, verification: bool = False, tactile: bool = True,
+                 record_period: float | None = None):
         self.hand, self.asset = hand, asset
         self.config = config if config is not None else load_station_config()
         self.verification = verification
-        self.diagram = MakeGraspStation(self.config, hand, asset, meshcat=meshcat, verification=verification)
+        self.tactile = tactile
+        if record_period is not None and not record_period > 0:
+            raise ValueError(f"RolloutRunner: record_period must be positive, got {record_period}")
+        self.record_period = record_period
+        self.diagram = MakeGraspStation(self.config, hand, asset, meshcat=meshcat, verification=verification,
+                                        tactile=tactile)
         self.plant = self.diagram.GetSubsystemByName("plant")
         self.controller = self.diagram.GetSubsystemByName("controller")
         self._hand_instance = self.plant.GetModelInstanceByName("hand")
@@ -97,6 +145,7 @@ class RolloutRunner:
         self.simulator.set_monitor(self._monitor)
         self._default_context = self.diagram.CreateDefaultContext()
         self._settled = None
+        self._samples: list | None = None
         protocol = self.config.protocol
         self._max_time = (protocol.settle_duration + protocol.close_max_duration
                           + protocol.hold_duration + 2 * protocol.control_period)
@@ -110,8 +159,32 @@ class RolloutRunner:
         """The diagram context at the end of the last grasp's closing (None before that)."""
         return self._settled
 
+    def signature(self, root_context) -> TactileSignature:
+        """The tactile reading and link contact wrenches in a station context."""
+        reading = self.diagram.GetOutputPort("hand.tactile").Eval(root_context) if self.tactile else None
+        wrenches = self.diagram.GetOutputPort("hand.contact_wrenches").Eval(root_context)
+        return TactileSignature(reading, np.array(wrenches).reshape(len(self.hand.tactile_links), 6))
+
+    def _record(self, root_context) -> None:
+        t = root_context.get_time()
+        if self._samples is None or (self._samples and t < self._samples[-1][0] + self.record_period - 1e-9):
+            return
+        signature = self.signature(root_context)
+        x = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(root_context))
+        pressure = None if signature.reading is None else signature.reading.pressure
+        self._samples.append((t, np.array(x), pressure, signature.contact_wrenches))
+
+    def _series(self) -> TimeSeries | None:
+        if not self._samples:
+            return None
+        t, x, pressure, wrenches = zip(*self._samples)
+        return TimeSeries(np.array(t), np.stack(x), None if pressure[0] is None else np.stack(pressure),
+                          np.stack(wrenches))
+
     def _monitor(self, root_context):
         progress = self.controller.progress(self.controller.GetMyContextFromRoot(root_context))
+        if progress.phase in (Phase.SETTLE, Phase.CLOSE):
+            self._record(root_context)
         if progress.phase == Phase.HOLD and self._settled is None:
             self._settled = root_context.Clone()
         if progress.phase == Phase.DONE:
@@ -130,6 +203,7 @@ class RolloutRunner:
             self.controller.GetMyMutableContextFromRoot(context),
             self.controller.initial_progress(theta, self._R_WO0 @ np.asarray(hold_direction_O)))
         self._settled = None
+        self._samples = [] if self.record_period is not None else None
 
     def _penetration(self, X_OH: RigidTransform, theta: np.ndarray) -> float:
         """Deepest hand-object penetration (m) at the pose, 0 when they do not overlap."""
@@ -163,13 +237,15 @@ class RolloutRunner:
             self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
             outcome = self._simulate()
             closed_at = self.controller.progress(self._controller_context()).closed_at
-            robust, by_direction = None, None
-            if disturbance:
-                robust, by_direction = self._disturbance_test(outcome)
+            signature = None if self._settled is None else self.signature(self._settled)
+            series = self._series()
+            robust, by_direction = self._disturbance_test(outcome) if disturbance else (None, None)
         except (RuntimeError, ValueError) as error:
-            outcome, closed_at, robust, by_direction = GraspOutcome(False, SIM_ERROR, detail=str(error)), float("nan"), None, None
+            outcome = GraspOutcome(False, SIM_ERROR, detail=str(error))
+            closed_at, robust, by_direction, signature, series = float("nan"), None, None, None, None
         return RolloutResult(q, outcome, penetration, closed_at, robust, by_direction,
-                             wall_s=time.perf_counter() - wall0, cpu_s=time.process_time() - cpu0)
+                             wall_s=time.perf_counter() - wall0, cpu_s=time.process_time() - cpu0,
+                             signature=signature, series=series)
 
     def verify(self, q) -> SettledGrasp:
         """Phases 1-3 only, as a method may run them at inference: the settled state, no outcome."""
@@ -186,7 +262,8 @@ class RolloutRunner:
         plant_context = self.plant.GetMyContextFromRoot(self.context)
         return SettledGrasp(q, penetration, self.plant.GetPositions(plant_context, self._hand_instance),
                             self.plant.GetFreeBodyPose(plant_context, self._object_body),
-                            self.controller.progress(self._controller_context()).closed_at, None)
+                            self.controller.progress(self._controller_context()).closed_at, None,
+                            self.signature(self.context), self._series())
 
     def _controller_context(self):
         return self.controller.GetMyContextFromRoot(self.simulator.get_context())

@@ -32,7 +32,9 @@ from diagrams.body_pose import BodyPoseSelector
 from diagrams.contact_wrenches import LinkContactWrenches
 from diagrams.config import PlantConfig, StationConfig, check_station_config
 from diagrams.settle_close_hold import SettleCloseHoldController
+from diagrams.tactile_sensor import TactileSensor
 from hand_models import HandSpec
+from hand_models.tactile_layout import TactileLayout
 from object_models import ObjectAsset
 
 HAND_INSTANCE = "hand"
@@ -41,7 +43,7 @@ OBJECT_COLOR = np.array([0.85, 0.55, 0.25, 1.0])
 
 
 def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, meshcat=None,
-                     verification: bool = False):
+                     verification: bool = False, tactile: bool = True):
     """Builds the station diagram.
 
     .. pydrake_system::
@@ -51,6 +53,7 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
         - hand.state
         - hand.desired_state
         - hand.contact_wrenches
+        - hand.tactile (absent with tactile=False)
         - object.pose
         - object.state
         - contact_results
@@ -59,8 +62,11 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
         - grasp.outcome (absent in verification mode)
 
     ``hand.contact_wrenches`` holds the net contact wrench on each of the hand's tactile links
-    (see ``LinkContactWrenches``). Subsystems are named ``plant``, ``scene_graph``,
-    ``controller``, ``contact_wrenches`` and, with Meshcat, ``meshcat_visualizer``.
+    (see ``LinkContactWrenches``); ``hand.tactile`` the reading of the read-only tactile
+    sensors (``TactileSensor``), which nothing in the station consumes, so the physics is
+    the same with or without them. Subsystems are named ``plant``, ``scene_graph``,
+    ``controller``, ``contact_wrenches``, ``tactile_sensor`` and, with Meshcat,
+    ``meshcat_visualizer``.
     """
     check_station_config(config)
     builder = DiagramBuilder()
@@ -88,10 +94,17 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, 
     builder.Connect(controller.GetOutputPort("object.applied_force"),
                     plant.get_applied_spatial_force_input_port())
 
-    wrenches = builder.AddNamedSystem("contact_wrenches", LinkContactWrenches(
-        [plant.GetBodyByName(link, hand_instance).index() for link in hand.tactile_links]))
+    tactile_bodies = [plant.GetBodyByName(link, hand_instance).index() for link in hand.tactile_links]
+    wrenches = builder.AddNamedSystem("contact_wrenches", LinkContactWrenches(tactile_bodies))
     builder.Connect(plant.get_contact_results_output_port(), wrenches.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), wrenches.GetInputPort("body_poses"))
+
+    if tactile:
+        sensor = builder.AddNamedSystem("tactile_sensor", TactileSensor(
+            hand, TactileLayout.from_hand(hand), asset.sdf, tactile_bodies, config.tactile, object_id=asset.id))
+        builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+        builder.Connect(object_pose.get_output_port(), sensor.GetInputPort("object.pose"))
+        builder.ExportOutput(sensor.get_output_port(), "hand.tactile")
 
     builder.ExportOutput(plant.get_state_output_port(hand_instance), "hand.state")
     builder.ExportOutput(wrenches.get_output_port(), "hand.contact_wrenches")
