@@ -14,7 +14,7 @@ def _parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="heuristic grasps on the bundled object, with replays and PNGs")
     demo.add_argument("--out", type=Path, default=Path("demo_out"))
     demo.add_argument("--object", default=None, help="object id (default: the bundled procedural can)")
-    demo.add_argument("--grasps", type=int, default=4)
+    demo.add_argument("--grasps", type=int, default=8)
     evaluate = commands.add_parser("eval", help="evaluate a grasp method under protocol v1")
     evaluate.add_argument("--method", required=True)
     evaluate.add_argument("--split", required=True, choices=["seen", "unseen"])

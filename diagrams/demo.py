@@ -1,5 +1,7 @@
 """``palmgrasp demo``: the heuristic method on the bundled default object, executed under
-settle-close-hold, with a Meshcat HTML replay and a PNG of the closed grasp for each grasp."""
+settle-close-hold. Writes, per grasp, a Meshcat HTML replay (with the taxels coloured by
+their settled pressure) and a PNG of the closed grasp, and ``tactile.png``: the settled
+tactile signatures of all grasps in the style of the paper's Fig. 6."""
 
 from __future__ import annotations
 
@@ -13,7 +15,10 @@ from diagrams.evaluation import object_rng
 from diagrams.methods import GraspRequest, make_method
 from diagrams.render import render_grasp_png
 from diagrams.rollout import RolloutRunner
+from diagrams.tactile_figure import render_tactile_png
+from diagrams.taxel_view import TAXEL_PATH, show_taxels
 from hand_models import HandSpec
+from hand_models.tactile_layout import TactileLayout
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 
 
@@ -27,7 +32,7 @@ def poses_W(runner: RolloutRunner, root_context) -> tuple[dict[str, np.ndarray],
     return X_WL, plant.GetFreeBodyPose(context, plant.GetBodyByName("object")).GetAsMatrix4()
 
 
-def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 4, candidates: int = 32,
+def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 8, candidates: int = 64,
              seed: int = 0) -> list[dict]:
     """Runs the demo into ``out`` and returns one record per grasp."""
     out.mkdir(parents=True, exist_ok=True)
@@ -38,23 +43,31 @@ def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 4, can
     meshcat = StartMeshcat()
     runner = RolloutRunner(hand, asset, meshcat=meshcat)
     visualizer = runner.diagram.GetSubsystemByName("meshcat_visualizer")
-    records = []
+    layout = TactileLayout.from_hand(hand)
+    records, readings, titles = [], [], []
     for index, q in enumerate(ranked.q):
+        meshcat.Delete(TAXEL_PATH)
         visualizer.DeleteRecording()
         visualizer.StartRecording()
         result = runner.run(q)
         visualizer.StopRecording()
         visualizer.PublishRecording()
-        replay = out / f"grasp_{index}_replay.html"
-        replay.write_text(meshcat.StaticHtml())
-        record = {"grasp": index, **result.to_record(), "replay": str(replay)}
+        record = {"grasp": index, **result.to_record()}
         if runner.settled_context is not None:  # the grasp as closed, before the hold judged it
             X_WL, X_WO = poses_W(runner, runner.settled_context)
+            show_taxels(meshcat, layout, result.signature.reading, X_WL)
             png = render_grasp_png(out / f"grasp_{index}_final.png", hand, X_WL, asset, X_WO,
                                    title=f"{object_id} grasp {index} after closing: {result.outcome.reason} "
                                          f"in the hold (moved {1e3 * result.outcome.displacement:.1f} mm)")
             record["png"] = str(png)
+            readings.append(result.signature.reading)
+            titles.append(f"grasp {index}: {result.outcome.reason}")
+        replay = out / f"grasp_{index}_replay.html"
+        replay.write_text(meshcat.StaticHtml())
+        record["replay"] = str(replay)
         records.append(record)
+    if readings:
+        render_tactile_png(out / "tactile.png", layout, readings, titles)
         print(f"grasp {index}: {result.outcome.reason:<11} displacement "
               f"{1e3 * np.nan_to_num(result.outcome.displacement):6.1f} mm  penetration "
               f"{1e3 * np.nan_to_num(result.penetration):4.1f} mm  ({result.cpu_s:.2f} core-s)")

@@ -1,3 +1,6 @@
+import base64
+import re
+
 from diagrams.cli import main
 
 
@@ -12,4 +15,7 @@ def test_demo_writes_replay_and_picture(tmp_path, capsys):
     assert (tmp_path / "grasp_0_final.png").stat().st_size > 10_000
     html = (tmp_path / "grasp_0_replay.html").read_text()
     assert "meshcat" in html.lower() and len(html) > 100_000
+    assert (tmp_path / "tactile.png").stat().st_size > 10_000
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    assert any(b"tactile/taxels" in base64.b64decode(blob) for blob in blobs), "the replay shows the taxels"
     assert "grasp 0:" in capsys.readouterr().out
