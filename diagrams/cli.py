@@ -27,6 +27,10 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--no-disturbance", action="store_true", help="skip the six-direction test")
     evaluate.add_argument("--config", default=None, help="station YAML (default: protocol v1)")
     evaluate.add_argument("--time-step", type=float, default=None, help="override plant.time_step (s)")
+    evaluate.add_argument("--store-tactile", action="store_true",
+                          help="write each grasp's settled tactile signature to DIR/tactile/")
+    evaluate.add_argument("--tactile-period", type=float, default=None,
+                          help="with --store-tactile: also a time series sampled every this many s")
     return parser
 
 
@@ -41,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
             from diagrams.evaluation import EvalSettings, run_evaluation
             settings = EvalSettings(args.method, args.split, args.objects, args.grasps, args.candidates,
                                     seed=args.seed, disturbance=not args.no_disturbance,
-                                    config=args.config, time_step=args.time_step)
+                                    config=args.config, time_step=args.time_step,
+                                    store_tactile=args.store_tactile, tactile_period=args.tactile_period)
             summary = run_evaluation(settings, args.out, workers=args.workers)
             print(json.dumps(summary, indent=2))
     except (ValueError, KeyError, FileNotFoundError) as error:

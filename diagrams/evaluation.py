@@ -7,6 +7,9 @@ Files in the output directory:
   success, reason, displacement, penetration, closing time, disturbance, timings).
 - ``errors.jsonl``: one record per object that could not be evaluated, with its reason.
 - ``summary.json``: the metrics of ``diagrams.metrics.summarize`` plus the protocol version.
+- with ``store_tactile``: ``tactile/<object>/grasp_<k>.npz`` per simulated grasp, the settled
+  tactile signature (pressure (T,), n_O (T, 3), contact_wrenches (16, 6)) and, with
+  ``tactile_period``, its time series up to the end of closing (``series_*`` arrays).
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ class EvalSettings:
     disturbance: bool = True
     config: str | None = None
     time_step: float | None = None
+    store_tactile: bool = False
+    tactile_period: float | None = None
     object_ids: tuple[str, ...] | None = None
 
     def __post_init__(self):
@@ -51,6 +56,8 @@ class EvalSettings:
             raise ValueError(f"--method '{self.method}': unknown (known: {', '.join(method_names())})")
         if self.split not in ("seen", "unseen"):
             raise ValueError(f"--split '{self.split}': must be 'seen' or 'unseen'")
+        if self.tactile_period is not None and not (self.store_tactile and self.tactile_period > 0):
+            raise ValueError(f"--tactile-period {self.tactile_period}: needs --store-tactile and a positive period")
         if self.objects <= 0 or self.grasps <= 0 or self.candidates < self.grasps:
             raise ValueError(f"need --objects > 0, --grasps > 0 and --candidates >= --grasps; got "
                              f"{self.objects}, {self.grasps}, {self.candidates}")
@@ -75,6 +82,7 @@ class _ObjectTask:
     object_id: str
     settings: EvalSettings
     skip: frozenset[int]
+    out: Path
 
 
 _WORKER_CACHE: dict = {}
@@ -98,7 +106,7 @@ def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
         request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, settings.candidates,
                                settings.grasps, object_rng(settings.seed, task.object_id))
         ranked = make_method(settings.method).propose(request)
-        runner = RolloutRunner(hand, asset, _station_config(settings))
+        runner = RolloutRunner(hand, asset, _station_config(settings), record_period=settings.tactile_period)
     except Exception as error:  # one bad object is recorded and the run goes on
         return task.object_id, [], f"{type(error).__name__}: {error}"
     records = []
@@ -110,10 +118,27 @@ def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
         except ValueError as error:  # a malformed grasp is recorded and the object goes on
             result = RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan"))
         record = result.to_record()
+        if settings.store_tactile and result.signature is not None:
+            record["tactile_file"] = _store_tactile(task.out, asset.id, index, result)
         records.append({"object_id": asset.id, "category": asset.category, "split": asset.split,
                         "grasp_index": index, "score": float(ranked.scores[index]),
                         "protocol_version": runner.config.protocol.version, **record})
     return task.object_id, records, None
+
+
+def _store_tactile(out: Path, object_id: str, index: int, result: RolloutResult) -> str:
+    """Writes a grasp's tactile arrays atomically; returns the path relative to ``out``."""
+    relative = Path("tactile") / object_id.replace("/", "__") / f"grasp_{index:03d}.npz"
+    path = out / relative
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = result.signature.arrays()
+    if result.series is not None:
+        arrays.update(result.series.arrays())
+    temporary = path.with_suffix(".tmp")
+    with open(temporary, "wb") as f:
+        np.savez_compressed(f, **arrays)
+    os.replace(temporary, path)
+    return str(relative)
 
 
 def _read_jsonl(path: Path) -> list[dict]:
@@ -181,7 +206,7 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     for record in records:
         done.setdefault(record["object_id"], set()).add(record["grasp_index"])
     failed = {e["object_id"] for e in errors}
-    tasks = [_ObjectTask(oid, settings, frozenset(done.get(oid, ())))
+    tasks = [_ObjectTask(oid, settings, frozenset(done.get(oid, ())), out)
              for oid in object_ids if oid not in failed and len(done.get(oid, ())) < settings.grasps]
     total = len(object_ids) * settings.grasps
     bar = tqdm(total=total, initial=len(records), unit="grasp", disable=not progress, desc=settings.method)

@@ -1,5 +1,7 @@
+import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 from diagrams.evaluation import EvalSettings, run_evaluation
@@ -70,3 +72,18 @@ def test_unknown_method_and_split_are_named():
         EvalSettings("nope", "seen", 1, 1, 1)
     with pytest.raises(ValueError, match="--split 'train'"):
         EvalSettings("heuristic", "train", 1, 1, 1)
+
+
+def test_tactile_signatures_are_stored_per_grasp(settings, tmp_path):
+    tactile = dataclasses.replace(settings, store_tactile=True, tactile_period=0.02, object_ids=settings.object_ids[:1])
+    run_evaluation(tactile, tmp_path, workers=1, progress=False)
+    for record in records(tmp_path):
+        with np.load(tmp_path / record["tactile_file"]) as arrays:
+            assert arrays["pressure"].shape == (424,) and arrays["contact_wrenches"].shape == (16, 6)
+            assert arrays["series_pressure"].shape[1] == 424
+            assert arrays["series_t"][-1] <= record["closed_at"] + 1e-9
+
+
+def test_tactile_period_needs_store_tactile():
+    with pytest.raises(ValueError, match="--tactile-period 0.01: needs --store-tactile"):
+        EvalSettings("heuristic", "seen", 1, 1, 1, tactile_period=0.01)
