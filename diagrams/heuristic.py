@@ -53,10 +53,18 @@ class NormalStandoffHeuristic(GraspMethod):
     """Palm along a surface normal at a standoff, facing the surface, random roll, open pre-shape."""
 
     def propose(self, request: GraspRequest) -> RankedGrasps:
+        return self.propose_at(request, np.arange(len(request.points_O)))
+
+    def propose_at(self, request: GraspRequest, anchors: np.ndarray) -> RankedGrasps:
+        """Like ``propose``, with the surface points p_i drawn from the point indices ``anchors``."""
+        anchors = np.asarray(anchors)
+        if anchors.ndim != 1 or len(anchors) == 0 or anchors.min() < 0 or anchors.max() >= len(request.points_O):
+            raise ValueError(f"heuristic for '{request.asset.id}': anchors must be a non-empty list of point "
+                             f"indices below {len(request.points_O)}")
         hand, rng, n = request.hand, request.rng, request.num_candidates
         (kind, _, size), = hand.collision_primitives()[hand.palm_link]
         half_thickness = size[2] / 2 if kind == "box" else size[0]
-        index = rng.integers(0, len(request.points_O), size=n)
+        index = anchors[rng.integers(0, len(anchors), size=n)]
         p_i, n_i = request.points_O[index], request.normals_O[index]
         n_i = n_i / np.linalg.norm(n_i, axis=1, keepdims=True)
         X_OH = np.tile(np.eye(4), (n, 1, 1))

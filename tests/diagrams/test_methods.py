@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from diagrams.heuristic import ANCHOR_TOWARD_FINGERS, CLEARANCE
 from diagrams.methods import GraspRequest, make_method, method_names
 from hand_models import grasp_to_transform
 
@@ -55,3 +56,17 @@ def test_bad_point_clouds_are_named(hand, can, points, message):
 def test_budget_must_cover_the_grasps(hand, can):
     with pytest.raises(ValueError, match="num_grasps <= num_candidates"):
         request(hand, can, candidates=4, grasps=8)
+
+
+def test_heuristic_at_given_anchors_places_the_palm_there(hand, can):
+    anchors = np.arange(10)
+    ranked = make_method("heuristic").propose_at(request(hand, can), anchors)
+    X_OH, _ = grasp_to_transform(torch.from_numpy(ranked.q))
+    # The palm's anchor point (a, 0, h + c along -z_H from the palm centre) sits at an anchor.
+    (_, _, size), = hand.collision_primitives()[hand.palm_link]
+    p_OA = (X_OH[:, :3, 3] + ANCHOR_TOWARD_FINGERS * X_OH[:, :3, 0]
+            + (size[2] / 2 + CLEARANCE) * X_OH[:, :3, 2]).numpy()
+    distance = np.linalg.norm(p_OA[:, None] - can.points_O[anchors][None], axis=2).min(axis=1)
+    assert distance.max() < 1e-9
+    with pytest.raises(ValueError, match="anchors must be a non-empty list"):
+        make_method("heuristic").propose_at(request(hand, can), np.array([5000]))
