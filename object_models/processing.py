@@ -20,7 +20,7 @@ from object_models.geometry import convex_hull, edge_defects
 from object_models.sdf import SdfGrid
 from object_models.surface import surface_cloud
 
-PROCESSING_VERSION = 1
+PROCESSING_VERSION = 2
 DENSITY = 500.0  # kg/m^3, the protocol's
 MASS_MIN, MASS_MAX = 0.02, 0.5  # kg, the protocol's clamp
 MIN_VOLUME = 1e-9  # m^3 (1 mm^3): a smaller mesh is an error, a smaller convex piece a dropped sliver

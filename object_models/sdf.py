@@ -1,4 +1,13 @@
-"""Signed distance grids: exact distances on a regular grid (libigl), trilinear queries."""
+"""Signed distance grids: exact distances on a regular grid (libigl), trilinear queries.
+
+Accuracy: trilinear interpolation of an exact SDF is exact where the field is linear (beside
+a face) and errs across its kinks (sharp edges, thin walls, the medial axis of thin parts) by
+about half a spacing, up to 0.7 spacing at the axis of a thin rod. At SDF_SPACING = 1.25 mm
+the grid is within 1 mm (0.65 mm measured) of the exact distance for points within
+SDF_EXACT_BAND = 1 cm of the surface (tests/object_models/test_sdf_accuracy.py). The grid
+box is the mesh AABB plus SDF_MARGIN; a box over 15.9 cm (SDF_MAX_POINTS - 1 spacings) gets
+the coarser spacing size / 127, so at most 128^3 float32 = 8 MiB, and errs in proportion.
+"""
 
 from dataclasses import dataclass
 from pathlib import Path
@@ -8,8 +17,9 @@ import numpy as np
 import trimesh
 
 SDF_MARGIN = 0.02  # m, added to the mesh AABB on every side
-SDF_SPACING = 0.0025  # m, the finest spacing
-SDF_MAX_POINTS = 64  # grid points per axis at most; coarser spacing for large objects
+SDF_SPACING = 0.00125  # m, the finest spacing
+SDF_MAX_POINTS = 128  # grid points per axis at most; coarser spacing for large objects
+SDF_EXACT_BAND = 0.01  # m: every node that a query within this distance of the surface reads is exact
 
 
 @dataclass(frozen=True, eq=False)
@@ -22,15 +32,32 @@ class SdfGrid:
 
     @classmethod
     def from_mesh(cls, mesh: trimesh.Trimesh) -> "SdfGrid":
-        """Exact signed distances of a watertight mesh (libigl: AABB tree, winding-number sign)."""
+        """Signed distances of a watertight mesh (libigl: AABB tree, exact distances).
+
+        Every other node (a grid of twice the spacing) gets its exact value; a node between
+        them gets its exact value if a query point within SDF_EXACT_BAND of the surface can
+        read it, and otherwise the trilinear value of that coarse grid, which is within one
+        cell diagonal (sqrt(3) spacings) of the exact value.
+        """
         lo = mesh.bounds[0] - SDF_MARGIN
         size = mesh.bounds[1] + SDF_MARGIN - lo
         spacing = max(SDF_SPACING, float(size.max()) / (SDF_MAX_POINTS - 1))
         shape = np.ceil(size / spacing).astype(int) + 1
-        axes = [lo[i] + spacing * np.arange(shape[i]) for i in range(3)]
+        unreliable = _unreliable_normal_faces(mesh)
+        coarse_shape = (shape + 2) // 2  # the even nodes, up to one past the last node
+        axes = [lo[i] + 2 * spacing * np.arange(coarse_shape[i]) for i in range(3)]
         p_OQ = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        distance = signed_distance(mesh, p_OQ)
-        return cls(lo, spacing, distance.reshape(shape).astype(np.float32))
+        values = _upsample(_grid_signed_distance(mesh, p_OQ, unreliable).reshape(coarse_shape))
+        values = values[: shape[0], : shape[1], : shape[2]]
+        # A query within the band reads nodes within the band plus a cell diagonal, and a
+        # node's coarse trilinear value averages nodes within a cell diagonal of it, so it is
+        # within a cell diagonal of the node's distance (the SDF is 1-Lipschitz).
+        diagonal = np.sqrt(3.0) * spacing
+        exact = np.abs(values) <= SDF_EXACT_BAND + 2.0 * diagonal
+        exact[0::2, 0::2, 0::2] = False  # the coarse nodes are exact already
+        index = np.nonzero(exact)
+        values[index] = _grid_signed_distance(mesh, lo + spacing * np.stack(index, axis=-1), unreliable)
+        return cls(lo, spacing, values.astype(np.float32))
 
     def query(self, p_OQ: np.ndarray) -> np.ndarray:
         """Trilinear signed distance at points (N,3) in O.
@@ -76,3 +103,42 @@ def signed_distance(mesh: trimesh.Trimesh, p_OQ: np.ndarray) -> np.ndarray:
         sign_type=igl.SIGNED_DISTANCE_TYPE_FAST_WINDING_NUMBER,
     )
     return distance
+
+
+def _unreliable_normal_faces(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Faces (bool per face) that touch a vertex of a degenerate (zero-area) face: near them
+    libigl's pseudonormals, and so the sign they give, are undefined."""
+    triangles = mesh.triangles
+    twice_area = np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]), axis=1)
+    longest = np.linalg.norm(triangles - np.roll(triangles, 1, axis=1), axis=2).max(axis=1)
+    degenerate = twice_area <= 1e-10 * longest**2
+    on_degenerate = np.zeros(len(mesh.vertices), dtype=bool)
+    on_degenerate[mesh.faces[degenerate]] = True
+    return on_degenerate[mesh.faces].any(axis=1)
+
+
+def _grid_signed_distance(mesh: trimesh.Trimesh, p_OQ: np.ndarray, unreliable: np.ndarray) -> np.ndarray:
+    """Exact signed distances, signed by libigl's pseudonormal test (exact for a closed,
+    consistently wound mesh and several times faster than winding numbers); a point whose
+    closest face has an unreliable pseudonormal is signed by its winding number instead."""
+    vertices = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    p_OQ = np.ascontiguousarray(p_OQ, dtype=np.float64)
+    distance, face, _, _ = igl.signed_distance(p_OQ, vertices, faces, sign_type=igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
+    redo = unreliable[np.asarray(face).reshape(-1)]
+    if redo.any():
+        distance[redo], _, _, _ = igl.signed_distance(
+            p_OQ[redo], vertices, faces, sign_type=igl.SIGNED_DISTANCE_TYPE_WINDING_NUMBER
+        )
+    return distance
+
+
+def _upsample(values: np.ndarray) -> np.ndarray:
+    """Trilinear values at the nodes and the midpoints of a grid: shape n -> 2n - 1 per axis."""
+    for axis in range(3):
+        v = np.moveaxis(values, axis, 0)
+        out = np.empty((2 * v.shape[0] - 1, *v.shape[1:]), dtype=v.dtype)
+        out[0::2] = v
+        out[1::2] = 0.5 * (v[:-1] + v[1:])
+        values = np.moveaxis(out, 0, axis)
+    return values
