@@ -1,4 +1,4 @@
-"""The ``palmgrasp`` command: ``demo`` and ``eval``."""
+"""The ``palmgrasp`` command: ``demo``, ``eval`` and ``train``."""
 
 from __future__ import annotations
 
@@ -31,6 +31,10 @@ def _parser() -> argparse.ArgumentParser:
                           help="write each grasp's settled tactile signature to DIR/tactile/")
     evaluate.add_argument("--tactile-period", type=float, default=None,
                           help="with --store-tactile: also a time series sampled every this many s")
+    train = commands.add_parser("train", help="train a learned model on the seen split (resumable)")
+    train.add_argument("model", choices=["where2grasp"])
+    train.add_argument("options", nargs=argparse.REMAINDER,
+                       help="the trainer's options, e.g. --out runs/where2grasp [--epochs N] [--config F.json]")
     return parser
 
 
@@ -41,6 +45,9 @@ def main(argv: list[str] | None = None) -> int:
             from diagrams.demo import run_demo
             from object_models import DEFAULT_OBJECT_ID
             run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps)
+        elif args.command == "train":
+            from learned.train_where2grasp import main as train_where2grasp
+            train_where2grasp(args.options)
         else:
             from diagrams.evaluation import EvalSettings, run_evaluation
             settings = EvalSettings(args.method, args.split, args.objects, args.grasps, args.candidates,

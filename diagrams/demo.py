@@ -1,7 +1,8 @@
 """``palmgrasp demo``: the heuristic method on the bundled default object, executed under
 settle-close-hold. Writes, per grasp, a Meshcat HTML replay (with the taxels coloured by
 their settled pressure) and a PNG of the closed grasp, and ``tactile.png``: the settled
-tactile signatures of all grasps in the style of the paper's Fig. 6."""
+tactile signatures of all grasps in the style of the paper's Fig. 6, and ``anchors.png``:
+the object's palm-anchor field predicted by the shipped Where2Grasp weights (Fig. 1)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import StartMeshcat
 
+from diagrams.anchor_figure import render_asset_anchors
 from diagrams.evaluation import object_rng
 from diagrams.methods import GraspRequest, make_method
 from diagrams.render import render_grasp_png
@@ -66,11 +68,12 @@ def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 8, can
         replay.write_text(meshcat.StaticHtml())
         record["replay"] = str(replay)
         records.append(record)
-    if readings:
-        render_tactile_png(out / "tactile.png", layout, readings, titles)
         print(f"grasp {index}: {result.outcome.reason:<11} displacement "
               f"{1e3 * np.nan_to_num(result.outcome.displacement):6.1f} mm  penetration "
               f"{1e3 * np.nan_to_num(result.penetration):4.1f} mm  ({result.cpu_s:.2f} core-s)")
+    if readings:
+        render_tactile_png(out / "tactile.png", layout, readings, titles)
+    render_asset_anchors(out / "anchors.png", [asset], seed=seed)
     successes = sum(r["success"] for r in records)
     print(f"{object_id}: {successes}/{len(records)} grasps held; replays and PNGs in {out} "
           f"({time.perf_counter() - start:.0f} s)")

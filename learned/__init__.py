@@ -1,5 +1,3 @@
-"""Everything torch: point encoders, Where2Grasp, the palm-anchored diffusion, the tactile
-encoder and refiner, the force-closure optimiser, losses, datasets and weights I/O.
-
-Nothing lives here yet; the learned components arrive with their issues. It may import
-``hand_models`` and ``object_models``, never ``diagrams``."""
+"""Everything torch: point encoders (Point-MAE), Where2Grasp, its analytic target, losses,
+augmentation and training. It may import ``hand_models`` and ``object_models``, never
+``diagrams``."""

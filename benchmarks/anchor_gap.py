@@ -1,0 +1,67 @@
+"""The physical check of Where2Grasp: heuristic grasps placed at the top-decile anchors of the
+predicted field versus at its bottom-decile anchors, on unseen-category objects, executed
+under settle-close-hold (the paper's best-versus-worst anchor gap, Fig. 2).
+
+    python benchmarks/anchor_gap.py [--objects 50] [--grasps 8] [--weights DIR] [--workers N]
+"""
+
+import argparse
+import concurrent.futures
+import multiprocessing
+import os
+
+import numpy as np
+
+from diagrams.evaluation import object_rng, select_objects
+from diagrams.methods import GraspRequest, make_method
+from diagrams.metrics import bootstrap_interval
+from diagrams.rollout import RolloutRunner
+from hand_models import HandSpec
+from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
+from object_models import ObjectLibrary
+
+DECILE = 0.1
+
+
+def _object_rates(task):
+    object_id, grasps, weights = task
+    library, hand = ObjectLibrary.default(), HandSpec.load()
+    asset = library.load(object_id)
+    scores = Where2Grasp.from_pretrained(weights).predict(asset.points_O)
+    order = np.argsort(-scores)
+    count = max(1, int(round(DECILE * len(order))))
+    heuristic, runner = make_method("heuristic"), RolloutRunner(hand, asset)
+    rates = []
+    for anchors in (order[:count], order[-count:]):
+        request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, 64, grasps,
+                               object_rng(0, object_id))
+        ranked = heuristic.propose_at(request, anchors)
+        rates.append(np.mean([runner.run(q).outcome.success for q in ranked.q]))
+    return object_id, rates
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--objects", type=int, default=50)
+    parser.add_argument("--grasps", type=int, default=8)
+    parser.add_argument("--weights", default=str(DEFAULT_WEIGHTS))
+    parser.add_argument("--workers", type=int, default=os.cpu_count())
+    args = parser.parse_args()
+    object_ids = select_objects(ObjectLibrary.default(), "unseen", args.objects, seed=0)
+    tasks = [(object_id, args.grasps, args.weights) for object_id in object_ids]
+    with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        results = dict(pool.map(_object_rates, tasks))
+    rates = np.array([results[object_id] for object_id in object_ids])
+    top, bottom = rates[:, 0], rates[:, 1]
+    for name, values in (("top-decile anchors", top), ("bottom-decile anchors", bottom)):
+        low, high = bootstrap_interval(values)
+        print(f"{name}: SR {100 * values.mean():.1f}% (95% CI {100 * low:.1f}-{100 * high:.1f})")
+    gap = top - bottom
+    low, high = bootstrap_interval(gap)
+    print(f"top - bottom: {100 * gap.mean():+.1f} points (95% CI {100 * low:+.1f} to {100 * high:+.1f}), "
+          f"median per object {100 * np.median(gap):+.1f}, on {len(object_ids)} unseen objects x "
+          f"{args.grasps} grasps per decile")
+
+
+if __name__ == "__main__":
+    main()

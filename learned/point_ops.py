@@ -1,0 +1,66 @@
+"""Batched point-cloud operations in plain torch (any device): FPS, KNN, grouping, 3-NN interpolation."""
+
+import torch
+
+
+def farthest_point_sample(p: torch.Tensor, num: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """Indices (B, num) of `num` farthest-point samples of points p (B, N, 3).
+
+    The first sample is point 0, or a random point when `generator` is given.
+    """
+    B, N, _ = p.shape
+    if num > N:
+        raise ValueError(f"farthest_point_sample: num = {num} exceeds the {N} points")
+    index = torch.empty(B, num, dtype=torch.long, device=p.device)
+    if generator is None:
+        current = torch.zeros(B, dtype=torch.long, device=p.device)
+    else:
+        current = torch.randint(0, N, (B,), generator=generator, device=generator.device).to(p.device)
+    distance = torch.full((B, N), float("inf"), dtype=p.dtype, device=p.device)
+    rows = torch.arange(B, device=p.device)
+    for k in range(num):
+        index[:, k] = current
+        d = ((p - p[rows, current][:, None, :]) ** 2).sum(-1)
+        distance = torch.minimum(distance, d)
+        current = distance.argmax(-1)
+    return index
+
+
+def gather_points(p: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+    """p (B, N, C) gathered at index (B, ...) -> (B, ..., C)."""
+    B = p.shape[0]
+    flat = index.reshape(B, -1)
+    out = torch.gather(p, 1, flat[..., None].expand(-1, -1, p.shape[-1]))
+    return out.reshape(*index.shape, p.shape[-1])
+
+
+def knn(query: torch.Tensor, p: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The k nearest points of p (B, N, 3) to each query (B, M, 3): (squared distances, indices), (B, M, k), nearest first."""
+    if k > p.shape[1]:
+        raise ValueError(f"knn: k = {k} exceeds the {p.shape[1]} points")
+    d2 = torch.cdist(query, p).square()
+    d2, index = d2.topk(k, dim=-1, largest=False, sorted=True)
+    return d2, index
+
+
+def group(p: torch.Tensor, num_groups: int, group_size: int,
+          generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """FPS centres (B, G, 3) and their KNN neighbourhoods relative to the centre (B, G, k, 3) (no ball radius)."""
+    centres = gather_points(p, farthest_point_sample(p, num_groups, generator))
+    _, index = knn(centres, p, group_size)
+    return centres, gather_points(p, index) - centres[:, :, None, :]
+
+
+def interpolate(query: torch.Tensor, p: torch.Tensor, features: torch.Tensor, k: int = 3,
+                eps: float = 1e-8) -> torch.Tensor:
+    """Inverse-distance interpolation of features (B, M, C) at points p (B, M, 3) to query (B, N, 3) from the k nearest."""
+    d2, index = knn(query, p, min(k, p.shape[1]))
+    w = 1.0 / (d2.clamp_min(0.0).sqrt() + eps)
+    w = w / w.sum(-1, keepdim=True)
+    return (gather_points(features, index) * w[..., None]).sum(-2)
+
+
+def chamfer_l2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Symmetric Chamfer distance (mean squared nearest distance both ways) of point sets a (..., n, 3), b (..., m, 3), averaged."""
+    d2 = ((a[..., :, None, :] - b[..., None, :, :]) ** 2).sum(-1)
+    return d2.min(-1).values.mean() + d2.min(-2).values.mean()

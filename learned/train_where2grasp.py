@@ -1,0 +1,330 @@
+"""Training Where2Grasp: Point-MAE pretraining on the seen objects, then supervised training
+on the analytic target (Eq. 1-2) with rigid, scaling and partial-view augmentation.
+
+`train(config, out_dir)` writes `out_dir/checkpoint_<epoch>/` (model.safetensors,
+optimizer.safetensors, state.json) after every epoch, resumes from the latest one, and
+finishes with `out_dir/model/` (`Where2Grasp.save_pretrained`) and `out_dir/history.jsonl`.
+Only `ObjectLibrary.training_ids()` (the seen split) is used; validation holds out a few of them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from scipy.stats import spearmanr
+from tqdm import tqdm
+
+from learned.anchor_target import AnchorTargetConfig, HandGeometry, analytic_target
+from learned.augment import augment
+from learned.losses import where2grasp_loss
+from learned.point_mae import MAEHeadConfig, PointMAEPretrainer
+from learned.where2grasp import Where2Grasp, Where2GraspConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TrainConfig:
+    """Every hyper-parameter of a run."""
+
+    seed: int = 0
+    object_ids: list[str] = field(default_factory=list)  # seen ids to use; empty: a seeded pick
+    max_objects: int = 140  # size of the seeded pick when object_ids is empty
+    val_fraction: float = 0.1  # held-out seen objects, for the per-epoch Spearman
+    scales: list[float] = field(default_factory=lambda: [0.85, 1.0, 1.15])  # scaling augmentation (targets per scale)
+    model: Where2GraspConfig = field(default_factory=Where2GraspConfig)
+    mae: MAEHeadConfig = field(default_factory=MAEHeadConfig)
+    pretrain_epochs: int = 6
+    pretrain_lr: float = 1e-3
+    epochs: int = 80
+    steps_per_epoch: int = 32
+    batch_size: int = 16
+    lr: float = 1e-3
+    encoder_lr_factor: float = 0.5  # the pretrained encoder's learning rate, relative to lr
+    weight_decay: float = 0.05
+    warmup_steps: int = 20
+    grad_clip: float = 1.0
+    lambda_reg: float = 1.0
+    lambda_rank: float = 0.1  # PL gradients on bounded scores are ~10x Huber's per point
+    huber_delta: float = 0.1
+    rank_temperature: float = 1.0
+    partial_probability: float = 0.5
+    jitter: float = 0.0005  # m, Gaussian noise on the coordinates
+    threads: int | None = None  # torch CPU threads (None: torch's default)
+    device: str = "cpu"
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        d = dict(d)
+        model = Where2GraspConfig.from_dict(d.pop("model", {}))
+        mae = MAEHeadConfig(**d.pop("mae", {}))
+        return cls(model=model, mae=mae, **d)
+
+
+@dataclass
+class ObjectTargets:
+    id: str
+    points_O: np.ndarray  # (N, 3)
+    normals_O: np.ndarray
+    targets: np.ndarray  # (S, N), one per scale
+    masks: np.ndarray  # (S, N) bool
+
+
+def pick_objects(library, config: TrainConfig) -> list[str]:
+    """The run's seen ids: config.object_ids (checked against training_ids), or the first
+    `max_objects` of a shuffle of training_ids seeded with config.seed."""
+    seen = library.training_ids()
+    if config.object_ids:
+        foreign = sorted(set(config.object_ids) - set(seen))
+        if foreign:
+            raise ValueError(f"TrainConfig.object_ids: {len(foreign)} ids are not training ids: {foreign[:5]}")
+        return list(config.object_ids)
+    order = np.random.default_rng(config.seed).permutation(len(seen))[: config.max_objects]
+    return [seen[i] for i in order]
+
+
+def build_targets(ids: list[str], scales: list[float], cache_file: Path, library=None) -> list[ObjectTargets]:
+    """Targets of every object at every scale, cached in `cache_file` (npz); failures are logged and skipped."""
+    if cache_file.is_file():
+        with np.load(cache_file) as data:
+            if list(data["scales"]) == list(scales):
+                done = {str(i): k for k, i in enumerate(data["ids"])}
+                if all(i in done for i in ids):
+                    return [ObjectTargets(i, data["points"][done[i]], data["normals"][done[i]], data["targets"][done[i]],
+                                          data["masks"][done[i]]) for i in ids]
+    if library is None:
+        from object_models import ObjectLibrary
+        library = ObjectLibrary.default()
+    hand = HandGeometry.from_hand()
+    out = []
+    for object_id in tqdm(ids, desc="targets", unit="obj"):
+        try:
+            asset = library.load(object_id)
+            pairs = [analytic_target(asset.points_O, asset.normals_O, asset.sdf, hand, AnchorTargetConfig(), s)
+                     for s in scales]
+        except Exception as e:  # one bad object does not stop the run
+            log.warning("object '%s' skipped: %s", object_id, e)
+            continue
+        out.append(ObjectTargets(object_id, asset.points_O.astype(np.float32), asset.normals_O.astype(np.float32),
+                                 np.stack([t for t, _ in pairs]).astype(np.float32), np.stack([m for _, m in pairs])))
+    cache_file.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(cache_file, ids=np.array([o.id for o in out]), scales=np.array(scales),
+             points=np.stack([o.points_O for o in out]), normals=np.stack([o.normals_O for o in out]),
+             targets=np.stack([o.targets for o in out]), masks=np.stack([o.masks for o in out]))
+    return out
+
+
+def make_batch(objects: list[ObjectTargets], config: TrainConfig, rng: np.random.Generator):
+    """Augmented clouds (B, N, 3), targets (B, N) and masks (B, N), as float32 / bool tensors."""
+    P, T, M = [], [], []
+    for _ in range(config.batch_size):
+        o = objects[rng.integers(len(objects))]
+        k = rng.integers(len(config.scales))
+        p, _, index = augment(o.points_O * config.scales[k], o.normals_O, rng, config.partial_probability,
+                              jitter=config.jitter)
+        P.append(p)
+        T.append(o.targets[k][index])
+        M.append(o.masks[k][index])
+    as_t = lambda a, dt: torch.as_tensor(np.stack(a), dtype=dt, device=config.device)
+    return as_t(P, torch.float32), as_t(T, torch.float32), as_t(M, torch.bool)
+
+
+def _lr(base: float, step: int, total: int, warmup: int) -> float:
+    if step < warmup:
+        return base * (step + 1) / warmup
+    return base * 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warmup) / max(1, total - warmup))))
+
+
+def _optimizer(config: TrainConfig, phase: str, model: Where2Grasp, mae: PointMAEPretrainer):
+    if phase == "pretrain":
+        groups = [{"params": list(mae.parameters()), "lr": config.pretrain_lr, "base_lr": config.pretrain_lr}]
+    else:
+        enc = list(model.encoder.parameters())
+        ids = {id(p) for p in enc}
+        rest = [p for p in model.parameters() if id(p) not in ids]
+        lr_enc = config.lr * config.encoder_lr_factor
+        groups = [{"params": enc, "lr": lr_enc, "base_lr": lr_enc}, {"params": rest, "lr": config.lr, "base_lr": config.lr}]
+    return torch.optim.AdamW(groups, weight_decay=config.weight_decay)
+
+
+def _optimizer_tensors(opt) -> dict[str, torch.Tensor]:
+    out = {}
+    for index, state in opt.state_dict()["state"].items():
+        for name, value in state.items():
+            out[f"{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous()
+    return out
+
+
+def _load_optimizer(opt, tensors: dict[str, torch.Tensor]) -> None:
+    sd = opt.state_dict()
+    state: dict[int, dict] = {}
+    for key, value in tensors.items():
+        index, name = key.split(".", 1)
+        state.setdefault(int(index), {})[name] = value
+    sd["state"] = state
+    opt.load_state_dict(sd)
+
+
+def _save_checkpoint(out_dir: Path, epoch: int, model, mae, opt, state: dict) -> None:
+    final = out_dir / f"checkpoint_{epoch:04d}"
+    tmp = out_dir / f".tmp_checkpoint_{epoch:04d}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    tensors = {f"model.{k}": v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    tensors.update({f"mae.{k}": v.detach().cpu().contiguous() for k, v in mae.state_dict().items()
+                    if not k.startswith("encoder.")})
+    save_file(tensors, str(tmp / "model.safetensors"))
+    save_file(_optimizer_tensors(opt), str(tmp / "optimizer.safetensors"))
+    (tmp / "state.json").write_text(json.dumps(state, indent=1))
+    shutil.rmtree(final, ignore_errors=True)
+    os.replace(tmp, final)
+
+
+def latest_checkpoint(out_dir: Path) -> Path | None:
+    done = sorted(p for p in Path(out_dir).glob("checkpoint_*") if (p / "state.json").is_file())
+    return done[-1] if done else None
+
+
+def validation_spearman(model: Where2Grasp, objects: list[ObjectTargets], scale_index: int) -> float:
+    """Mean per-object Spearman of predicted vs analytic scores over the masked points (full clouds, in O)."""
+    if not objects:
+        return float("nan")
+    rhos = []
+    for o in objects:
+        m = o.masks[scale_index]
+        s = model.predict(o.points_O)
+        if m.sum() > 2 and np.ptp(o.targets[scale_index][m]) > 0:
+            rhos.append(spearmanr(s[m], o.targets[scale_index][m]).statistic)
+    return float(np.mean(rhos)) if rhos else float("nan")
+
+
+def train(config: TrainConfig, out_dir, library=None) -> Path:
+    """Runs (or resumes) a training run into `out_dir`; returns the directory of the final model."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    config_file = out_dir / "train_config.json"
+    if config_file.is_file() and latest_checkpoint(out_dir) is not None:
+        if json.loads(config_file.read_text()) != json.loads(json.dumps(config.to_dict())):
+            raise ValueError(f"train: '{out_dir}' holds a run with a different config (see {config_file}); "
+                             "use another out_dir")
+    config_file.write_text(json.dumps(config.to_dict(), indent=1))
+    if library is None:
+        from object_models import ObjectLibrary
+        library = ObjectLibrary.default()
+    ids = pick_objects(library, config)
+    objects = build_targets(ids, config.scales, out_dir / "targets.npz", library)
+    if len(objects) < 2:
+        raise ValueError(f"train: only {len(objects)} usable objects")
+    split_rng = np.random.default_rng(config.seed + 1)
+    order = split_rng.permutation(len(objects))
+    n_val = int(round(config.val_fraction * len(objects)))
+    val = [objects[i] for i in order[:n_val]]
+    fit = [objects[i] for i in order[n_val:]]
+    unit_scale = int(np.argmin(np.abs(np.array(config.scales) - 1.0)))
+
+    torch.manual_seed(config.seed)  # the run's entry point: module initialisation
+    model = Where2Grasp(config.model).to(config.device)
+    mae = PointMAEPretrainer(model.encoder, config.mae).to(config.device)
+    rng = np.random.default_rng(config.seed)
+    gen = torch.Generator(device=config.device).manual_seed(config.seed)
+    total_epochs = config.pretrain_epochs + config.epochs
+    start, history = 0, []
+    checkpoint = latest_checkpoint(out_dir)
+    phase_of = lambda e: "pretrain" if e < config.pretrain_epochs else "supervised"
+    opt_phase = phase_of(0)
+    opt = _optimizer(config, opt_phase, model, mae)
+    if checkpoint is not None:
+        state = json.loads((checkpoint / "state.json").read_text())
+        tensors = load_file(str(checkpoint / "model.safetensors"))
+        model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
+        mae.load_state_dict({k[4:]: v for k, v in tensors.items() if k.startswith("mae.")}, strict=False)
+        start, history = state["epoch"] + 1, state["history"]
+        rng.bit_generator.state = state["np_rng"]
+        gen.set_state(torch.tensor(state["torch_rng"], dtype=torch.uint8))
+        opt_phase = phase_of(min(start, total_epochs - 1))
+        opt = _optimizer(config, opt_phase, model, mae)
+        if opt_phase == phase_of(state["epoch"]):
+            _load_optimizer(opt, load_file(str(checkpoint / "optimizer.safetensors")))
+        print(f"resuming from {checkpoint.name}: epoch {start} of {total_epochs}")
+
+    for epoch in range(start, total_epochs):
+        phase = phase_of(epoch)
+        if phase != opt_phase:
+            opt_phase, opt = phase, _optimizer(config, phase, model, mae)
+        phase_epoch = epoch if phase == "pretrain" else epoch - config.pretrain_epochs
+        phase_total = (config.pretrain_epochs if phase == "pretrain" else config.epochs) * config.steps_per_epoch
+        model.train()
+        mae.train()
+        sums: dict[str, float] = {}
+        t0 = time.time()
+        bar = tqdm(range(config.steps_per_epoch), desc=f"{phase} {phase_epoch + 1}/"
+                   f"{config.pretrain_epochs if phase == 'pretrain' else config.epochs}", unit="step")
+        for step in bar:
+            global_step = phase_epoch * config.steps_per_epoch + step
+            for g in opt.param_groups:
+                g["lr"] = _lr(g["base_lr"], global_step, phase_total, config.warmup_steps)
+            points, target, mask = make_batch(fit, config, rng)
+            if phase == "pretrain":
+                loss = mae(points, gen)
+                terms = {"chamfer": loss.item()}
+            else:
+                loss, terms = where2grasp_loss(model(points), target, mask, config.lambda_reg, config.lambda_rank,
+                                               config.huber_delta, config.rank_temperature)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_([p for g in opt.param_groups for p in g["params"]], config.grad_clip)
+            opt.step()
+            terms["loss"] = loss.item()
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + v
+            bar.set_postfix({k: f"{v / (step + 1):.4f}" for k, v in sums.items()})
+        record = {"epoch": epoch, "phase": phase, "seconds": round(time.time() - t0, 2),
+                  **{k: v / config.steps_per_epoch for k, v in sums.items()}}
+        if phase == "supervised":
+            rho = validation_spearman(model, val, unit_scale)
+            record["val_spearman"] = rho if np.isfinite(rho) else None
+        history.append(record)
+        print(json.dumps(record))
+        state = {"epoch": epoch, "history": history, "np_rng": rng.bit_generator.state,
+                 "torch_rng": gen.get_state().tolist(), "objects": [o.id for o in objects],
+                 "validation": [o.id for o in val]}
+        _save_checkpoint(out_dir, epoch, model, mae, opt, state)
+    (out_dir / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in history))
+    return model.save_pretrained(out_dir / "model")
+
+
+def main(argv=None) -> None:
+    """python -m learned.train_where2grasp --out runs/where2grasp [--config overrides.json] [--epochs N ...]"""
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Train Where2Grasp (resumes from --out's latest checkpoint).")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--config", type=Path, help="JSON of TrainConfig fields (nested model/mae allowed)")
+    for name in ("pretrain_epochs", "epochs", "steps_per_epoch", "batch_size", "max_objects", "threads", "seed"):
+        parser.add_argument("--" + name.replace("_", "-"), type=int)
+    args = parser.parse_args(argv)
+    d = json.loads(args.config.read_text()) if args.config else {}
+    for name in ("pretrain_epochs", "epochs", "steps_per_epoch", "batch_size", "max_objects", "threads", "seed"):
+        if getattr(args, name) is not None:
+            d[name] = getattr(args, name)
+    print(f"model written to {train(TrainConfig.from_dict(d), args.out)}")
+
+
+if __name__ == "__main__":
+    main()
