@@ -71,7 +71,7 @@ class NormalStandoffHeuristic(GraspMethod):
         X_OH[:, :3, :3] = _frames_facing(n_i, rng.uniform(-np.pi, np.pi, size=n))
         X_OH[:, :3, 3] = p_i + (half_thickness + CLEARANCE) * n_i - ANCHOR_TOWARD_FINGERS * X_OH[:, :3, 0]
         q = transform_to_grasp(torch.from_numpy(X_OH), torch.from_numpy(np.tile(hand.open_pose, (n, 1)))).numpy()
-        probe = RolloutRunner(hand, request.asset, verification=True)
+        probe = RolloutRunner(hand, request.asset, verification=True, tactile=False)  # geometry only
         depth = np.array([probe.precheck(candidate)[1] for candidate in q])
         d_com = np.linalg.norm(np.cross(-p_i, n_i), axis=1)
         wrap = np.abs(X_OH[:, :3, 0] @ _longest_axis(request.points_O))
