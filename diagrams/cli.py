@@ -1,4 +1,4 @@
-"""The ``palmgrasp`` command: ``demo``, ``eval`` and ``train``."""
+"""The ``palmgrasp`` command: ``demo``, ``eval``, ``dataset`` and ``train``."""
 
 from __future__ import annotations
 
@@ -24,6 +24,8 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--out", type=Path, required=True)
     evaluate.add_argument("--seed", type=int, default=0)
     evaluate.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    evaluate.add_argument("--ray-address", default=None,
+                          help="run objects on this Ray cluster ('auto', 'ray://host:10001', or 'local')")
     evaluate.add_argument("--no-disturbance", action="store_true", help="skip the six-direction test")
     evaluate.add_argument("--config", default=None, help="station YAML (default: protocol v1)")
     evaluate.add_argument("--time-step", type=float, default=None, help="override plant.time_step (s)")
@@ -31,6 +33,23 @@ def _parser() -> argparse.ArgumentParser:
                           help="write each grasp's settled tactile signature to DIR/tactile/")
     evaluate.add_argument("--tactile-period", type=float, default=None,
                           help="with --store-tactile: also a time series sampled every this many s")
+    dataset = commands.add_parser("dataset", help="build or inspect a physics-validated grasp + tactile dataset")
+    dataset_commands = dataset.add_subparsers(dest="dataset_command", required=True)
+    build = dataset_commands.add_parser("build", help="label a generator's grasps with settle-close-hold (resumable)")
+    build.add_argument("--generator", required=True, help="a registered grasp method")
+    build.add_argument("--split", required=True, choices=["seen", "unseen"])
+    build.add_argument("--objects", type=int, required=True, help="number of objects of the split")
+    build.add_argument("--grasps-per-object", type=int, required=True)
+    build.add_argument("--candidates", type=int, default=None,
+                       help="the generator's candidate budget (default: --grasps-per-object)")
+    build.add_argument("--out", type=Path, required=True)
+    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--config", default=None, help="station YAML (default: protocol v1)")
+    build.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    build.add_argument("--ray-address", default=None,
+                       help="run objects on this Ray cluster ('auto', 'ray://host:10001', or 'local')")
+    info = dataset_commands.add_parser("info", help="counts and success ratio per category")
+    info.add_argument("dir", type=Path)
     train = commands.add_parser("train", help="train a learned model on the seen split (resumable)")
     train.add_argument("model", choices=["where2grasp"])
     train.add_argument("options", nargs=argparse.REMAINDER,
@@ -45,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
             from diagrams.demo import run_demo
             from object_models import DEFAULT_OBJECT_ID
             run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps)
+        elif args.command == "dataset":
+            _dataset(args)
         elif args.command == "train":
             from learned.train_where2grasp import main as train_where2grasp
             train_where2grasp(args.options)
@@ -54,12 +75,28 @@ def main(argv: list[str] | None = None) -> int:
                                     seed=args.seed, disturbance=not args.no_disturbance,
                                     config=args.config, time_step=args.time_step,
                                     store_tactile=args.store_tactile, tactile_period=args.tactile_period)
-            summary = run_evaluation(settings, args.out, workers=args.workers)
+            summary = run_evaluation(settings, args.out, workers=args.workers, ray_address=args.ray_address)
             print(json.dumps(summary, indent=2))
     except (ValueError, KeyError, FileNotFoundError) as error:
         print(f"palmgrasp {args.command}: error: {error}", file=sys.stderr)
         return 2
     return 0
+
+
+def _dataset(args) -> None:
+    from diagrams.dataset_build import BuildSettings, build_dataset, dataset_info, format_info
+    if args.dataset_command == "info":
+        if not args.dir.is_dir():
+            raise FileNotFoundError(f"dataset directory '{args.dir}' does not exist")
+        print(format_info(dataset_info(args.dir)))
+        return
+    settings = BuildSettings(args.generator, args.split, args.objects, args.grasps_per_object,
+                             candidates=args.candidates, seed=args.seed, config=args.config)
+    info = build_dataset(settings, args.out, workers=args.workers, ray_address=args.ray_address)
+    print(format_info(info))
+    run = info["this_run"]
+    print(f"this run: {run['labelled_grasps']} labelled grasps in {run['wall_s']:.0f} s on {run['workers']} "
+          f"workers, {run['grasps_per_core_hour']:.0f} per core-hour")
 
 
 if __name__ == "__main__":

@@ -14,10 +14,8 @@ Files in the output directory:
 
 from __future__ import annotations
 
-import concurrent.futures
 import dataclasses
 import json
-import multiprocessing
 import os
 import zlib
 from pathlib import Path
@@ -26,12 +24,14 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.config import load_station_config
-from diagrams.methods import GraspRequest, make_method, method_names
+from diagrams.methods import GraspRequest, RankedGrasps, make_method, method_names
+from diagrams.jsonl import append_jsonl, read_jsonl
 from diagrams.metrics import summarize
 from diagrams.outcome import INVALID, GraspOutcome
+from diagrams.parallel import run_tasks
 from diagrams.rollout import RolloutResult, RolloutRunner
 from hand_models import HandSpec
-from object_models import ObjectLibrary
+from object_models import ObjectAsset, ObjectLibrary
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,9 +72,14 @@ def select_objects(library: ObjectLibrary, split: str, count: int, seed: int) ->
     return [ids[i] for i in order]
 
 
+def object_seed(seed: int, object_id: str) -> list[int]:
+    """The seed sequence of one object's candidates: the run's seed and a hash of the id."""
+    return [seed, zlib.crc32(object_id.encode())]
+
+
 def object_rng(seed: int, object_id: str) -> np.random.Generator:
     """The generator of one object's candidates: the same on every run and every resume."""
-    return np.random.default_rng([seed, zlib.crc32(object_id.encode())])
+    return np.random.default_rng(object_seed(seed, object_id))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,6 +93,22 @@ class _ObjectTask:
 _WORKER_CACHE: dict = {}
 
 
+def worker_context() -> tuple[ObjectLibrary, HandSpec]:
+    """The object library and the hand, loaded once per worker process."""
+    if "library" not in _WORKER_CACHE:
+        _WORKER_CACHE.update(library=ObjectLibrary.default(), hand=HandSpec.load())
+    return _WORKER_CACHE["library"], _WORKER_CACHE["hand"]
+
+
+def propose_grasps(method: str, asset: ObjectAsset, hand: HandSpec, candidates: int, grasps: int,
+                   seed: int) -> RankedGrasps:
+    """The ranked grasps of the registered method ``method`` for one object, from the object's
+    own generator (`object_rng`), so a run and its resume propose the same grasps."""
+    request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, candidates, grasps,
+                           object_rng(seed, asset.id))
+    return make_method(method).propose(request)
+
+
 def _station_config(settings: EvalSettings):
     config = load_station_config(settings.config)
     if settings.time_step is not None:
@@ -99,13 +120,9 @@ def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
     """Runs one object's G grasps in a worker; returns (id, records, error reason or None)."""
     settings = task.settings
     try:
-        if "library" not in _WORKER_CACHE:
-            _WORKER_CACHE.update(library=ObjectLibrary.default(), hand=HandSpec.load())
-        library, hand = _WORKER_CACHE["library"], _WORKER_CACHE["hand"]
+        library, hand = worker_context()
         asset = library.load(task.object_id)
-        request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, settings.candidates,
-                               settings.grasps, object_rng(settings.seed, task.object_id))
-        ranked = make_method(settings.method).propose(request)
+        ranked = propose_grasps(settings.method, asset, hand, settings.candidates, settings.grasps, settings.seed)
         runner = RolloutRunner(hand, asset, _station_config(settings), record_period=settings.tactile_period)
     except Exception as error:  # one bad object is recorded and the run goes on
         return task.object_id, [], f"{type(error).__name__}: {error}"
@@ -141,48 +158,10 @@ def _store_tactile(out: Path, object_id: str, index: int, result: RolloutResult)
     return str(relative)
 
 
-def _read_jsonl(path: Path) -> list[dict]:
-    """Records of a JSONL file; a torn last line (a crash mid-write) is dropped from the file."""
-    if not path.exists():
-        return []
-    lines = path.read_text().splitlines(keepends=True)
-    records, good = [], 0
-    for line in lines:
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
-        good += len(line)
-    if good < path.stat().st_size:
-        with open(path, "r+") as f:
-            f.truncate(good)
-    return records
-
-
-def _append(path: Path, records: list[dict]) -> None:
-    with open(path, "a") as f:
-        for record in records:
-            f.write(json.dumps(record) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
-
-
-def _results(tasks: list[_ObjectTask], workers: int):
-    """Per-object results as they complete: in this process for one worker, else in a pool
-    of spawned processes, each of which builds its own stations."""
-    if workers == 1:
-        yield from map(_evaluate_object, tasks)
-        return
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-        futures = [pool.submit(_evaluate_object, task) for task in tasks]
-        for future in concurrent.futures.as_completed(futures):
-            yield future.result()
-
-
 def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None,
-                   progress: bool = True) -> dict:
-    """Runs (or resumes) an evaluation into ``out`` and returns its summary."""
+                   progress: bool = True, ray_address: str | None = None) -> dict:
+    """Runs (or resumes) an evaluation into ``out`` and returns its summary; objects go to
+    ``workers`` processes here, or to the Ray cluster at ``ray_address`` (see `run_tasks`)."""
     out.mkdir(parents=True, exist_ok=True)
     library = ObjectLibrary.default()
     object_ids = list(settings.object_ids) if settings.object_ids else select_objects(
@@ -200,8 +179,8 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     else:
         manifest.write_text(json.dumps(wanted, indent=2))
     grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
-    records = _read_jsonl(grasps_path)
-    errors = _read_jsonl(errors_path)
+    records = read_jsonl(grasps_path)
+    errors = read_jsonl(errors_path)
     done: dict[str, set[int]] = {}
     for record in records:
         done.setdefault(record["object_id"], set()).add(record["grasp_index"])
@@ -211,12 +190,12 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     total = len(object_ids) * settings.grasps
     bar = tqdm(total=total, initial=len(records), unit="grasp", disable=not progress, desc=settings.method)
     workers = max(1, min(workers or os.cpu_count() or 1, len(tasks) or 1))
-    for object_id, new_records, error in _results(tasks, workers):
+    for object_id, new_records, error in run_tasks(_evaluate_object, tasks, workers, ray_address):
         if error is not None:
-            _append(errors_path, [{"object_id": object_id, "reason": error}])
+            append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
             errors.append({"object_id": object_id, "reason": error})
             bar.write(f"object '{object_id}' skipped: {error}")
-        _append(grasps_path, new_records)
+        append_jsonl(grasps_path, new_records)
         records.extend(new_records)
         bar.update(len(new_records))
     bar.close()

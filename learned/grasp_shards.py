@@ -1,0 +1,143 @@
+"""HDF5 shards of the physics-validated grasp + tactile dataset: schema, atomic writer, reader.
+
+One shard holds one object's labelled grasps, in the order the generator ranked them.
+
+Schema (``SCHEMA_VERSION`` 1), N grasps, T taxels, 16 tactile links:
+
+| dataset | shape, type | holds |
+| --- | --- | --- |
+| ``q`` | (N, 29) f8 | grasp q = (p_OH, first two columns of R_OH, 20 joint angles) |
+| ``grasp_index`` | (N,) i4 | the grasp's rank in the generator's list |
+| ``score`` | (N,) f8 | the generator's own score (higher is better) |
+| ``success`` | (N,) bool | protocol outcome of settle-close-hold |
+| ``reason`` | (N,) utf-8 str | outcome reason (`success`, `dropped`, `slipped`, `penetration`, ...) |
+| ``displacement`` | (N,) f8 | object displacement over the hold (m); NaN when not simulated |
+| ``penetration`` | (N,) f8 | deepest hand-object penetration at q (m); NaN when invalid |
+| ``closed_at`` | (N,) f8 | simulated time closing ended (s); NaN when not simulated |
+| ``simulated`` | (N,) bool | false when the pre-check rejected q (tactile arrays are then 0) |
+| ``pressure`` | (N, T) f4 | settled taxel pressures at the end of closing (N/cm^2) |
+| ``n_O`` | (N, T, 3) f4 | the surface normal each taxel presses on, in O (0 where unpressed) |
+| ``contact_wrenches`` | (N, 16, 6) f4 | net contact wrench per tactile link, rows [tau_LLo_L, f_L] |
+| ``cpu_s`` | (N,) f8 | core-seconds of the rollout (not part of the record's identity) |
+
+Attributes of the root group: ``schema``, ``schema_version``, ``build_id`` (hash of the build's
+settings), ``object_id``, ``category``, ``split``, ``generator``, ``seed``, ``object_seed`` (the
+generator's seed sequence for this object), ``code_version``, ``protocol_version``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from hand_models import NUM_TACTILE
+
+SCHEMA = "palmgrasp.grasp_shard"
+SCHEMA_VERSION = 1
+
+# name -> (trailing shape with T for the taxel count, dtype)
+FIELDS: dict[str, tuple[tuple, str]] = {
+    "q": ((29,), "f8"),
+    "grasp_index": ((), "i4"),
+    "score": ((), "f8"),
+    "success": ((), "bool"),
+    "reason": ((), "str"),
+    "displacement": ((), "f8"),
+    "penetration": ((), "f8"),
+    "closed_at": ((), "f8"),
+    "simulated": ((), "bool"),
+    "pressure": (("T",), "f4"),
+    "n_O": (("T", 3), "f4"),
+    "contact_wrenches": ((NUM_TACTILE, 6), "f4"),
+    "cpu_s": ((), "f8"),
+}
+ATTRIBUTES = ("build_id", "object_id", "category", "split", "generator", "seed", "object_seed",
+              "code_version", "protocol_version")
+# Fields that describe how long a record took, not what it is.
+TIMING_FIELDS = ("cpu_s",)
+
+
+@dataclasses.dataclass
+class Shard:
+    """One object's records: ``attrs`` (the root attributes) and ``arrays`` (``FIELDS``)."""
+
+    attrs: dict
+    arrays: dict[str, np.ndarray]
+
+    @property
+    def num_grasps(self) -> int:
+        return len(self.arrays["q"])
+
+
+def shard_name(object_id: str) -> str:
+    """The file name of an object's shard: ``procedural/can_00`` -> ``procedural__can_00.h5``."""
+    return object_id.replace("/", "__") + ".h5"
+
+
+def write_shard(path: Path, shard: Shard) -> None:
+    """Writes ``shard`` to ``path`` atomically: a temporary file beside it, fsynced, then renamed,
+    so a crash leaves either no shard or a whole one."""
+    _check_fields(shard.arrays, f"shard for '{shard.attrs.get('object_id')}'")
+    missing = [k for k in ATTRIBUTES if k not in shard.attrs]
+    if missing:
+        raise ValueError(f"shard for '{shard.attrs.get('object_id')}': missing attributes {missing}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.tmp")
+    with h5py.File(temporary, "w") as f:
+        f.attrs["schema"] = SCHEMA
+        f.attrs["schema_version"] = SCHEMA_VERSION
+        for key in ATTRIBUTES:
+            f.attrs[key] = shard.attrs[key]
+        for name in FIELDS:
+            data = shard.arrays[name]
+            if FIELDS[name][1] == "str":
+                f.create_dataset(name, data=np.asarray(data, dtype=object), dtype=h5py.string_dtype())
+            else:
+                f.create_dataset(name, data=data, **({"compression": "gzip", "shuffle": True} if data.ndim > 1 else {}))
+        f.flush()
+    with open(temporary, "rb+") as handle:
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
+
+
+def read_shard(path: Path) -> Shard:
+    """Reads and checks a shard; a file that is not a whole shard of this schema is a
+    ValueError naming it."""
+    path = Path(path)
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = {key: _plain(value) for key, value in f.attrs.items()}
+            if attrs.get("schema") != SCHEMA or attrs.get("schema_version") != SCHEMA_VERSION:
+                raise ValueError(f"shard '{path}': not a {SCHEMA} v{SCHEMA_VERSION} file "
+                                 f"(schema {attrs.get('schema')!r} v{attrs.get('schema_version')!r})")
+            missing = [name for name in FIELDS if name not in f]
+            if missing:
+                raise ValueError(f"shard '{path}': corrupt, missing datasets {missing}")
+            arrays = {name: f[name].asstr()[()] if FIELDS[name][1] == "str" else f[name][()]
+                      for name in FIELDS}
+    except OSError as error:
+        raise ValueError(f"shard '{path}': corrupt or not an HDF5 file ({error})") from None
+    _check_fields(arrays, f"shard '{path}'")
+    return Shard(attrs, arrays)
+
+
+def _plain(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _check_fields(arrays: dict, what: str) -> None:
+    missing = [name for name in FIELDS if name not in arrays]
+    if missing:
+        raise ValueError(f"{what}: missing fields {missing}")
+    n = len(arrays["q"])
+    taxels = np.shape(arrays["pressure"])[1] if np.ndim(arrays["pressure"]) == 2 else None
+    for name, (trailing, _) in FIELDS.items():
+        expected = (n,) + tuple(taxels if d == "T" else d for d in trailing)
+        if np.shape(arrays[name]) != expected:
+            raise ValueError(f"{what}: field '{name}' has shape {np.shape(arrays[name])}, expected {expected}")
