@@ -10,7 +10,8 @@ import numpy as np
 PRECHECK_REASONS = ("penetration", "invalid")
 
 
-def _per_object_rate(records: list[dict], key: str) -> dict[str, float]:
+def per_object_rate(records: list[dict], key: str) -> dict[str, float]:
+    """Per object id, the fraction of its records whose ``key`` is true."""
     by_object = collections.defaultdict(list)
     for record in records:
         by_object[record["object_id"]].append(bool(record[key]))
@@ -30,7 +31,7 @@ def bootstrap_interval(values: np.ndarray, seed: int = 0, resamples: int = 2000)
 def summarize(records: list[dict], disturbance: bool, seed: int = 0) -> dict:
     """The summary of one evaluation run from its per-grasp records; robust SR when the run
     had the disturbance test (a grasp that failed or was not simulated is not robust)."""
-    sr = np.array(list(_per_object_rate(records, "success").values()))
+    sr = np.array(list(per_object_rate(records, "success").values()))
     summary = {
         "objects": len(sr),
         "grasps": len(records),
@@ -39,7 +40,7 @@ def summarize(records: list[dict], disturbance: bool, seed: int = 0) -> dict:
         "reasons": dict(sorted(collections.Counter(r["reason"] for r in records).items())),
     }
     if disturbance:
-        robust = np.array(list(_per_object_rate(
+        robust = np.array(list(per_object_rate(
             [dict(r, robust=bool(r.get("robust"))) for r in records], "robust").values()))
         summary["robust_sr"] = float(robust.mean()) if len(robust) else float("nan")
         summary["robust_sr_ci95"] = bootstrap_interval(robust, seed)
@@ -50,3 +51,13 @@ def summarize(records: list[dict], disturbance: bool, seed: int = 0) -> dict:
     simulated = [r["cpu_s"] for r in records if r["reason"] not in PRECHECK_REASONS]
     summary["core_seconds_per_rollout"] = float(np.mean(simulated)) if simulated else float("nan")
     return summary
+
+
+def paired_difference(records_a: list[dict], records_b: list[dict], seed: int = 0) -> dict:
+    """SR(a) - SR(b) over the objects both runs executed, with a 95% bootstrap interval over
+    those objects (each resample keeps an object's two rates together)."""
+    rate_a, rate_b = per_object_rate(records_a, "success"), per_object_rate(records_b, "success")
+    common = sorted(set(rate_a) & set(rate_b))
+    differences = np.array([rate_a[k] - rate_b[k] for k in common])
+    return {"objects": len(common), "difference": float(differences.mean()) if len(common) else float("nan"),
+            "ci95": bootstrap_interval(differences, seed)}

@@ -12,21 +12,19 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import math
-import os
-import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file
 from scipy.stats import spearmanr
 from tqdm import tqdm
 
 from learned.anchor_target import AnchorTargetConfig, HandGeometry, analytic_target
 from learned.augment import augment
+from learned.checkpoints import cosine_lr, latest_checkpoint, load_optimizer, save_checkpoint
 from learned.losses import where2grasp_loss
 from learned.point_mae import MAEHeadConfig, PointMAEPretrainer
 from learned.where2grasp import Where2Grasp, Where2GraspConfig
@@ -143,12 +141,6 @@ def make_batch(objects: list[ObjectTargets], config: TrainConfig, rng: np.random
     return as_t(P, torch.float32), as_t(T, torch.float32), as_t(M, torch.bool)
 
 
-def _lr(base: float, step: int, total: int, warmup: int) -> float:
-    if step < warmup:
-        return base * (step + 1) / warmup
-    return base * 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warmup) / max(1, total - warmup))))
-
-
 def _optimizer(config: TrainConfig, phase: str, model: Where2Grasp, mae: PointMAEPretrainer):
     if phase == "pretrain":
         groups = [{"params": list(mae.parameters()), "lr": config.pretrain_lr, "base_lr": config.pretrain_lr}]
@@ -161,42 +153,10 @@ def _optimizer(config: TrainConfig, phase: str, model: Where2Grasp, mae: PointMA
     return torch.optim.AdamW(groups, weight_decay=config.weight_decay)
 
 
-def _optimizer_tensors(opt) -> dict[str, torch.Tensor]:
-    out = {}
-    for index, state in opt.state_dict()["state"].items():
-        for name, value in state.items():
-            out[f"{index}.{name}"] = torch.as_tensor(value).detach().cpu().contiguous()
-    return out
-
-
-def _load_optimizer(opt, tensors: dict[str, torch.Tensor]) -> None:
-    sd = opt.state_dict()
-    state: dict[int, dict] = {}
-    for key, value in tensors.items():
-        index, name = key.split(".", 1)
-        state.setdefault(int(index), {})[name] = value
-    sd["state"] = state
-    opt.load_state_dict(sd)
-
-
 def _save_checkpoint(out_dir: Path, epoch: int, model, mae, opt, state: dict) -> None:
-    final = out_dir / f"checkpoint_{epoch:04d}"
-    tmp = out_dir / f".tmp_checkpoint_{epoch:04d}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    tensors = {f"model.{k}": v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    tensors.update({f"mae.{k}": v.detach().cpu().contiguous() for k, v in mae.state_dict().items()
-                    if not k.startswith("encoder.")})
-    save_file(tensors, str(tmp / "model.safetensors"))
-    save_file(_optimizer_tensors(opt), str(tmp / "optimizer.safetensors"))
-    (tmp / "state.json").write_text(json.dumps(state, indent=1))
-    shutil.rmtree(final, ignore_errors=True)
-    os.replace(tmp, final)
-
-
-def latest_checkpoint(out_dir: Path) -> Path | None:
-    done = sorted(p for p in Path(out_dir).glob("checkpoint_*") if (p / "state.json").is_file())
-    return done[-1] if done else None
+    tensors = {f"model.{k}": v for k, v in model.state_dict().items()}
+    tensors.update({f"mae.{k}": v for k, v in mae.state_dict().items() if not k.startswith("encoder.")})
+    save_checkpoint(out_dir, epoch, tensors, opt, state)
 
 
 def validation_spearman(model: Where2Grasp, objects: list[ObjectTargets], scale_index: int) -> float:
@@ -260,7 +220,7 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
         opt_phase = phase_of(min(start, total_epochs - 1))
         opt = _optimizer(config, opt_phase, model, mae)
         if opt_phase == phase_of(state["epoch"]):
-            _load_optimizer(opt, load_file(str(checkpoint / "optimizer.safetensors")))
+            load_optimizer(opt, load_file(str(checkpoint / "optimizer.safetensors")))
         print(f"resuming from {checkpoint.name}: epoch {start} of {total_epochs}")
 
     for epoch in range(start, total_epochs):
@@ -278,7 +238,7 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
         for step in bar:
             global_step = phase_epoch * config.steps_per_epoch + step
             for g in opt.param_groups:
-                g["lr"] = _lr(g["base_lr"], global_step, phase_total, config.warmup_steps)
+                g["lr"] = cosine_lr(g["base_lr"], global_step, phase_total, config.warmup_steps)
             points, target, mask = make_batch(fit, config, rng)
             if phase == "pretrain":
                 loss = mae(points, gen)
