@@ -1,18 +1,21 @@
-"""Batched point-cloud operations in plain torch (any device): FPS, KNN, grouping, 3-NN interpolation."""
+"""Batched point-cloud operations in plain torch (any device): FPS, KNN, ball query, grouping, 3-NN interpolation."""
 
 import torch
 
 
-def farthest_point_sample(p: torch.Tensor, num: int, generator: torch.Generator | None = None) -> torch.Tensor:
+def farthest_point_sample(p: torch.Tensor, num: int, generator: torch.Generator | None = None,
+                          start: torch.Tensor | None = None) -> torch.Tensor:
     """Indices (B, num) of `num` farthest-point samples of points p (B, N, 3).
 
-    The first sample is point 0, or a random point when `generator` is given.
+    The first sample is `start` (B,) when given, else a random point when `generator` is given, else point 0.
     """
     B, N, _ = p.shape
     if num > N:
         raise ValueError(f"farthest_point_sample: num = {num} exceeds the {N} points")
     index = torch.empty(B, num, dtype=torch.long, device=p.device)
-    if generator is None:
+    if start is not None:
+        current = start.to(p.device, torch.long)
+    elif generator is None:
         current = torch.zeros(B, dtype=torch.long, device=p.device)
     else:
         current = torch.randint(0, N, (B,), generator=generator, device=generator.device).to(p.device)
@@ -41,6 +44,17 @@ def knn(query: torch.Tensor, p: torch.Tensor, k: int) -> tuple[torch.Tensor, tor
     d2 = torch.cdist(query, p).square()
     d2, index = d2.topk(k, dim=-1, largest=False, sorted=True)
     return d2, index
+
+
+def ball_query(query: torch.Tensor, p: torch.Tensor, radius: float, k: int) -> torch.Tensor:
+    """Indices (B, M, k) of the k nearest points of p (B, N, 3) within `radius` of each query (B, M, 3), nearest first.
+
+    A ball holding fewer than k points is padded with the first (nearest) neighbour found; an empty
+    ball gives k copies of the nearest point. Unlike the CUDA PointNet++ op, which keeps the first k
+    in index order, the nearest k are kept, so the neighbourhoods do not depend on the point order.
+    """
+    d2, index = knn(query, p, k)
+    return torch.where(d2 <= radius * radius, index, index[..., :1])
 
 
 def group(p: torch.Tensor, num_groups: int, group_size: int,
