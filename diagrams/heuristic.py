@@ -21,25 +21,12 @@ import torch
 
 from diagrams.methods import GraspMethod, GraspRequest, RankedGrasps, register_method
 from diagrams.rollout import RolloutRunner
-from hand_models import transform_to_grasp
+from hand_models import frames_facing, transform_to_grasp
 
 CLEARANCE = 0.01
 ANCHOR_TOWARD_FINGERS = 0.03
 WRAP_WEIGHT = 0.02
 PENETRATION_WEIGHT = 10.0
-
-
-def _frames_facing(normals_O: np.ndarray, roll: np.ndarray) -> np.ndarray:
-    """Rotations R_OH (B, 3, 3) whose z axis is -n and whose x axis is rolled by ``roll`` about it."""
-    z = -normals_O / np.linalg.norm(normals_O, axis=1, keepdims=True)
-    helper = np.where(np.abs(z[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    x0 = np.cross(helper, z)
-    x0 /= np.linalg.norm(x0, axis=1, keepdims=True)
-    y0 = np.cross(z, x0)
-    c, s = np.cos(roll)[:, None], np.sin(roll)[:, None]
-    x = c * x0 + s * y0
-    y = np.cross(z, x)
-    return np.stack([x, y, z], axis=2)
 
 
 def _longest_axis(points_O: np.ndarray) -> np.ndarray:
@@ -68,7 +55,8 @@ class NormalStandoffHeuristic(GraspMethod):
         p_i, n_i = request.points_O[index], request.normals_O[index]
         n_i = n_i / np.linalg.norm(n_i, axis=1, keepdims=True)
         X_OH = np.tile(np.eye(4), (n, 1, 1))
-        X_OH[:, :3, :3] = _frames_facing(n_i, rng.uniform(-np.pi, np.pi, size=n))
+        roll = rng.uniform(-np.pi, np.pi, size=n)
+        X_OH[:, :3, :3] = frames_facing(torch.from_numpy(n_i), torch.from_numpy(roll)).numpy()
         X_OH[:, :3, 3] = p_i + (half_thickness + CLEARANCE) * n_i - ANCHOR_TOWARD_FINGERS * X_OH[:, :3, 0]
         q = transform_to_grasp(torch.from_numpy(X_OH), torch.from_numpy(np.tile(hand.open_pose, (n, 1)))).numpy()
         probe = RolloutRunner(hand, request.asset, verification=True, tactile=False)  # geometry only

@@ -99,3 +99,4 @@ def make_method(name: str) -> GraspMethod:
 
 def _load_builtin_methods() -> None:
     import diagrams.heuristic  # noqa: F401  (registers 'heuristic')
+    import diagrams.force_closure_method  # noqa: F401  (registers 'force-closure')

@@ -4,6 +4,7 @@ kinematics (`HandKinematics`) and the 29-D grasp vector."""
 from hand_models.grasp_vector import (
     GRASP_DIM,
     check_grasp,
+    frames_facing,
     grasp_to_rigid_transform,
     grasp_to_transform,
     matrix_to_rotation_6d,
@@ -22,6 +23,7 @@ __all__ = [
     "HandSpec",
     "JointSpec",
     "check_grasp",
+    "frames_facing",
     "grasp_to_rigid_transform",
     "grasp_to_transform",
     "matrix_to_rotation_6d",

@@ -36,6 +36,18 @@ def matrix_to_rotation_6d(R: torch.Tensor) -> torch.Tensor:
     return torch.cat([R[..., :, 0], R[..., :, 1]], dim=-1)
 
 
+def frames_facing(normals_O: torch.Tensor, roll: torch.Tensor) -> torch.Tensor:
+    """Rotations R_OH (..., 3, 3) whose z axis is -n for normals n (..., 3) (any length) and
+    whose x axis is rolled by ``roll`` (...,) about it, from a fixed direction across n."""
+    z = -torch.nn.functional.normalize(normals_O, dim=-1)
+    e_x, e_y = z.new_tensor([1.0, 0.0, 0.0]), z.new_tensor([0.0, 1.0, 0.0])
+    helper = torch.where(z[..., :1].abs() < 0.9, e_x, e_y)
+    x0 = torch.nn.functional.normalize(torch.linalg.cross(helper, z, dim=-1), dim=-1)
+    y0 = torch.linalg.cross(z, x0, dim=-1)
+    x = torch.cos(roll)[..., None] * x0 + torch.sin(roll)[..., None] * y0
+    return torch.stack([x, torch.linalg.cross(z, x, dim=-1), z], dim=-1)
+
+
 def grasp_to_transform(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """(..., 29) -> (X_OH (..., 4, 4), θ (..., 20))."""
     if q.shape[-1] != GRASP_DIM:

@@ -89,7 +89,10 @@ class TorchSdf:
         value = F.grid_sample(self.volumes.to(p_OQ), coords, mode="bilinear", padding_mode="border",
                               align_corners=True).reshape(B, N, M)
         outside = torch.linalg.vector_norm(p_OQ - p_in, dim=-1)
-        return torch.where(outside > 0.0, torch.hypot(outside, torch.clamp(value, min=0.0)), value)
+        is_outside = outside > 0.0
+        # hypot's gradient at (0, 0) is NaN, which would leak through the where into points inside.
+        safe = torch.where(is_outside, outside, torch.ones_like(outside))
+        return torch.where(is_outside, torch.hypot(safe, torch.clamp(value, min=0.0)), value)
 
 
 class TorchSdfBatch(TorchSdf):

@@ -76,6 +76,15 @@ def test_normal_matches_the_sphere(sphere):
     np.testing.assert_allclose(np.linalg.norm(gradient.numpy(), axis=-1), 1.0, atol=0.05)  # |grad phi| = 1
 
 
+def test_gradients_are_finite_inside_on_and_outside_the_grid(sphere):
+    """Backpropagation through a query: points inside the object (value <= 0) and outside the grid."""
+    p_OQ = torch.tensor([[[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [RADIUS, 0.0, 0.0], [0.5, 0.0, 0.0]]],
+                        requires_grad=True)
+    TorchSdf.from_grid(sphere).query(p_OQ).sum().backward()
+    assert torch.isfinite(p_OQ.grad).all()
+    np.testing.assert_allclose(p_OQ.grad[0, 1:, 0].numpy(), 1.0, atol=0.05)  # d phi / d x = 1 along +x
+
+
 def test_object_without_a_grid_is_named():
     with pytest.raises(ValueError, match="object 'ycb/011_banana': has no SDF grid"):
         TorchSdf.from_grid(None, name="ycb/011_banana")

@@ -1,0 +1,83 @@
+"""Every hyperparameter of the force-closure optimiser, in one dataclass."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+
+@dataclasses.dataclass(frozen=True)
+class ForceClosureConfig:
+    """Hyperparameters of `learned.force_closure.optimize_grasps`; lengths in m, angles in rad.
+
+    Serialise with `to_dict` / `to_json`, read back with `from_dict` / `from_json`.
+    """
+
+    # Contacts and geometry samples.
+    num_contacts: int = 12  # K contact points per hand, drawn from the candidates
+    palm_contact_grid: tuple[int, int] = (3, 3)  # candidate grid (rows, columns) on the palm
+    phalanx_contact_grid: tuple[int, int] = (3, 2)  # candidate grid on each phalanx
+    object_points: int = 256  # object surface points sampled (once per run) for E_pen
+    spheres_per_capsule: int = 3  # spheres along each capsule for E_spen and E_pen
+
+    # Initialisation: the palm faces a sampled surface point p along its normal n.
+    init_distance: tuple[float, float] = (0.01, 0.03)  # palmar face to p along n, uniform range
+    init_toward_fingers: float = 0.03  # p sits this far from the palm centre toward the fingers
+    init_tilt: float = 0.2  # std of a random rotation of the palm about an axis across n
+    init_flexion: tuple[float, float] = (0.1, 0.4)  # flexion joints uniform in this range
+    init_joint_jitter: float = 0.1  # std of noise added to the open pose on the other joints
+
+    # Energy weights: E = w_fc E_fc + w_dis E_dis + w_pen E_pen + w_spen E_spen + w_joint E_joint.
+    w_fc: float = 1.0
+    w_dis: float = 100.0
+    w_pen: float = 300.0  # 3x DexGraspNet's: 256 object points see less of a finger than its ~2000
+    w_spen: float = 10.0
+    w_joint: float = 1.0
+
+    # Annealing (DexGraspNet's MALA-like schedule, shortened).
+    iterations: int = 250  # 0 returns the initial grasps
+    step_size: float = 0.005  # RMS-normalised step per coordinate of q at the start
+    step_decay: float = 0.98  # the step shrinks by this factor every step_period iterations
+    step_period: int = 10
+    rms_mu: float = 0.98  # weight of the newest squared gradient in the RMS average
+    switch_probability: float = 0.2  # chance per contact and step of jumping to a random candidate
+    temperature: float = 18.0  # Metropolis temperature at the start
+    temperature_decay: float = 0.95  # the temperature shrinks by this factor every annealing_period
+    annealing_period: int = 5
+
+    def __post_init__(self):
+        for name in ("num_contacts", "object_points", "spheres_per_capsule", "step_period", "annealing_period"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"force-closure config: {name} must be at least 1, got {getattr(self, name)}")
+        if self.iterations < 0:
+            raise ValueError(f"force-closure config: iterations must not be negative, got {self.iterations}")
+        for name in ("init_distance", "init_flexion"):
+            lo, hi = getattr(self, name)
+            if not lo <= hi:
+                raise ValueError(f"force-closure config: {name} must be (low, high) with low <= high, "
+                                 f"got {getattr(self, name)}")
+        if not 0.0 <= self.switch_probability <= 1.0:
+            raise ValueError(f"force-closure config: switch_probability must lie in [0, 1], "
+                             f"got {self.switch_probability}")
+        if not self.temperature > 0:
+            raise ValueError(f"force-closure config: temperature must be positive, got {self.temperature}")
+
+    def to_dict(self) -> dict:
+        return {f.name: (list(v) if isinstance(v, tuple) else v)
+                for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
+
+    @classmethod
+    def from_dict(cls, values: dict) -> ForceClosureConfig:
+        """From `to_dict`'s output (lists become tuples); unknown keys are a ValueError."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ValueError(f"force-closure config: unknown keys {unknown}")
+        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()})
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    @classmethod
+    def from_json(cls, text: str) -> ForceClosureConfig:
+        return cls.from_dict(json.loads(text))
