@@ -51,7 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     info = dataset_commands.add_parser("info", help="counts and success ratio per category")
     info.add_argument("dir", type=Path)
     train = commands.add_parser("train", help="train a learned model on the seen split (resumable)")
-    train.add_argument("model", choices=["where2grasp"])
+    train.add_argument("model", choices=["where2grasp", "diffusion"])
     train.add_argument("options", nargs=argparse.REMAINDER,
                        help="the trainer's options, e.g. --out runs/where2grasp [--epochs N] [--config F.json]")
     return parser
@@ -66,6 +66,9 @@ def main(argv: list[str] | None = None) -> int:
             run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps)
         elif args.command == "dataset":
             _dataset(args)
+        elif args.command == "train" and args.model == "diffusion":
+            from learned.train_diffusion import main as train_diffusion
+            train_diffusion(args.options)
         elif args.command == "train":
             from learned.train_where2grasp import main as train_where2grasp
             train_where2grasp(args.options)

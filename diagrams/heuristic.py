@@ -2,9 +2,9 @@
 
 For a sampled surface point p_i with outward normal n_i, the palm frame H gets its palmar
 normal z_H = -n_i, a random roll about n_i, and the hand's open pre-shape; it is placed so
-that the palm point p_HA = (a, 0, h) (on the palmar face, a towards the finger bases, where
-a power grasp presses the object) lies at p_i + c n_i: p_OH = p_i + (h + c) n_i - a x_H
-(h: half the palm's thickness, c: clearance). Candidates are ranked by
+that the palm anchor point A (`hand_models.palm_anchor`: p_HA = (a, 0, h) on the palmar face,
+a towards the finger bases, where a power grasp presses the object) lies at p_i + c n_i:
+p_OH = p_i + c n_i - R_OH p_HA = p_i + (h + c) n_i - a x_H (c: clearance). Candidates are ranked by
 
     score = -d_COM - w_wrap |x_H . a_long| - w_pen depth
 
@@ -19,12 +19,11 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from diagrams.methods import GraspMethod, GraspRequest, RankedGrasps, register_method
-from diagrams.rollout import RolloutRunner
+from diagrams.methods import GraspMethod, GraspRequest, RankedGrasps, penetration_depths, register_method
 from hand_models import frames_facing, transform_to_grasp
+from hand_models.palm_anchor import palm_anchor_H
 
 CLEARANCE = 0.01
-ANCHOR_TOWARD_FINGERS = 0.03
 WRAP_WEIGHT = 0.02
 PENETRATION_WEIGHT = 10.0
 
@@ -49,18 +48,16 @@ class NormalStandoffHeuristic(GraspMethod):
             raise ValueError(f"heuristic for '{request.asset.id}': anchors must be a non-empty list of point "
                              f"indices below {len(request.points_O)}")
         hand, rng, n = request.hand, request.rng, request.num_candidates
-        (kind, _, size), = hand.collision_primitives()[hand.palm_link]
-        half_thickness = size[2] / 2 if kind == "box" else size[0]
+        p_HA = palm_anchor_H(hand)
         index = anchors[rng.integers(0, len(anchors), size=n)]
         p_i, n_i = request.points_O[index], request.normals_O[index]
         n_i = n_i / np.linalg.norm(n_i, axis=1, keepdims=True)
         X_OH = np.tile(np.eye(4), (n, 1, 1))
         roll = rng.uniform(-np.pi, np.pi, size=n)
         X_OH[:, :3, :3] = frames_facing(torch.from_numpy(n_i), torch.from_numpy(roll)).numpy()
-        X_OH[:, :3, 3] = p_i + (half_thickness + CLEARANCE) * n_i - ANCHOR_TOWARD_FINGERS * X_OH[:, :3, 0]
+        X_OH[:, :3, 3] = p_i + CLEARANCE * n_i - X_OH[:, :3, :3] @ p_HA
         q = transform_to_grasp(torch.from_numpy(X_OH), torch.from_numpy(np.tile(hand.open_pose, (n, 1)))).numpy()
-        probe = RolloutRunner(hand, request.asset, verification=True, tactile=False)  # geometry only
-        depth = np.array([probe.precheck(candidate)[1] for candidate in q])
+        depth = penetration_depths(request, q)
         d_com = np.linalg.norm(np.cross(-p_i, n_i), axis=1)
         wrap = np.abs(X_OH[:, :3, 0] @ _longest_axis(request.points_O))
         scores = -d_com - WRAP_WEIGHT * wrap - PENETRATION_WEIGHT * depth

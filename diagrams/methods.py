@@ -70,6 +70,14 @@ class GraspMethod(abc.ABC):
         ...
 
 
+def penetration_depths(request: GraspRequest, q: np.ndarray) -> np.ndarray:
+    """The protocol's pre-check penetration (m) at each grasp q (B, 29) on the request's object,
+    from a station without tactile sensors (phase 1, which a method may run)."""
+    from diagrams.rollout import RolloutRunner
+    probe = RolloutRunner(request.hand, request.asset, verification=True, tactile=False)  # geometry only
+    return np.array([probe.precheck(candidate)[1] for candidate in q])
+
+
 _REGISTRY: dict[str, Callable[[], GraspMethod]] = {}
 
 
@@ -100,3 +108,4 @@ def make_method(name: str) -> GraspMethod:
 def _load_builtin_methods() -> None:
     import diagrams.heuristic  # noqa: F401  (registers 'heuristic')
     import diagrams.force_closure_method  # noqa: F401  (registers 'force-closure')
+    import diagrams.diffusion_methods  # noqa: F401  (registers 'palm-diffusion', 'diffusion-unanchored')

@@ -16,6 +16,7 @@ import shutil
 from pathlib import Path
 
 import torch
+from torch import nn
 from safetensors.torch import load_file, save_file
 
 
@@ -71,3 +72,17 @@ def load_checkpoint(checkpoint: Path, opt: torch.optim.Optimizer) -> tuple[dict[
     """(model tensors, state) of a checkpoint; the optimizer state is loaded into ``opt``."""
     load_optimizer(opt, load_file(str(checkpoint / "optimizer.safetensors")))
     return load_file(str(checkpoint / "model.safetensors")), json.loads((checkpoint / "state.json").read_text())
+
+
+def load_state_checked(module: nn.Module, state: dict, source: str, strict: bool) -> list[str]:
+    """Copies `state` into `module`; ValueError listing missing (when strict) or misshaped keys."""
+    own = module.state_dict()
+    missing = sorted(set(own) - set(state))
+    misshaped = [f"{k}: checkpoint {tuple(v.shape)}, model {tuple(own[k].shape)}"
+                 for k, v in state.items() if k in own and tuple(v.shape) != tuple(own[k].shape)]
+    if misshaped:
+        raise ValueError(f"checkpoint {source}: {len(misshaped)} misshaped keys: " + "; ".join(misshaped[:5]))
+    if strict and missing:
+        raise ValueError(f"checkpoint {source}: {len(missing)} missing keys: " + ", ".join(missing[:8]))
+    module.load_state_dict({k: v for k, v in state.items() if k in own}, strict=False)
+    return missing

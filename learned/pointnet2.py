@@ -105,6 +105,12 @@ class PointNet2Encoder(nn.Module):
     def forward(self, points: torch.Tensor, extra: torch.Tensor | None = None,
                 generator: torch.Generator | None = None) -> torch.Tensor:
         """The global feature (B, feature_dim); `generator` draws random FPS starts (else deterministic)."""
+        return self.pool(*self.local(points, extra, generator))
+
+    def local(self, points: torch.Tensor, extra: torch.Tensor | None = None,
+              generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The SA levels: (centroids (B, M, 3) in O, features (B, M, C)). They see only offsets
+        between points, so translating the cloud translates the centroids and nothing else."""
         c = self.config
         if points.ndim != 3 or points.shape[-1] != 3:
             raise ValueError(f"PointNet2Encoder: points must be (B, N, 3), got {tuple(points.shape)}")
@@ -122,5 +128,13 @@ class PointNet2Encoder(nn.Module):
         p, features = points, extra
         for level in self.levels:
             p, features = level(p, features, generator)
-        x = torch.cat([p / c.coordinate_scale, features], dim=-1)
+        return p, features
+
+    def pool(self, centroids: torch.Tensor, features: torch.Tensor, origin: torch.Tensor | None = None) -> torch.Tensor:
+        """The global SA: c_P (B, feature_dim) from `local`'s output, with the centroids taken
+        relative to ``origin`` (B, 3) when given: ``pool(*local(p), origin=x)`` is the feature
+        of the cloud re-centred at x, ``forward(p - x)``, without re-running the SA levels."""
+        if origin is not None:
+            centroids = centroids - origin[:, None, :]
+        x = torch.cat([centroids / self.config.coordinate_scale, features], dim=-1)
         return self.global_mlp(x).max(dim=1).values

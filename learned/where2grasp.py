@@ -20,6 +20,7 @@ import torch
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from learned.checkpoints import load_state_checked
 from learned.point_mae import PointMAEConfig, PointMAEEncoder
 from learned.point_ops import gather_points, interpolate, knn
 
@@ -128,22 +129,8 @@ class Where2Grasp(nn.Module):
             if not (directory / name).is_file():
                 raise FileNotFoundError(f"Where2Grasp weights '{directory}': missing {name}")
         model = cls(Where2GraspConfig.from_dict(json.loads((directory / CONFIG_FILE).read_text())))
-        _load_checked(model, load_file(str(directory / WEIGHTS_FILE)), f"'{directory / WEIGHTS_FILE}'", strict=True)
+        load_state_checked(model, load_file(str(directory / WEIGHTS_FILE)), f"'{directory / WEIGHTS_FILE}'", strict=True)
         return model.to(device).eval()
-
-
-def _load_checked(module: nn.Module, state: dict, source: str, strict: bool) -> list[str]:
-    """Copies `state` into `module`; ValueError listing missing (when strict) or misshaped keys."""
-    own = module.state_dict()
-    missing = sorted(set(own) - set(state))
-    misshaped = [f"{k}: checkpoint {tuple(v.shape)}, model {tuple(own[k].shape)}"
-                 for k, v in state.items() if k in own and tuple(v.shape) != tuple(own[k].shape)]
-    if misshaped:
-        raise ValueError(f"checkpoint {source}: {len(misshaped)} misshaped keys: " + "; ".join(misshaped[:5]))
-    if strict and missing:
-        raise ValueError(f"checkpoint {source}: {len(missing)} missing keys: " + ", ".join(missing[:8]))
-    module.load_state_dict({k: v for k, v in state.items() if k in own}, strict=False)
-    return missing
 
 
 def point_mae_state(checkpoint: dict, source: str = "checkpoint") -> dict[str, torch.Tensor]:
@@ -182,7 +169,7 @@ def load_point_mae_checkpoint(model: Where2Grasp | PointMAEEncoder, path) -> Non
     except Exception as e:  # unpickling refused or a corrupt file
         raise ValueError(f"Point-MAE checkpoint '{path}': cannot be read with weights_only=True ({e})") from e
     state = point_mae_state(checkpoint, f"Point-MAE checkpoint '{path}'")
-    _load_checked(encoder, state, f"'{path}'", strict=True)
+    load_state_checked(encoder, state, f"'{path}'", strict=True)
 
 
 def anchor_probabilities(s, beta: float = 10.0) -> torch.Tensor:

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from diagrams.heuristic import ANCHOR_TOWARD_FINGERS, CLEARANCE
+from diagrams.heuristic import CLEARANCE
+from hand_models.palm_anchor import PALM_ANCHOR_TOWARD_FINGERS as ANCHOR_TOWARD_FINGERS
 from diagrams.methods import GraspRequest, make_method, method_names
 from hand_models import grasp_to_transform
 

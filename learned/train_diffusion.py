@@ -1,0 +1,262 @@
+"""Training the grasp diffusion model (`learned.grasp_diffusion`) on the successful grasps of
+seen-split objects in built grasp datasets (the corpus of ``make corpus``).
+
+Each step draws ``objects_per_batch`` objects and ``grasps_per_object`` of each one's
+successful grasps, rotates object and grasps together about z of O by a random angle (the
+hold's gravity stays along -z), keeps a random subset of the cloud's points, and takes the
+x0 loss of every stage. A grasp's anchor is the cloud point nearest its palm anchor point A
+(`hand_models.palm_anchor`); the hand stage is re-centred at p_OH plus Gaussian jitter.
+Where2Grasp scores come from the shipped model, once per object.
+
+`train(config, out_dir)` writes ``out_dir/checkpoint_<epoch>/`` every ``steps_per_epoch``
+steps and resumes from the latest one; it ends with ``out_dir/model/``
+(`GraspDiffusion.save_pretrained`) and ``out_dir/history.jsonl``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from hand_models import HandSpec, grasp_to_transform, transform_to_grasp
+from hand_models.palm_anchor import palm_anchor_H
+from learned.checkpoints import cosine_lr, latest_checkpoint, load_checkpoint, save_checkpoint
+from learned.grasp_dataset import GraspDataset
+from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
+
+DEFAULT_CORPUS = ("runs/corpus/heuristic", "runs/corpus/force-closure")
+
+
+@dataclass
+class DiffusionTrainConfig:
+    """Every hyper-parameter of a run."""
+
+    corpus: tuple[str, ...] = DEFAULT_CORPUS
+    model: GraspDiffusionConfig = field(default_factory=GraspDiffusionConfig)  # joint limits from the hand
+    steps: int = 1500
+    steps_per_epoch: int = 100  # a checkpoint every this many steps
+    objects_per_batch: int = 16
+    grasps_per_object: int = 8
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    warmup_steps: int = 100
+    grad_clip: float = 1.0
+    palm_jitter: float = 0.005  # m, std of the noise on the hand stage's re-centring point
+    rotate_about_z: bool = True
+    val_fraction: float = 0.05  # of the objects, held out for the validation loss
+    where2grasp: str = str(DEFAULT_WEIGHTS)
+    seed: int = 0
+    threads: int = 0  # torch threads (0: torch's default)
+    device: str = "cpu"
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["model"] = self.model.to_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> DiffusionTrainConfig:
+        d = dict(d)
+        if "model" in d:
+            d["model"] = GraspDiffusionConfig.from_dict({"model": "grasp_diffusion", **d["model"]})
+        if "corpus" in d:
+            d["corpus"] = tuple(d["corpus"])
+        return cls(**d)
+
+
+@dataclass
+class TrainingObject:
+    """One object's cloud (N, 3), normals, Where2Grasp scores (N,) and successful grasps q (G, 29)
+    with their anchor point indices (G,)."""
+
+    id: str
+    points_O: np.ndarray
+    normals_O: np.ndarray
+    scores: np.ndarray
+    q: np.ndarray
+    anchors: np.ndarray
+
+
+def anchor_indices(points_O: np.ndarray, q: np.ndarray, p_HA: np.ndarray) -> np.ndarray:
+    """Per grasp, the index of the cloud point nearest its palm anchor point p_OA = X_OH p_HA."""
+    X_OH, _ = grasp_to_transform(torch.from_numpy(np.asarray(q, dtype=np.float64)))
+    p_OA = (X_OH[:, :3, :3] @ torch.from_numpy(p_HA) + X_OH[:, :3, 3]).numpy()
+    return np.linalg.norm(p_OA[:, None] - points_O[None], axis=-1).argmin(axis=1)
+
+
+def training_objects(config: DiffusionTrainConfig, hand: HandSpec, library=None) -> list[TrainingObject]:
+    """The corpus's seen-split objects with at least one successful grasp; an object outside
+    the training split is a ValueError (unseen categories never enter training)."""
+    if library is None:
+        from object_models import ObjectLibrary
+        library = ObjectLibrary.default()
+    dataset = GraspDataset([Path(p) for p in config.corpus], splits=("seen",), success_only=True)
+    allowed = set(library.training_ids())
+    outside = [oid for oid in dataset.object_ids if oid not in allowed]
+    if outside:
+        raise ValueError(f"train diffusion: corpus objects outside the training split: {outside[:5]}")
+    where2grasp = Where2Grasp.from_pretrained(config.where2grasp)
+    q_all, index = dataset.column("q").double().numpy(), dataset.column("object_index").numpy()
+    p_HA = palm_anchor_H(hand)
+    objects = []
+    for i, oid in enumerate(dataset.object_ids):
+        q = q_all[index == i]
+        if not len(q):
+            continue
+        asset = library.load(oid)
+        objects.append(TrainingObject(oid, asset.points_O, asset.normals_O, where2grasp.predict(asset.points_O),
+                                      q, anchor_indices(asset.points_O, q, p_HA)))
+    return objects
+
+
+def _rotation_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def make_batch(objects: list[TrainingObject], config: DiffusionTrainConfig, rng: np.random.Generator,
+               device) -> dict[str, torch.Tensor]:
+    """One training batch (see the module doc) as tensors for `GraspDiffusion.loss`."""
+    c = config
+    chosen = rng.choice(len(objects), size=c.objects_per_batch, replace=len(objects) < c.objects_per_batch)
+    points, scores, q, anchor_p, anchor_n, object_index = [], [], [], [], [], []
+    for slot, k in enumerate(chosen):
+        o = objects[k]
+        R = _rotation_z(rng.uniform(-np.pi, np.pi)) if c.rotate_about_z else np.eye(3)
+        keep = rng.choice(len(o.points_O), size=c.model.num_points, replace=False)
+        points.append(o.points_O[keep] @ R.T)
+        scores.append(o.scores[keep])
+        pick = rng.integers(0, len(o.q), size=c.grasps_per_object)
+        X_OH, theta = grasp_to_transform(torch.from_numpy(o.q[pick]))
+        X_OH[:, :3, :3] = torch.from_numpy(R) @ X_OH[:, :3, :3]
+        X_OH[:, :3, 3] = X_OH[:, :3, 3] @ torch.from_numpy(R).T
+        q.append(transform_to_grasp(X_OH, theta).numpy())
+        anchor_p.append(o.points_O[o.anchors[pick]] @ R.T)
+        anchor_n.append(o.normals_O[o.anchors[pick]] @ R.T)
+        object_index.append(np.full(c.grasps_per_object, slot))
+    q = np.concatenate(q)
+    palm = q[:, :3] + rng.normal(scale=c.palm_jitter, size=(len(q), 3))
+    as_tensor = lambda a, dtype=torch.float32: torch.as_tensor(np.asarray(a), dtype=dtype, device=device)
+    return {"points": as_tensor(np.stack(points)), "scores": as_tensor(np.stack(scores)),
+            "object_index": as_tensor(np.concatenate(object_index), torch.long), "q": as_tensor(q),
+            "anchor_p": as_tensor(np.concatenate(anchor_p)), "anchor_n": as_tensor(np.concatenate(anchor_n)),
+            "palm_O": as_tensor(palm)}
+
+
+def _loss(model: GraspDiffusion, batch: dict, generator: torch.Generator):
+    anchored = model.config.anchored
+    return model.loss(batch["points"], batch["scores"] if anchored else None, batch["object_index"], batch["q"],
+                      batch["anchor_p"], batch["anchor_n"], batch["palm_O"], generator)
+
+
+@torch.no_grad()
+def validation_loss(model: GraspDiffusion, objects: list[TrainingObject], config: DiffusionTrainConfig,
+                    batches: int = 4) -> float:
+    """Mean loss on held-out objects with fixed randomness (comparable across epochs)."""
+    if not objects:
+        return float("nan")
+    model.eval()
+    rng, generator = np.random.default_rng(12345), torch.Generator(device=config.device).manual_seed(12345)
+    total = sum(_loss(model, make_batch(objects, config, rng, config.device), generator)[0].item()
+                for _ in range(batches))
+    model.train()
+    return total / batches
+
+
+def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
+    """Runs (or resumes) a training run into ``out_dir``; returns the directory of the final model."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    hand = HandSpec.load()
+    if not config.model.joint_lower:
+        config = dataclasses.replace(config, model=dataclasses.replace(
+            config.model, joint_lower=tuple(map(float, hand.lower)), joint_upper=tuple(map(float, hand.upper))))
+    config_file = out_dir / "train_config.json"
+    wanted = json.loads(json.dumps(config.to_dict()))
+    if config_file.is_file() and latest_checkpoint(out_dir) is not None:
+        if json.loads(config_file.read_text()) != wanted:
+            raise ValueError(f"train diffusion: '{out_dir}' holds a run with a different config (see "
+                             f"{config_file}); use another out_dir")
+    config_file.write_text(json.dumps(wanted, indent=1))
+    objects = training_objects(config, hand, library)
+    if len(objects) < 2:
+        raise ValueError(f"train diffusion: only {len(objects)} objects with successful grasps in {config.corpus}")
+    order = np.random.default_rng(config.seed + 1).permutation(len(objects))
+    n_val = int(round(config.val_fraction * len(objects)))
+    val, fit = [objects[i] for i in order[:n_val]], [objects[i] for i in order[n_val:]]
+
+    torch.manual_seed(config.seed)  # the run's entry point: module initialisation
+    model = GraspDiffusion(config.model).to(config.device).train()
+    opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    rng = np.random.default_rng(config.seed)
+    generator = torch.Generator(device=config.device).manual_seed(config.seed)
+    step, history = 0, []
+    checkpoint = latest_checkpoint(out_dir)
+    if checkpoint is not None:
+        tensors, state = load_checkpoint(checkpoint, opt)
+        model.load_state_dict(tensors)
+        step, history = state["step"], state["history"]
+        rng.bit_generator.state = state["np_rng"]
+        generator.set_state(torch.tensor(state["torch_rng"], dtype=torch.uint8))
+        print(f"resuming from {checkpoint.name}: step {step} of {config.steps}")
+    kind = "palm-anchored" if config.model.anchored else "unanchored"
+    bar = tqdm(total=config.steps, initial=step, unit="step", desc=f"diffusion ({kind})")
+    sums, t0 = {}, time.time()
+    while step < config.steps:
+        for g in opt.param_groups:
+            g["lr"] = cosine_lr(config.lr, step, config.steps, config.warmup_steps)
+        loss, terms = _loss(model, make_batch(fit, config, rng, config.device), generator)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
+        opt.step()
+        step += 1
+        for k, v in {"loss": loss.item(), **terms}.items():
+            sums[k] = sums.get(k, 0.0) + v
+        bar.update(1)
+        bar.set_postfix({k: f"{v / (1 + (step - 1) % config.steps_per_epoch):.4f}" for k, v in sums.items()})
+        if step % config.steps_per_epoch == 0 or step == config.steps:
+            count = 1 + (step - 1) % config.steps_per_epoch
+            record = {"step": step, "seconds": round(time.time() - t0, 2),
+                      **{k: v / count for k, v in sums.items()}, "val_loss": validation_loss(model, val, config)}
+            history.append(record)
+            bar.write(json.dumps(record))
+            state = {"step": step, "history": history, "np_rng": rng.bit_generator.state,
+                     "torch_rng": generator.get_state().tolist(), "objects": [o.id for o in objects],
+                     "validation": [o.id for o in val]}
+            save_checkpoint(out_dir, step, model.state_dict(), opt, state)
+            sums, t0 = {}, time.time()
+    bar.close()
+    (out_dir / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in history))
+    return model.eval().save_pretrained(out_dir / "model")
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(prog="palmgrasp train diffusion", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--unanchored", action="store_true", help="the single-stage baseline (no anchor, no hierarchy)")
+    parser.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
+    parser.add_argument("--steps", type=int, default=None)
+    parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument("--config", type=Path, default=None, help="JSON overrides of DiffusionTrainConfig")
+    args = parser.parse_args(argv)
+    config = DiffusionTrainConfig()
+    if args.config is not None:
+        config = DiffusionTrainConfig.from_dict({**config.to_dict(), **json.loads(args.config.read_text())})
+    overrides = {"corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps, "threads": args.threads}
+    config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
+    if args.unanchored:
+        config = dataclasses.replace(config, model=dataclasses.replace(config.model, anchored=False))
+    print(f"model written to {train(config, args.out)}")
