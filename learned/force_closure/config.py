@@ -36,13 +36,21 @@ class ForceClosureConfig:
 
     # Annealing (DexGraspNet's MALA-like schedule, shortened).
     iterations: int = 250  # 0 returns the initial grasps
-    step_size: float = 0.005  # RMS-normalised step per coordinate of q at the start
+    # RMS-normalised step per coordinate of q at the start, per group of coordinates. The joints
+    # need ~1 rad of travel in `iterations` steps, so their step is 8x DexGraspNet's 0.005.
+    step_translation: float = 0.005  # palm position q[:3], m
+    step_rotation: float = 0.005  # 6-D rotation q[3:9] (unitless; ~rad for small turns)
+    step_joint: float = 0.04  # joints q[9:], rad
     step_decay: float = 0.98  # the step shrinks by this factor every step_period iterations
     step_period: int = 10
     rms_mu: float = 0.98  # weight of the newest squared gradient in the RMS average
+    rms_shared: bool = True  # one RMS per coordinate, averaged over the candidates (DexGraspNet); else each its own
     switch_probability: float = 0.2  # chance per contact and step of jumping to a random candidate
     temperature: float = 18.0  # Metropolis temperature at the start
-    temperature_decay: float = 0.95  # the temperature shrinks by this factor every annealing_period
+    # The temperature shrinks by this factor every annealing_period: 0.9 ends 250 iterations near
+    # 0.1, well below a contact's w_dis * |phi| (~1 per cm), so late switches to far candidates are
+    # rejected; DexGraspNet's 0.95 would end near 1.4 and keep accepting them.
+    temperature_decay: float = 0.90
     annealing_period: int = 5
 
     def __post_init__(self):
@@ -59,6 +67,9 @@ class ForceClosureConfig:
         if not 0.0 <= self.switch_probability <= 1.0:
             raise ValueError(f"force-closure config: switch_probability must lie in [0, 1], "
                              f"got {self.switch_probability}")
+        for name in ("step_translation", "step_rotation", "step_joint"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"force-closure config: {name} must not be negative, got {getattr(self, name)}")
         if not self.temperature > 0:
             raise ValueError(f"force-closure config: temperature must be positive, got {self.temperature}")
 

@@ -1,8 +1,8 @@
 """Annealed force-closure grasp optimisation, batched over candidates (DexGraspNet's scheme).
 
 Each iteration proposes, for every candidate, an RMS-normalised gradient step on q (palm
-position, 6-D rotation and joints) and jumps each contact to a random candidate with
-probability `switch_probability`; a proposal is accepted by the Metropolis rule
+position, 6-D rotation and joints, each group with its own step size) and jumps each contact
+to a random candidate with probability `switch_probability`; a proposal is accepted by the Metropolis rule
 u < exp((E - E') / T), u ~ U(0, 1), with the temperature T and the step decaying in stages.
 """
 
@@ -67,11 +67,14 @@ def optimize_grasps(spec: HandSpec, sdf: TorchSdf, points_O, normals_O, num_cand
     q = initial_grasps(spec, config, points_O, normals_O, B, generator)
     contact_index = draw(torch.randint, C, (B, K))
     energy, terms, gradient = _with_gradient(energy_fn, q, contact_index)
-    mean_square = torch.zeros_like(q[0])
+    mean_square = torch.zeros_like(q[0] if config.rms_shared else q)
+    group_step = torch.tensor([config.step_translation] * 3 + [config.step_rotation] * 6
+                              + [config.step_joint] * (q.shape[1] - 9), dtype=dtype, device=device)
     for step in range(config.iterations):
-        step_size = config.step_size * config.step_decay ** (step // config.step_period)
+        step_size = group_step * config.step_decay ** (step // config.step_period)
         temperature = config.temperature * config.temperature_decay ** (step // config.annealing_period)
-        mean_square = config.rms_mu * (gradient ** 2).mean(0) + (1 - config.rms_mu) * mean_square
+        square = (gradient ** 2).mean(0) if config.rms_shared else gradient ** 2
+        mean_square = config.rms_mu * square + (1 - config.rms_mu) * mean_square
         proposal = q - step_size * gradient / (mean_square.sqrt() + 1e-6)
         proposal = torch.cat([proposal[:, :3], matrix_to_rotation_6d(rotation_6d_to_matrix(proposal[:, 3:9])),
                               proposal[:, 9:]], dim=-1)
@@ -84,7 +87,11 @@ def optimize_grasps(spec: HandSpec, sdf: TorchSdf, points_O, normals_O, num_cand
         gradient = torch.where(accept[:, None], new_gradient, gradient)
         energy = torch.where(accept, new_energy, energy)
 
+    # The limits in `dtype`, rounded inward, so the clamped joints are inside them in float64 too.
     lower, upper = (torch.tensor(a, dtype=dtype, device=device) for a in (spec.lower, spec.upper))
+    lower_64, upper_64 = (torch.tensor(a, dtype=torch.float64, device=device) for a in (spec.lower, spec.upper))
+    lower = torch.where(lower.double() < lower_64, torch.nextafter(lower, upper), lower)
+    upper = torch.where(upper.double() > upper_64, torch.nextafter(upper, lower), upper)
     q = torch.cat([q[:, :9], torch.maximum(torch.minimum(q[:, 9:], upper), lower)], dim=-1).detach()
     with torch.no_grad():
         energy, terms = energy_fn(q, contact_index)
