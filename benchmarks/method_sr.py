@@ -1,5 +1,5 @@
-"""Prints SR (95% CI), robust SR, the fraction of executed grasps that held, penetration at q
-and the reasons, for several methods on the same seen and unseen objects, and each method's
+"""Prints SR (95% CI), robust SR, the fraction of executed grasps that held, penetration at q,
+the reasons and the diversity of the executed grasps, for several methods on the same seen and unseen objects, and each method's
 paired SR difference to the first one.
 
     python benchmarks/method_sr.py --methods heuristic force-closure [--objects 50] [--grasps 8]
@@ -49,7 +49,8 @@ def main():
                         f"{summary['grasps']} grasps; penetration at q median {1e3 * pen.get('median', float('nan')):.2f} "
                         f"p95 {1e3 * pen.get('p95', float('nan')):.2f} max {1e3 * pen.get('max', float('nan')):.2f} mm; "
                         f"reasons {summary['reasons']}; object errors {summary['object_errors']}; "
-                        f"{summary['core_seconds_per_rollout']:.2f} core-s per rollout")
+                        f"diversity: palm spread {1e3 * summary['palm_spread_m']:.1f} mm, joint spread "
+                        f"{summary['joint_spread_rad']:.3f} rad; {summary['core_seconds_per_rollout']:.2f} core-s per rollout")
             if method != args.methods[0]:
                 paired = paired_difference(records[split, method], records[split, args.methods[0]])
                 rows.append(f"{'':<7}{method} - {args.methods[0]}: {100 * paired['difference']:+.1f} points "

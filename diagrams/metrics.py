@@ -48,9 +48,28 @@ def summarize(records: list[dict], disturbance: bool, seed: int = 0) -> dict:
     if len(depths):
         summary["penetration_m"] = {"mean": float(depths.mean()), "median": float(np.median(depths)),
                                     "p95": float(np.percentile(depths, 95)), "max": float(depths.max())}
+    summary.update(diversity(records))
     simulated = [r["cpu_s"] for r in records if r["reason"] not in PRECHECK_REASONS]
     summary["core_seconds_per_rollout"] = float(np.mean(simulated)) if simulated else float("nan")
     return summary
+
+
+def diversity(records: list[dict]) -> dict:
+    """Spread of the executed grasps per object, averaged over objects: ``palm_spread_m``, the
+    RMS distance of the palm positions p_OH from their mean; ``joint_spread_rad``, the mean
+    over joints of the standard deviation of the joint angles."""
+    by_object = collections.defaultdict(list)
+    for record in records:
+        if record.get("q") is not None:
+            by_object[record["object_id"]].append(record["q"])
+    palm, joints = [], []
+    for qs in by_object.values():
+        q = np.asarray(qs, dtype=float)
+        palm.append(np.sqrt(np.mean(np.sum((q[:, :3] - q[:, :3].mean(axis=0)) ** 2, axis=1))))
+        joints.append(np.mean(np.std(q[:, 9:], axis=0)))
+    nan = float("nan")
+    return {"palm_spread_m": float(np.mean(palm)) if palm else nan,
+            "joint_spread_rad": float(np.mean(joints)) if joints else nan}
 
 
 def paired_difference(records_a: list[dict], records_b: list[dict], seed: int = 0) -> dict:
