@@ -16,7 +16,6 @@ runs torch on one thread.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import hashlib
 import importlib.metadata
@@ -28,7 +27,6 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from diagrams.config import load_station_config
@@ -100,25 +98,14 @@ class _ObjectTask:
     code_version: str
 
 
-@contextlib.contextmanager
-def _torch_threads(n: int):
-    previous = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
-
-
 def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
     """One object's shard, built in a worker: (id, shard or None, error reason or None)."""
     settings = task.settings
     try:
         library, hand = worker_context()
         asset = library.load(task.object_id)
-        with _torch_threads(1):  # results must not depend on the worker's thread count
-            ranked = propose_grasps(settings.generator, asset, hand, settings.budget,
-                                    settings.grasps_per_object, settings.seed)
+        ranked = propose_grasps(settings.generator, asset, hand, settings.budget, settings.grasps_per_object,
+                                settings.seed)
         runner = RolloutRunner(hand, asset, load_station_config(settings.config))
     except Exception as error:  # one bad object is recorded and the build goes on
         return task.object_id, None, f"{type(error).__name__}: {error}"

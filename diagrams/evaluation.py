@@ -14,6 +14,7 @@ Files in the output directory:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -21,6 +22,7 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from diagrams.config import load_station_config
@@ -100,13 +102,26 @@ def worker_context() -> tuple[ObjectLibrary, HandSpec]:
     return _WORKER_CACHE["library"], _WORKER_CACHE["hand"]
 
 
+@contextlib.contextmanager
+def torch_threads(n: int):
+    """Runs the block with ``n`` torch threads, then restores the previous count."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
 def propose_grasps(method: str, asset: ObjectAsset, hand: HandSpec, candidates: int, grasps: int,
                    seed: int) -> RankedGrasps:
     """The ranked grasps of the registered method ``method`` for one object, from the object's
-    own generator (`object_rng`), so a run and its resume propose the same grasps."""
+    own generator (`object_rng`), so a run and its resume propose the same grasps. Torch runs
+    on one thread: a worker per core, and results that do not depend on the thread count."""
     request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, candidates, grasps,
                            object_rng(seed, asset.id))
-    return make_method(method).propose(request)
+    with torch_threads(1):
+        return make_method(method).propose(request)
 
 
 def _station_config(settings: EvalSettings):
