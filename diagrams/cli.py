@@ -11,10 +11,11 @@ from pathlib import Path
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="palmgrasp", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
-    demo = commands.add_parser("demo", help="heuristic grasps on the bundled object, with replays and PNGs")
+    demo = commands.add_parser("demo", help="a method's grasps on the bundled object, with replays and PNGs")
     demo.add_argument("--out", type=Path, default=Path("demo_out"))
     demo.add_argument("--object", default=None, help="object id (default: the bundled procedural can)")
     demo.add_argument("--grasps", type=int, default=8)
+    demo.add_argument("--method", default=None, help="grasp method (default: palm-diffusion)")
     evaluate = commands.add_parser("eval", help="evaluate a grasp method under protocol v1")
     evaluate.add_argument("--method", required=True)
     evaluate.add_argument("--split", required=True, choices=["seen", "unseen"])
@@ -61,9 +62,10 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "demo":
-            from diagrams.demo import run_demo
+            from diagrams.demo import DEFAULT_METHOD, run_demo
             from object_models import DEFAULT_OBJECT_ID
-            run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps)
+            run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
+                     method=args.method or DEFAULT_METHOD)
         elif args.command == "dataset":
             _dataset(args)
         elif args.command == "train" and args.model == "diffusion":

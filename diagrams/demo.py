@@ -1,4 +1,5 @@
-"""``palmgrasp demo``: the heuristic method on the bundled default object, executed under
+"""``palmgrasp demo``: a grasp method (default: the palm-anchored diffusion generator with the
+shipped weights) on the bundled default object, executed under
 settle-close-hold. Writes, per grasp, a Meshcat HTML replay (with the taxels coloured by
 their settled pressure) and a PNG of the closed grasp, and ``tactile.png``: the settled
 tactile signatures of all grasps in the style of the paper's Fig. 6, and ``anchors.png``:
@@ -34,13 +35,16 @@ def poses_W(runner: RolloutRunner, root_context) -> tuple[dict[str, np.ndarray],
     return X_WL, plant.GetFreeBodyPose(context, plant.GetBodyByName("object")).GetAsMatrix4()
 
 
+DEFAULT_METHOD = "palm-diffusion"
+
+
 def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 8, candidates: int = 64,
-             seed: int = 0) -> list[dict]:
+             seed: int = 0, method: str = DEFAULT_METHOD) -> list[dict]:
     """Runs the demo into ``out`` and returns one record per grasp."""
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     hand, asset = HandSpec.load(), ObjectLibrary.default().load(object_id)
-    ranked = make_method("heuristic").propose(GraspRequest(
+    ranked = make_method(method).propose(GraspRequest(
         asset.points_O, asset.normals_O, asset, hand, candidates, grasps, object_rng(seed, object_id)))
     meshcat = StartMeshcat()
     runner = RolloutRunner(hand, asset, meshcat=meshcat)
@@ -75,6 +79,6 @@ def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 8, can
         render_tactile_png(out / "tactile.png", layout, readings, titles)
     render_asset_anchors(out / "anchors.png", [asset], seed=seed)
     successes = sum(r["success"] for r in records)
-    print(f"{object_id}: {successes}/{len(records)} grasps held; replays and PNGs in {out} "
+    print(f"{object_id}, {method}: {successes}/{len(records)} grasps held; replays and PNGs in {out} "
           f"({time.perf_counter() - start:.0f} s)")
     return records

@@ -1,0 +1,35 @@
+"""The shipped diffusion weights place palms like grasps: facing the object, at a standoff."""
+
+import pytest
+import torch
+
+from hand_models import HandSpec, grasp_to_transform
+from hand_models.palm_anchor import palm_anchor_H
+from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.where2grasp import Where2Grasp
+from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
+from object_models.sdf_torch import TorchSdf
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
+@pytest.mark.parametrize("weights", [ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS], ids=["anchored", "unanchored"])
+@pytest.mark.parametrize("split", ["seen", "unseen"])
+def test_shipped_model_faces_the_object_at_a_standoff(weights, split):
+    library = ObjectLibrary.default()
+    asset = library.load(DEFAULT_OBJECT_ID if split == "seen" else library.ids(split="unseen")[5])
+    model = GraspDiffusion.from_pretrained(weights)
+    scores = Where2Grasp.from_pretrained().predict(asset.points_O)
+    q = model.sample(asset.points_O, asset.normals_O, scores, 8, 4, torch.Generator().manual_seed(0)).q
+    X_OH, _ = grasp_to_transform(q.double())
+    p_OA = X_OH[:, :3, :3] @ torch.from_numpy(palm_anchor_H(HandSpec.load())) + X_OH[:, :3, 3]
+    facing = ((X_OH[:, :3, 2] * -p_OA).sum(-1) > 0).double().mean()  # palmar normal towards the COM
+    phi_A = TorchSdf.from_grid(asset.sdf, dtype=torch.float64).query(p_OA[None])[0]
+    assert facing >= 0.9  # an untrained model: about 0.1
+    assert phi_A.abs().median() < 0.02  # the palm anchor near the surface (untrained: 22-31 mm)
