@@ -1,8 +1,10 @@
-"""Session fixtures: a private asset cache, the hand, the default object and its runner."""
+"""Session fixtures: a private asset cache; torch on one thread in every test."""
 
 import os
 
 import pytest
+
+from diagrams.evaluation import torch_threads
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -16,3 +18,11 @@ def asset_cache(tmp_path_factory):
         os.environ.pop("PALMGRASP_CACHE", None)
     else:
         os.environ["PALMGRASP_CACHE"] = previous
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """Small tensors: one thread is faster, gives the same numbers on any machine and leaves
+    the other cores to the worker processes some tests start."""
+    with torch_threads(1):
+        yield

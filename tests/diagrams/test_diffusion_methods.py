@@ -7,14 +7,6 @@ from diagrams.methods import GraspRequest, method_names
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.mark.parametrize("anchored", [True, False])
 def test_method_ranks_its_budget_and_returns_g_valid_grasps(hand, can, tmp_path, anchored):
     torch.manual_seed(0)

@@ -2,20 +2,9 @@
 inside the joint limits that pass the protocol's pre-check on the default object."""
 
 import numpy as np
-import pytest
-import torch
 
 from diagrams.methods import GraspRequest, make_method, method_names
 from diagrams.rollout import RolloutRunner
-
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small tensors: one thread is faster and leaves the other cores alone."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 def test_force_closure_grasps_are_ranked_valid_and_pass_the_precheck(hand, can):

@@ -6,15 +6,6 @@ from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleC
 MODES = torch.tensor([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small tensors: one thread is faster and leaves the other cores alone."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 def mixture(n: int, g: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
     """Points (n, 2) of 4 Gaussians (std 0.05) at (+-1, +-1), and the one-hot mode of each (n, 4)."""
     k = torch.randint(0, 4, (n,), generator=g)
@@ -33,7 +24,7 @@ def toy():
     """A denoiser of the mixture conditioned on the one-hot mode, trained with p_cfg = 0.3 so that the null
     condition c = 0 gives the whole mixture (about 10 s on one CPU thread)."""
     previous = torch.get_num_threads()
-    torch.set_num_threads(1)  # module-scoped fixtures set up before the autouse one_thread
+    torch.set_num_threads(1)  # module-scoped fixtures set up before the autouse one_torch_thread
     torch.manual_seed(0)
     schedule = NoiseSchedule(ScheduleConfig(num_steps=100))
     model = Denoiser(DenoiserConfig(data_dim=2, cond_dim=4, width=128, blocks=2, time_embed_dim=32))

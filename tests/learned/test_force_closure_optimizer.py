@@ -15,15 +15,6 @@ from object_models.sdf_torch import TorchSdf
 SHORT = dataclasses.replace(ForceClosureConfig(), iterations=60)
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small tensors: one thread is faster and leaves the other cores alone."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.fixture(scope="module")
 def spec():
     return HandSpec.load()

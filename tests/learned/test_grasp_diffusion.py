@@ -8,14 +8,6 @@ from learned.where2grasp import Where2Grasp
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.fixture(scope="module")
 def hand():
     return HandSpec.load()

@@ -11,14 +11,6 @@ from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 from object_models.sdf_torch import TorchSdf
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 @pytest.mark.parametrize("weights", [ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS], ids=["anchored", "unanchored"])
 @pytest.mark.parametrize("split", ["seen", "unseen"])
 def test_shipped_model_faces_the_object_at_a_standoff(weights, split):

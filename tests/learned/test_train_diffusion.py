@@ -16,14 +16,6 @@ from object_models import ObjectLibrary
 SAMPLE = Path(__file__).parents[1] / "data" / "grasp_sample" / "heuristic"
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 def tiny(anchored=True, **overrides) -> DiffusionTrainConfig:
     small = GraspDiffusionConfig(anchored=anchored, num_points=256)
     settings = dict(corpus=(str(SAMPLE),), model=small, steps=4, steps_per_epoch=2, objects_per_batch=2,
