@@ -30,9 +30,9 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.config import load_station_config
-from diagrams.evaluation import object_seed, propose_grasps, select_objects, worker_context
+from diagrams.evaluation import (check_method_and_split, claim_manifest, object_seed, propose_grasps,
+                                 select_objects, worker_context)
 from diagrams.jsonl import append_jsonl, read_jsonl
-from diagrams.methods import method_names
 from diagrams.outcome import INVALID, GraspOutcome
 from diagrams.parallel import run_tasks
 from diagrams.rollout import RolloutResult, RolloutRunner
@@ -59,10 +59,7 @@ class BuildSettings:
     object_ids: tuple[str, ...] | None = None
 
     def __post_init__(self):
-        if self.generator not in method_names():
-            raise ValueError(f"--generator '{self.generator}': unknown (known: {', '.join(method_names())})")
-        if self.split not in ("seen", "unseen"):
-            raise ValueError(f"--split '{self.split}': must be 'seen' or 'unseen'")
+        check_method_and_split(self.generator, self.split, "--generator")
         if self.objects <= 0 or self.grasps_per_object <= 0:
             raise ValueError(f"need --objects > 0 and --grasps-per-object > 0; got {self.objects}, "
                              f"{self.grasps_per_object}")
@@ -161,15 +158,11 @@ def _open_build(settings: BuildSettings, out: Path) -> dict[str, Path]:
     wanted = dataclasses.asdict(settings)
     wanted["object_ids"] = list(settings.object_ids)
     existing = shard_paths(out)
-    if manifest.exists():
-        found = json.loads(manifest.read_text())
-        if found != wanted:
-            differing = sorted(k for k in wanted if found.get(k) != wanted[k])
-            raise ValueError(f"output directory '{out}' holds a different build's shards (differs in: "
-                             f"{', '.join(differing)}); choose another --out")
-    elif existing:
+    if existing and not manifest.exists():
         raise ValueError(f"output directory '{out}' holds {len(existing)} shards but no build.json; "
                          f"refusing to add to it")
+    out.mkdir(parents=True, exist_ok=True)
+    claim_manifest(manifest, wanted, "a different build's shards")
     done = {}
     for path in existing:
         attrs = read_shard(path).attrs
@@ -177,9 +170,6 @@ def _open_build(settings: BuildSettings, out: Path) -> dict[str, Path]:
             raise ValueError(f"shard '{path}' belongs to another build (build_id {attrs['build_id']}, "
                              f"this build {settings.build_id()})")
         done[attrs["object_id"]] = path
-    out.mkdir(parents=True, exist_ok=True)
-    if not manifest.exists():
-        manifest.write_text(json.dumps(wanted, indent=2))
     return done
 
 

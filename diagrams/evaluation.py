@@ -54,15 +54,35 @@ class EvalSettings:
     object_ids: tuple[str, ...] | None = None
 
     def __post_init__(self):
-        if self.method not in method_names():
-            raise ValueError(f"--method '{self.method}': unknown (known: {', '.join(method_names())})")
-        if self.split not in ("seen", "unseen"):
-            raise ValueError(f"--split '{self.split}': must be 'seen' or 'unseen'")
+        check_method_and_split(self.method, self.split, "--method")
         if self.tactile_period is not None and not (self.store_tactile and self.tactile_period > 0):
             raise ValueError(f"--tactile-period {self.tactile_period}: needs --store-tactile and a positive period")
         if self.objects <= 0 or self.grasps <= 0 or self.candidates < self.grasps:
             raise ValueError(f"need --objects > 0, --grasps > 0 and --candidates >= --grasps; got "
                              f"{self.objects}, {self.grasps}, {self.candidates}")
+
+
+def check_method_and_split(method: str, split: str, flag: str) -> None:
+    """ValueError unless ``method`` is a registered method (given as ``flag``) and ``split``
+    is 'seen' or 'unseen'."""
+    if method not in method_names():
+        raise ValueError(f"{flag} '{method}': unknown (known: {', '.join(method_names())})")
+    if split not in ("seen", "unseen"):
+        raise ValueError(f"--split '{split}': must be 'seen' or 'unseen'")
+
+
+def claim_manifest(manifest: Path, wanted: dict, what: str) -> None:
+    """Writes ``wanted`` to ``manifest`` (a JSON file of a run's settings), or checks that the
+    one there is the same; another run's is a ValueError naming the differing settings, and
+    nothing in the directory is touched."""
+    if not manifest.exists():
+        manifest.write_text(json.dumps(wanted, indent=2))
+        return
+    found = json.loads(manifest.read_text())
+    if found != wanted:
+        differing = sorted(k for k in wanted if found.get(k) != wanted[k])
+        raise ValueError(f"output directory '{manifest.parent}' holds {what} (differs in: "
+                         f"{', '.join(differing)}); choose another --out")
 
 
 def select_objects(library: ObjectLibrary, split: str, count: int, seed: int) -> list[str]:
@@ -182,17 +202,9 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     object_ids = list(settings.object_ids) if settings.object_ids else select_objects(
         library, settings.split, settings.objects, settings.seed)
     settings = dataclasses.replace(settings, object_ids=tuple(object_ids))
-    manifest = out / "run.json"
     wanted = dataclasses.asdict(settings)
     wanted["object_ids"] = list(object_ids)
-    if manifest.exists():
-        found = json.loads(manifest.read_text())
-        if found != wanted:
-            differing = sorted(k for k in wanted if found.get(k) != wanted[k])
-            raise ValueError(f"output directory '{out}' holds a different run (differs in: "
-                             f"{', '.join(differing)}); choose another --out")
-    else:
-        manifest.write_text(json.dumps(wanted, indent=2))
+    claim_manifest(out / "run.json", wanted, "a different run")
     grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
     records = read_jsonl(grasps_path)
     errors = read_jsonl(errors_path)
