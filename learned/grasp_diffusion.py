@@ -36,6 +36,7 @@ from torch import nn
 from hand_models import GRASP_DIM, HandSpec, matrix_to_rotation_6d, rotation_6d_to_matrix
 from learned.checkpoints import load_state_checked
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleConfig, sample, x0_loss
+from learned.point_ops import farthest_point_sample
 from learned.pointnet2 import PointNet2Config, PointNet2Encoder
 from learned.where2grasp import sample_anchors
 
@@ -254,7 +255,6 @@ class GraspDiffusion(nn.Module):
         return GraspSamples(q, anchors.repeat_interleave(M), palm)
 
     def _subsample_index(self, points: torch.Tensor) -> torch.Tensor:
-        from learned.point_ops import farthest_point_sample
         n = self.config.num_points
         if len(points) < n:
             raise ValueError(f"GraspDiffusion.sample: {len(points)} points, the model needs at least {n}")

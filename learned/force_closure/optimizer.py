@@ -33,9 +33,9 @@ class ForceClosureResult:
 
 def _with_gradient(energy_fn: GraspEnergy, q: torch.Tensor, contact_index: torch.Tensor):
     q = q.detach().requires_grad_(True)
-    energy, terms = energy_fn(q, contact_index)
+    energy, _ = energy_fn(q, contact_index)
     (gradient,) = torch.autograd.grad(energy.sum(), q)
-    return energy.detach(), {t: v.detach() for t, v in terms.items()}, gradient
+    return energy.detach(), gradient
 
 
 def optimize_grasps(spec: HandSpec, sdf: TorchSdf, points_O, normals_O, num_candidates: int,
@@ -66,7 +66,7 @@ def optimize_grasps(spec: HandSpec, sdf: TorchSdf, points_O, normals_O, num_cand
 
     q = initial_grasps(spec, config, points_O, normals_O, B, generator)
     contact_index = draw(torch.randint, C, (B, K))
-    energy, terms, gradient = _with_gradient(energy_fn, q, contact_index)
+    energy, gradient = _with_gradient(energy_fn, q, contact_index)
     mean_square = torch.zeros_like(q[0] if config.rms_shared else q)
     group_step = torch.tensor([config.step_translation] * 3 + [config.step_rotation] * 6
                               + [config.step_joint] * (q.shape[1] - 9), dtype=dtype, device=device)
@@ -80,7 +80,7 @@ def optimize_grasps(spec: HandSpec, sdf: TorchSdf, points_O, normals_O, num_cand
                               proposal[:, 9:]], dim=-1)
         switch = draw(torch.rand, B, K) < config.switch_probability
         proposed_index = torch.where(switch, draw(torch.randint, C, (B, K)), contact_index)
-        new_energy, new_terms, new_gradient = _with_gradient(energy_fn, proposal, proposed_index)
+        new_energy, new_gradient = _with_gradient(energy_fn, proposal, proposed_index)
         accept = draw(torch.rand, B) < torch.exp((energy - new_energy) / temperature)
         q = torch.where(accept[:, None], proposal, q)
         contact_index = torch.where(accept[:, None], proposed_index, contact_index)
