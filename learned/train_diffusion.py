@@ -42,7 +42,7 @@ class DiffusionTrainConfig:
 
     corpus: tuple[str, ...] = DEFAULT_CORPUS
     model: GraspDiffusionConfig = field(default_factory=GraspDiffusionConfig)  # joint limits from the hand
-    steps: int = 1500
+    steps: int = 3000
     steps_per_epoch: int = 100  # a checkpoint every this many steps
     objects_per_batch: int = 16
     grasps_per_object: int = 8

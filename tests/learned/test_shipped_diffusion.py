@@ -15,13 +15,18 @@ from object_models.sdf_torch import TorchSdf
 @pytest.mark.parametrize("split", ["seen", "unseen"])
 def test_shipped_model_faces_the_object_at_a_standoff(weights, split):
     library = ObjectLibrary.default()
-    asset = library.load(DEFAULT_OBJECT_ID if split == "seen" else library.ids(split="unseen")[5])
+    object_ids = [DEFAULT_OBJECT_ID] if split == "seen" else library.ids(split="unseen")[:6]
     model = GraspDiffusion.from_pretrained(weights)
-    scores = Where2Grasp.from_pretrained().predict(asset.points_O)
-    q = model.sample(asset.points_O, asset.normals_O, scores, 8, 4, torch.Generator().manual_seed(0)).q
-    X_OH, _ = grasp_to_transform(q.double())
-    p_OA = X_OH[:, :3, :3] @ torch.from_numpy(palm_anchor_H(HandSpec.load())) + X_OH[:, :3, 3]
-    facing = ((X_OH[:, :3, 2] * -p_OA).sum(-1) > 0).double().mean()  # palmar normal towards the COM
-    phi_A = TorchSdf.from_grid(asset.sdf, dtype=torch.float64).query(p_OA[None])[0]
-    assert facing >= 0.9  # an untrained model: about 0.1
-    assert phi_A.abs().median() < 0.02  # the palm anchor near the surface (untrained: 22-31 mm)
+    where2grasp = Where2Grasp.from_pretrained()
+    p_HA = torch.from_numpy(palm_anchor_H(HandSpec.load()))
+    facing, phi_A = [], []
+    for object_id in object_ids:
+        asset = library.load(object_id)
+        scores = where2grasp.predict(asset.points_O)
+        q = model.sample(asset.points_O, asset.normals_O, scores, 8, 4, torch.Generator().manual_seed(0)).q
+        X_OH, _ = grasp_to_transform(q.double())
+        p_OA = X_OH[:, :3, :3] @ p_HA + X_OH[:, :3, 3]
+        facing.append((X_OH[:, :3, 2] * -p_OA).sum(-1) > 0)  # palmar normal towards the COM
+        phi_A.append(TorchSdf.from_grid(asset.sdf, dtype=torch.float64).query(p_OA[None])[0])
+    assert torch.cat(facing).double().mean() >= 0.9  # an untrained model: about 0.1
+    assert torch.cat(phi_A).abs().median() < 0.02  # the palm anchor near the surface (untrained: 22-31 mm)
