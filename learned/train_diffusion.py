@@ -33,7 +33,10 @@ from learned.grasp_dataset import GraspDataset
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
 
-DEFAULT_CORPUS = ("runs/corpus/heuristic", "runs/corpus/force-closure")
+# The force-closure half only: on 40 seen objects outside the corpus, palm-diffusion trained on
+# it held 81.6% of grasps, against 70.6% when trained on both halves (the heuristic's open-hand
+# grasps teach the joint angles nothing).
+DEFAULT_CORPUS = ("runs/corpus/force-closure",)
 
 
 @dataclass

@@ -1,0 +1,44 @@
+"""Prints SR (95% CI) and diversity of methods on seen-split objects that no training corpus
+holds: the set for model selection, which must never use unseen categories (protocol v1).
+
+    python benchmarks/heldout_seen_sr.py --methods palm-diffusion [--objects 40]
+        [--corpus runs/corpus/heuristic runs/corpus/force-closure] [--out runs/heldout_seen_sr]
+
+The objects are a seeded choice among the seen objects without a shard in any ``--corpus``
+directory; G = 8 of a budget of 64, without the disturbance test. Resumable.
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from diagrams.evaluation import EvalSettings, run_evaluation
+from learned.grasp_dataset import read_shards
+from object_models import ObjectLibrary
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--methods", nargs="+", default=["palm-diffusion"])
+    parser.add_argument("--objects", type=int, default=40)
+    parser.add_argument("--corpus", nargs="+", type=Path,
+                        default=[Path("runs/corpus/heuristic"), Path("runs/corpus/force-closure")])
+    parser.add_argument("--out", type=Path, default=Path("runs/heldout_seen_sr"))
+    parser.add_argument("--seed", type=int, default=123)
+    args = parser.parse_args()
+    trained = {shard.attrs["object_id"] for shard in read_shards(args.corpus)}
+    heldout = [i for i in ObjectLibrary.default().ids(split="seen") if i not in trained]
+    if len(heldout) < args.objects:
+        raise ValueError(f"--objects {args.objects}: only {len(heldout)} seen objects lie outside {args.corpus}")
+    chosen = tuple(heldout[i] for i in np.random.default_rng(args.seed).permutation(len(heldout))[: args.objects])
+    for method in args.methods:
+        settings = EvalSettings(method, "seen", len(chosen), 8, 64, disturbance=False, object_ids=chosen)
+        s = run_evaluation(settings, args.out / method)
+        print(f"{method:<22} SR {100 * s['sr']:5.1f}% ({100 * s['sr_ci95'][0]:.1f}-{100 * s['sr_ci95'][1]:.1f}) on "
+              f"{s['objects']} held-out seen objects; reasons {s['reasons']}; palm spread "
+              f"{1e3 * s['palm_spread_m']:.1f} mm, joint spread {s['joint_spread_rad']:.3f} rad")
+
+
+if __name__ == "__main__":
+    main()
