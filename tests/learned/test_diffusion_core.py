@@ -1,6 +1,7 @@
 import pytest
 import torch
 
+from diagrams.evaluation import torch_threads
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleConfig, sample, x0_loss
 
 MODES = torch.tensor([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
@@ -23,23 +24,21 @@ def mode_statistics(x: torch.Tensor) -> tuple[float, list[float]]:
 def toy():
     """A denoiser of the mixture conditioned on the one-hot mode, trained with p_cfg = 0.3 so that the null
     condition c = 0 gives the whole mixture (about 10 s on one CPU thread)."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)  # module-scoped fixtures set up before the autouse one_torch_thread
-    torch.manual_seed(0)
-    schedule = NoiseSchedule(ScheduleConfig(num_steps=100))
-    model = Denoiser(DenoiserConfig(data_dim=2, cond_dim=4, width=128, blocks=2, time_embed_dim=32))
-    iterations = 1200
-    opt = torch.optim.Adam(model.parameters(), lr=2e-3)
-    lr = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations)
-    g = torch.Generator().manual_seed(0)
-    for _ in range(iterations):
-        x0, c = mixture(256, g)
-        loss = x0_loss(model, schedule, x0, c, g, p_cfg=0.3)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        lr.step()
-    torch.set_num_threads(previous)
+    with torch_threads(1):  # module-scoped fixtures set up before the autouse one_torch_thread
+        torch.manual_seed(0)
+        schedule = NoiseSchedule(ScheduleConfig(num_steps=100))
+        model = Denoiser(DenoiserConfig(data_dim=2, cond_dim=4, width=128, blocks=2, time_embed_dim=32))
+        iterations = 1200
+        opt = torch.optim.Adam(model.parameters(), lr=2e-3)
+        lr = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations)
+        g = torch.Generator().manual_seed(0)
+        for _ in range(iterations):
+            x0, c = mixture(256, g)
+            loss = x0_loss(model, schedule, x0, c, g, p_cfg=0.3)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            lr.step()
     return model.eval(), schedule
 
 
