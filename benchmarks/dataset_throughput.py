@@ -14,7 +14,7 @@ import shutil
 import time
 from pathlib import Path
 
-from diagrams.dataset_build import BuildSettings, build_dataset
+from diagrams.runs.dataset_build import BuildSettings, build_dataset
 
 
 def _core_seconds() -> float:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams.evaluation import EvalSettings, run_evaluation
+from diagrams.runs.evaluation import EvalSettings, run_evaluation
 from learned.grasp_dataset import read_shards
 from object_models import ObjectLibrary
 

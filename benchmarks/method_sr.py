@@ -14,8 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
-from diagrams.evaluation import EvalSettings, run_evaluation
-from diagrams.metrics import paired_difference
+from diagrams.runs.evaluation import EvalSettings, run_evaluation
+from diagrams.runs.metrics import paired_difference
 
 
 def _percent(low_high) -> str:

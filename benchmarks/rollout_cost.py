@@ -11,10 +11,11 @@ import time
 
 import numpy as np
 
-from diagrams.evaluation import object_rng, select_objects
-from diagrams.methods import GraspRequest, make_method
-from diagrams.metrics import PRECHECK_REASONS
-from diagrams.rollout import RolloutRunner
+from diagrams.runs.objects import object_rng, select_objects
+from diagrams.methods.interface import GraspRequest
+from diagrams.methods.registry import make_method
+from diagrams.runs.metrics import PRECHECK_REASONS
+from diagrams.runs.rollout import RolloutRunner
 from hand_models import HandSpec
 from object_models import ObjectLibrary
 

@@ -9,7 +9,7 @@ Runs are resumable: the same command continues an interrupted run.
 import argparse
 from pathlib import Path
 
-from diagrams.evaluation import EvalSettings, run_evaluation
+from diagrams.runs.evaluation import EvalSettings, run_evaluation
 
 
 def main():

@@ -4,7 +4,7 @@ target s* on unseen-category objects, on full clouds and on partial clouds from 
     python benchmarks/where2grasp_rank.py [--weights learned/weights/where2grasp] [--objects 40]
         [--views 3] [--seed 0] [--out runs/where2grasp_rank.json]
 
-Objects: the first --objects of the seeded shuffle of the unseen ids (`diagrams.evaluation.
+Objects: the first --objects of the seeded shuffle of the unseen ids (`diagrams.runs.objects.
 select_objects`, the physical check's order). Spearman is per object over the points in the
 target's mask M (a partial cloud: over its distinct visible points), then averaged. The
 baseline ranks points by their distance to the observed cloud's centroid (nearer = better).

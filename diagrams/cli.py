@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             from learned.train_where2grasp import main as train_where2grasp
             train_where2grasp(args.options)
         else:
-            from diagrams.evaluation import EvalSettings, run_evaluation
+            from diagrams.runs.evaluation import EvalSettings, run_evaluation
             settings = EvalSettings(args.method, args.split, args.objects, args.grasps, args.candidates,
                                     seed=args.seed, disturbance=not args.no_disturbance,
                                     config=args.config, time_step=args.time_step,
@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _dataset(args) -> None:
-    from diagrams.dataset_build import BuildSettings, build_dataset, dataset_info, format_info
+    from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_info, format_info
     if args.dataset_command == "info":
         if not args.dir.is_dir():
             raise FileNotFoundError(f"dataset directory '{args.dir}' does not exist")

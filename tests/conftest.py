@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from diagrams.evaluation import torch_threads
+from learned.threads import torch_threads
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from diagrams.evaluation import torch_threads
+from learned.threads import torch_threads
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleConfig, sample, x0_loss
 
 MODES = torch.tensor([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])

@@ -1,0 +1,29 @@
+"""The force-closure grasp method: DexGraspNet-style annealed optimisation of the candidates
+(`learned.force_closure`), ranked by their own total energy (score = -E)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
+from learned.force_closure import ForceClosureConfig, optimize_grasps
+from object_models.sdf_torch import TorchSdf
+
+
+class ForceClosureMethod(GraspMethod):
+    """Optimises `num_candidates` grasps on the request's object and returns the `num_grasps`
+    of least energy; the torch generator is seeded from the request's rng."""
+
+    def __init__(self, config: ForceClosureConfig | None = None, device=None):
+        self.config = config if config is not None else ForceClosureConfig()
+        self.device = device
+
+    def propose(self, request: GraspRequest) -> RankedGrasps:
+        generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
+        sdf = TorchSdf.from_grid(request.asset.sdf, device=self.device, name=request.asset.id)
+        result = optimize_grasps(request.hand, sdf, request.points_O, request.normals_O, request.num_candidates,
+                                 generator, self.config)
+        scores = -result.energy.double().cpu().numpy()
+        order = np.argsort(-scores, kind="stable")[: request.num_grasps]
+        return RankedGrasps(result.q.double().cpu().numpy()[order], scores[order])

@@ -1,0 +1,248 @@
+"""``palmgrasp dataset build``: any registered grasp method's candidates, each run through
+settle-close-hold (protocol v1, no disturbance test), labelled with the outcome and the
+settled tactile signature, written as one HDF5 shard per object (`learned.grasp_shards`).
+
+Files in the output directory:
+- ``build.json``: the build's settings; a resumed build must match them, and a directory
+  holding another build is refused (nothing in it is touched).
+- ``shards/<object>.h5``: one object's records, written atomically when the object is done.
+- ``errors.jsonl``: one record per object that could not be built, with its reason.
+
+Resuming skips the objects whose shard exists (after checking it), so an interrupted build
+redoes at most the objects that were in progress and ends with the same records as an
+uninterrupted one: an object's grasps come from its own seeded generator, and each worker
+runs torch on one thread.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.metadata
+import json
+import os
+import subprocess
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from diagrams.methods.propose import propose_grasps
+from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.manifest import check_method_and_split, claim_manifest
+from diagrams.runs.objects import object_seed, select_objects, worker_context
+from diagrams.runs.parallel import run_tasks
+from diagrams.runs.rollout import RolloutResult, RolloutRunner
+from diagrams.station.config import load_station_config
+from diagrams.systems.outcome import INVALID, GraspOutcome
+from hand_models import NUM_TACTILE
+from hand_models.tactile_layout import TactileLayout
+from learned.grasp_dataset import SHARD_DIR, shard_paths
+from learned.grasp_shards import Shard, read_shard, shard_name, write_shard
+from object_models import ObjectLibrary
+
+
+@dataclasses.dataclass(frozen=True)
+class BuildSettings:
+    """Everything that determines a build's records; a resumed build must have the same.
+    ``candidates`` (default: ``grasps_per_object``) is the generator's budget, of which it
+    ranks and keeps the best ``grasps_per_object``."""
+
+    generator: str
+    split: str
+    objects: int
+    grasps_per_object: int
+    candidates: int | None = None
+    seed: int = 0
+    config: str | None = None
+    object_ids: tuple[str, ...] | None = None
+
+    def __post_init__(self):
+        check_method_and_split(self.generator, self.split, "--generator")
+        if self.objects <= 0 or self.grasps_per_object <= 0:
+            raise ValueError(f"need --objects > 0 and --grasps-per-object > 0; got {self.objects}, "
+                             f"{self.grasps_per_object}")
+        if self.candidates is not None and self.candidates < self.grasps_per_object:
+            raise ValueError(f"--candidates {self.candidates}: must be at least --grasps-per-object "
+                             f"{self.grasps_per_object}")
+
+    @property
+    def budget(self) -> int:
+        return self.candidates or self.grasps_per_object
+
+    def build_id(self) -> str:
+        """A hash of the settings, stored in every shard of the build."""
+        text = json.dumps(dataclasses.asdict(self), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def code_version() -> str:
+    """The package version and, in a git checkout, its commit (``+dirty`` with local edits)."""
+    version = importlib.metadata.version("palmgrasp")
+    try:
+        commit = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).parent,
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return f"{version}+{commit}" if commit else version
+
+
+@dataclasses.dataclass(frozen=True)
+class _ObjectTask:
+    object_id: str
+    settings: BuildSettings
+    code_version: str
+
+
+def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
+    """One object's shard, built in a worker: (id, shard or None, error reason or None)."""
+    settings = task.settings
+    try:
+        library, hand = worker_context()
+        asset = library.load(task.object_id)
+        ranked = propose_grasps(settings.generator, asset, hand, settings.budget, settings.grasps_per_object,
+                                settings.seed)
+        runner = RolloutRunner(hand, asset, load_station_config(settings.config))
+    except Exception as error:  # one bad object is recorded and the build goes on
+        return task.object_id, None, f"{type(error).__name__}: {error}"
+    taxels = TactileLayout.from_hand(hand).num_taxels
+    results = []
+    for q in ranked.q:
+        try:
+            results.append(runner.run(q))
+        except ValueError as error:  # a malformed grasp is recorded and the object goes on
+            results.append(RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan")))
+    arrays = _arrays(results, ranked.scores, taxels)
+    attrs = {"build_id": settings.build_id(), "object_id": asset.id, "category": asset.category,
+             "split": asset.split, "generator": settings.generator, "seed": settings.seed,
+             "object_seed": np.asarray(object_seed(settings.seed, asset.id), np.int64),
+             "code_version": task.code_version, "protocol_version": runner.config.protocol.version}
+    return task.object_id, Shard(attrs, arrays), None
+
+
+def _arrays(results: list[RolloutResult], scores: np.ndarray, taxels: int) -> dict[str, np.ndarray]:
+    n = len(results)
+    pressure = np.zeros((n, taxels), np.float32)
+    n_O = np.zeros((n, taxels, 3), np.float32)
+    wrenches = np.zeros((n, NUM_TACTILE, 6), np.float32)
+    simulated = np.zeros(n, bool)
+    for i, result in enumerate(results):
+        if result.signature is not None:
+            simulated[i] = True
+            wrenches[i] = result.signature.contact_wrenches
+            if result.signature.reading is not None:
+                reading = result.signature.reading
+                pressure[i] = reading.pressure
+                n_O[i] = np.where(reading.pressure[:, None] > 0, reading.n_O, 0.0)  # meaningful where pressed
+    return {
+        "q": np.stack([r.q for r in results]).astype(np.float64),
+        "grasp_index": np.arange(n, dtype=np.int32),
+        "score": np.asarray(scores, np.float64),
+        "success": np.array([r.outcome.success for r in results]),
+        "reason": np.array([r.outcome.reason for r in results], dtype=object),
+        "displacement": np.array([r.outcome.displacement for r in results], np.float64),
+        "penetration": np.array([r.penetration for r in results], np.float64),
+        "closed_at": np.array([r.closed_at for r in results], np.float64),
+        "simulated": simulated,
+        "pressure": pressure,
+        "n_O": n_O,
+        "contact_wrenches": wrenches,
+        "cpu_s": np.array([r.cpu_s for r in results], np.float64),
+    }
+
+
+def _open_build(settings: BuildSettings, out: Path) -> dict[str, Path]:
+    """Claims ``out`` for the build (or checks it is this build's); returns its finished shards."""
+    manifest = out / "build.json"
+    wanted = dataclasses.asdict(settings)
+    wanted["object_ids"] = list(settings.object_ids)
+    existing = shard_paths(out)
+    if existing and not manifest.exists():
+        raise ValueError(f"output directory '{out}' holds {len(existing)} shards but no build.json; "
+                         f"refusing to add to it")
+    out.mkdir(parents=True, exist_ok=True)
+    claim_manifest(manifest, wanted, "a different build's shards")
+    done = {}
+    for path in existing:
+        attrs = read_shard(path).attrs
+        if attrs["build_id"] != settings.build_id():
+            raise ValueError(f"shard '{path}' belongs to another build (build_id {attrs['build_id']}, "
+                             f"this build {settings.build_id()})")
+        done[attrs["object_id"]] = path
+    return done
+
+
+def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None,
+                  ray_address: str | None = None, progress: bool = True) -> dict:
+    """Builds (or resumes) a dataset into ``out`` and returns `dataset_info` of it plus this
+    invocation's throughput. Objects run in ``workers`` processes here or on the Ray cluster
+    at ``ray_address`` (see `diagrams.parallel.run_tasks`); shards are written here."""
+    out = Path(out)
+    if settings.object_ids is None:
+        ids = select_objects(ObjectLibrary.default(), settings.split, settings.objects, settings.seed)
+        settings = dataclasses.replace(settings, object_ids=tuple(ids))
+    done = _open_build(settings, out)
+    errors_path = out / "errors.jsonl"
+    failed = {e["object_id"] for e in read_jsonl(errors_path)}
+    version = code_version()
+    tasks = [_ObjectTask(oid, settings, version) for oid in settings.object_ids
+             if oid not in done and oid not in failed]
+    bar = tqdm(total=len(settings.object_ids) * settings.grasps_per_object, disable=not progress,
+               initial=len(done) * settings.grasps_per_object, unit="grasp", desc=settings.generator)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(tasks) or 1))
+    wall0, built = time.perf_counter(), 0
+    for object_id, shard, error in run_tasks(_build_object, tasks, workers, ray_address):
+        if error is not None:
+            append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
+            bar.write(f"object '{object_id}' skipped: {error}")
+        else:
+            write_shard(out / SHARD_DIR / shard_name(object_id), shard)
+            built += shard.num_grasps
+        bar.update(settings.grasps_per_object)
+    bar.close()
+    wall = time.perf_counter() - wall0
+    info = dataset_info(out)
+    info["this_run"] = {"labelled_grasps": built, "wall_s": wall, "workers": workers,
+                        "grasps_per_core_hour": built / (wall * workers / 3600) if built else 0.0}
+    return info
+
+
+def dataset_info(root: Path) -> dict:
+    """Counts of a built dataset: objects, grasps, successes and success ratio, in total and
+    per category; object errors; the build settings."""
+    root = Path(root)
+    shards = [read_shard(path) for path in shard_paths(root)]
+    per_category = defaultdict(lambda: {"objects": 0, "grasps": 0, "successes": 0})
+    for shard in shards:
+        row = per_category[shard.attrs["category"]]
+        row["objects"] += 1
+        row["grasps"] += shard.num_grasps
+        row["successes"] += int(shard.arrays["success"].sum())
+    for row in per_category.values():
+        row["success_ratio"] = row["successes"] / row["grasps"] if row["grasps"] else float("nan")
+    grasps = sum(r["grasps"] for r in per_category.values())
+    successes = sum(r["successes"] for r in per_category.values())
+    manifest = root / "build.json"
+    return {
+        "build": json.loads(manifest.read_text()) if manifest.exists() else None,
+        "objects": len(shards),
+        "grasps": grasps,
+        "successes": successes,
+        "success_ratio": successes / grasps if grasps else float("nan"),
+        "object_errors": len(read_jsonl(root / "errors.jsonl")),
+        "categories": dict(sorted(per_category.items())),
+    }
+
+
+def format_info(info: dict) -> str:
+    """`dataset_info` as a table a person reads."""
+    lines = [f"{'category':<24}{'objects':>8}{'grasps':>8}{'success':>9}{'ratio':>8}"]
+    for name, row in info["categories"].items():
+        lines.append(f"{name:<24}{row['objects']:>8}{row['grasps']:>8}{row['successes']:>9}"
+                     f"{row['success_ratio']:>8.3f}")
+    lines.append(f"{'total':<24}{info['objects']:>8}{info['grasps']:>8}{info['successes']:>9}"
+                 f"{info['success_ratio']:>8.3f}")
+    lines.append(f"object errors: {info['object_errors']}")
+    return "\n".join(lines)

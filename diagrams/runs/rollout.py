@@ -1,0 +1,300 @@
+"""Runs grasps through the station under protocol v1: pre-check, settle, close, hold, judge.
+
+A ``RolloutRunner`` owns one station for one object and runs any number of grasps on it by
+resetting its context, so a worker process builds one diagram per object, not per grasp.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from diagrams.station.config import StationConfig, load_station_config
+from diagrams.systems.outcome import INVALID, PENETRATION, SIM_ERROR, SUCCESS, GraspOutcome
+from diagrams.systems.hand_closer import Phase
+from diagrams.station.station import OBJECT_INSTANCE, MakeGraspStation
+from learned.tactile.reading import TactileReading
+from hand_models import HandSpec, grasp_to_rigid_transform
+from object_models import ObjectAsset
+
+# The disturbance test: hold directions in the object frame O (protocol v1).
+DISTURBANCE_DIRECTIONS_O = {
+    "-z": (0.0, 0.0, -1.0), "+z": (0.0, 0.0, 1.0), "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
+}
+
+
+@dataclasses.dataclass
+class TactileSignature:
+    """What the closed hand feels: the tactile reading (None for a station without sensors)
+    and the net contact wrench on each tactile link, (16, 6) rows [tau_LLo_L, f_L]."""
+
+    reading: TactileReading | None
+    contact_wrenches: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Flat arrays for storage: pressure (T,), n_O (T, 3), contact_wrenches (16, 6)."""
+        arrays = {"contact_wrenches": self.contact_wrenches}
+        if self.reading is not None:
+            arrays.update(pressure=self.reading.pressure, n_O=self.reading.n_O)
+        return arrays
+
+
+@dataclasses.dataclass
+class TimeSeries:
+    """Samples every ``record_period`` until the end of closing: times t (K,), plant state
+    x (K, nq + nv), and per sample the pressure (K, T) (if sensors) and wrenches (K, 16, 6)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    pressure: np.ndarray | None
+    contact_wrenches: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        arrays = {"series_t": self.t, "series_x": self.x, "series_contact_wrenches": self.contact_wrenches}
+        if self.pressure is not None:
+            arrays["series_pressure"] = self.pressure
+        return arrays
+
+
+@dataclasses.dataclass
+class RolloutResult:
+    """One executed grasp. ``penetration`` is the deepest hand-object overlap at q (m);
+    ``closed_at`` the simulated time at which closing ended (s); ``disturbance`` maps each
+    hold direction of O to its reason when the disturbance test ran (``robust`` then says
+    whether all six succeeded); ``signature`` is the settled tactile signature at the end of
+    closing and ``series`` the optional time series up to then (arrays, not in the record)."""
+
+    q: np.ndarray
+    outcome: GraspOutcome
+    penetration: float
+    closed_at: float = float("nan")
+    robust: bool | None = None
+    disturbance: dict[str, str] | None = None
+    wall_s: float = 0.0
+    cpu_s: float = 0.0
+    signature: TactileSignature | None = None
+    series: TimeSeries | None = None
+
+    def to_record(self) -> dict:
+        """A JSON-serialisable record (NaN written as null)."""
+        def number(x):
+            return None if x is None or not np.isfinite(x) else float(x)
+        return {
+            "q": [float(v) for v in self.q],
+            "success": self.outcome.success,
+            "reason": self.outcome.reason,
+            "detail": self.outcome.detail,
+            "displacement": number(self.outcome.displacement),
+            "penetration": number(self.penetration),
+            "closed_at": number(self.closed_at),
+            "robust": self.robust,
+            "disturbance": self.disturbance,
+            "wall_s": self.wall_s,
+            "cpu_s": self.cpu_s,
+        }
+
+
+@dataclasses.dataclass
+class SettledGrasp:
+    """The state after settle and close (verification mode): joint angles, X_WO, the time
+    closing ended and the settled tactile signature; ``precheck_failure`` is the phase-1
+    reason when q was not simulated (the other fields are then None)."""
+
+    q: np.ndarray
+    penetration: float
+    theta: np.ndarray | None
+    X_WO: RigidTransform | None
+    closed_at: float
+    precheck_failure: str | None
+    signature: TactileSignature | None = None
+    series: TimeSeries | None = None
+
+
+class RolloutRunner:
+    """Settle-close-hold rollouts of grasps on one object.
+
+    With ``verification=True`` the station stops after closing and ``run`` returns the
+    settled plant state instead of an outcome (see ``verify``). ``tactile=False`` builds the
+    station without tactile sensors; ``record_period`` (s) records a ``TimeSeries`` of each
+    grasp until the end of closing.
+    """
+
+    def __init__(self, hand: HandSpec, asset: ObjectAsset, config: StationConfig | None = None,
+                 meshcat=None, verification: bool = False, tactile: bool = True,
+                 record_period: float | None = None):
+        self.hand, self.asset = hand, asset
+        self.config = config if config is not None else load_station_config()
+        self.verification = verification
+        self.tactile = tactile
+        if record_period is not None and not record_period > 0:
+            raise ValueError(f"RolloutRunner: record_period must be positive, got {record_period}")
+        self.record_period = record_period
+        self.diagram = MakeGraspStation(self.config, hand, asset, meshcat=meshcat, verification=verification,
+                                        tactile=tactile)
+        self.plant = self.diagram.GetSubsystemByName("plant")
+        self.controller = self.diagram.GetSubsystemByName("controller")
+        self._hand_instance = self.plant.GetModelInstanceByName("hand")
+        self._object_body = self.plant.GetBodyByName(OBJECT_INSTANCE)
+        self.simulator = Simulator(self.diagram)
+        self.simulator.set_monitor(self._monitor)
+        self._default_context = self.diagram.CreateDefaultContext()
+        self._settled = None
+        self._samples: list | None = None
+        protocol = self.config.protocol
+        self._max_time = (protocol.settle_duration + protocol.close_max_duration
+                          + protocol.hold_duration + 2 * protocol.control_period)
+
+    @property
+    def context(self):
+        return self.simulator.get_context()
+
+    @property
+    def settled_context(self):
+        """The diagram context at the end of the last grasp's closing (None before that)."""
+        return self._settled
+
+    def signature(self, root_context) -> TactileSignature:
+        """The tactile reading and link contact wrenches in a station context."""
+        reading = self.diagram.GetOutputPort("hand.tactile").Eval(root_context) if self.tactile else None
+        wrenches = self.diagram.GetOutputPort("hand.contact_wrenches").Eval(root_context)
+        return TactileSignature(reading, np.array(wrenches).reshape(len(self.hand.tactile_links), 6))
+
+    def _record(self, root_context) -> None:
+        t = root_context.get_time()
+        if self._samples is None or (self._samples and t < self._samples[-1][0] + self.record_period - 1e-9):
+            return
+        signature = self.signature(root_context)
+        x = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(root_context))
+        pressure = None if signature.reading is None else signature.reading.pressure
+        self._samples.append((t, np.array(x), pressure, signature.contact_wrenches))
+
+    def _series(self) -> TimeSeries | None:
+        if not self._samples:
+            return None
+        t, x, pressure, wrenches = zip(*self._samples)
+        return TimeSeries(np.array(t), np.stack(x), None if pressure[0] is None else np.stack(pressure),
+                          np.stack(wrenches))
+
+    def _monitor(self, root_context):
+        progress = self.controller.progress(self.controller.GetMyContextFromRoot(root_context))
+        if progress.phase in (Phase.SETTLE, Phase.CLOSE):
+            self._record(root_context)
+        if progress.phase == Phase.HOLD and self._settled is None:
+            self._settled = root_context.Clone()
+        if progress.phase == Phase.DONE:
+            return EventStatus.ReachedTermination(self.controller, "protocol finished")
+        return EventStatus.Succeeded()
+
+    def _reset(self, X_OH: RigidTransform, theta: np.ndarray, hold_direction_O) -> None:
+        context = self.simulator.get_mutable_context()
+        context.SetTimeStateAndParametersFrom(self._default_context)
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        X_WO = X_OH.inverse()
+        self.plant.SetPositions(plant_context, self._hand_instance, theta)
+        self.plant.SetFreeBodyPose(plant_context, self._object_body, X_WO)
+        self._R_WO0 = X_WO.rotation().matrix()
+        self.controller.set_progress(
+            self.controller.GetMyMutableContextFromRoot(context),
+            self.controller.initial_progress(theta, self._R_WO0 @ np.asarray(hold_direction_O)))
+        self._settled = None
+        self._samples = [] if self.record_period is not None else None
+
+    def _penetration(self, X_OH: RigidTransform, theta: np.ndarray) -> float:
+        """Deepest hand-object penetration (m) at the pose, 0 when they do not overlap."""
+        self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
+        query = self.diagram.GetOutputPort("query_object").Eval(self.simulator.get_context())
+        return max((pair.depth for pair in query.ComputePointPairPenetration()), default=0.0)
+
+    def precheck(self, q) -> tuple[GraspOutcome | None, float]:
+        """Phase 1: (an `invalid` or `penetration` failure or None, the penetration depth in m)."""
+        X_OH, theta = grasp_to_rigid_transform(q)
+        violated = self.hand.check_theta(theta, tol=self.config.protocol.joint_limit_tolerance)
+        if violated:
+            return GraspOutcome(False, INVALID, detail=f"joints outside their limits: {', '.join(violated)}"), float("nan")
+        depth = self._penetration(X_OH, theta)
+        if depth > self.config.protocol.max_penetration:
+            return GraspOutcome(False, PENETRATION, detail=f"penetration {depth * 1e3:.1f} mm at q"), depth
+        return None, depth
+
+    def run(self, q, disturbance: bool = False) -> RolloutResult:
+        """Executes grasp q. A simulation that raises or diverges is a `sim_error` result."""
+        if self.verification:
+            raise RuntimeError("RolloutRunner.run: this runner is in verification mode; use verify()")
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        q = np.asarray(q, dtype=float)
+        X_OH, theta = grasp_to_rigid_transform(q)
+        failed, penetration = self.precheck(q)
+        if failed is not None:
+            return RolloutResult(q, failed, penetration, wall_s=time.perf_counter() - wall0,
+                                 cpu_s=time.process_time() - cpu0)
+        try:
+            self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
+            outcome = self._simulate()
+            closed_at = self.controller.progress(self._controller_context()).closed_at
+            signature = None if self._settled is None else self.signature(self._settled)
+            series = self._series()
+            robust, by_direction = self._disturbance_test(outcome) if disturbance else (None, None)
+        except (RuntimeError, ValueError) as error:
+            outcome = GraspOutcome(False, SIM_ERROR, detail=str(error))
+            closed_at, robust, by_direction, signature, series = float("nan"), None, None, None, None
+        return RolloutResult(q, outcome, penetration, closed_at, robust, by_direction,
+                             wall_s=time.perf_counter() - wall0, cpu_s=time.process_time() - cpu0,
+                             signature=signature, series=series)
+
+    def verify(self, q) -> SettledGrasp:
+        """Phases 1-3 only, as a method may run them at inference: the settled state, no outcome."""
+        if not self.verification:
+            raise RuntimeError("RolloutRunner.verify: build the runner with verification=True")
+        q = np.asarray(q, dtype=float)
+        failed, penetration = self.precheck(q)
+        if failed is not None:
+            return SettledGrasp(q, penetration, None, None, float("nan"), failed.reason)
+        X_OH, theta = grasp_to_rigid_transform(q)
+        self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
+        self.simulator.Initialize()
+        self.simulator.AdvanceTo(self._max_time)
+        plant_context = self.plant.GetMyContextFromRoot(self.context)
+        return SettledGrasp(q, penetration, self.plant.GetPositions(plant_context, self._hand_instance),
+                            self.plant.GetFreeBodyPose(plant_context, self._object_body),
+                            self.controller.progress(self._controller_context()).closed_at, None,
+                            self.signature(self.context), self._series())
+
+    def _controller_context(self):
+        return self.controller.GetMyContextFromRoot(self.simulator.get_context())
+
+    def _simulate(self) -> GraspOutcome:
+        self.simulator.Initialize()
+        self.simulator.AdvanceTo(self._max_time)
+        state = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(self.context))
+        if not np.all(np.isfinite(state)):
+            return GraspOutcome(False, SIM_ERROR, detail="the simulation diverged (non-finite state)")
+        outcome = self.controller.progress(self._controller_context()).outcome
+        if outcome is None:
+            return GraspOutcome(False, SIM_ERROR, detail="the protocol did not finish within its time")
+        return outcome
+
+    def _disturbance_test(self, main: GraspOutcome):
+        """Repeats the hold from the settled state along the other five directions of O (all
+        of them, so each direction's reason is recorded), once the main hold succeeded."""
+        by_direction = {"-z": main.reason}
+        if not main.success:
+            return False, by_direction
+        settled = self._settled
+        for name, d_O in DISTURBANCE_DIRECTIONS_O.items():
+            if name == "-z":
+                continue
+            context = self.simulator.get_mutable_context()
+            context.SetTimeStateAndParametersFrom(settled)
+            controller_context = self.controller.GetMyMutableContextFromRoot(context)
+            progress = self.controller.progress(controller_context)
+            self.controller.set_progress(controller_context, dataclasses.replace(
+                progress, hold_direction_W=self._R_WO0 @ np.asarray(d_O)))
+            self._settled = settled
+            by_direction[name] = self._simulate().reason
+        return all(reason == SUCCESS for reason in by_direction.values()), by_direction

@@ -1,0 +1,25 @@
+# The grasp station under the evaluation protocol v1 (shared/design/protocol.md).
+plant:
+  time_step: 0.002
+  discrete_contact_approximation: lagged
+  friction: 0.8
+  point_contact_stiffness: 2.0e4  # N/m per geometry (a hand-object pair: 1e4 N/m in series)
+  hunt_crossley_dissipation: 5.0  # s/m
+protocol:
+  version: v1
+  max_penetration: 0.005       # m; deeper at q fails the pre-check as `penetration`
+  joint_limit_tolerance: 0.001 # rad; farther outside the limits fails as `invalid`
+  settle_duration: 0.1         # s, object gravity off, joints held at theta
+  close_max_duration: 1.0      # s
+  closing_speed: 3.0           # rad/s of the flexion targets along the closing directions
+  stall_speed: 0.05            # rad/s; closing ends once every joint is slower ...
+  stall_duration: 0.1          # ... for this long after the first contact
+  squeeze_offset: 0.1          # rad beyond the reached flexion angles
+  hold_duration: 2.0           # s with gravity on the object
+  success_displacement: 0.02   # m of object displacement over the hold
+  gravity: 9.81                # m/s^2
+  control_period: 0.004        # s; the controller's update period (a multiple of time_step)
+tactile:                       # the skin model of the read-only sensors (learned/tactile/field.py)
+  skin_thickness: 0.002        # m
+  stiffness: 1000.0            # N/cm^2 per m of skin compression
+  device: cpu

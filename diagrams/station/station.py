@@ -1,0 +1,175 @@
+"""The grasp station: a welded 20-DoF hand, one free object and the settle-close-hold controller.
+
+``MakeGraspStation`` is the one entry point, in the style of ``manipulation``'s
+``MakeHardwareStation``: it builds the MultibodyPlant + SceneGraph, the hand from its model
+file, the object from its processed asset, the controller and optional Meshcat, and exports
+the station-level ports named ``<instance>.<signal>``.
+
+Frames: the hand's palm frame H is welded at the world origin (X_WH = I); a grasp q places
+the object at X_WO = X_OH^-1. The plant's gravity field is zero: the hand base is fixed and its
+joints are position-controlled, and the object's weight is the controller's applied force,
+which is on only during the hold (protocol v1, phases 2 and 4).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.geometry import (
+    Convex,
+    Mesh,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    ProximityProperties,
+    RoleAssign,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+from pydrake.systems.framework import DiagramBuilder
+
+from diagrams.systems.body_pose import BodyPoseSelector
+from diagrams.systems.contact_wrenches import LinkContactWrenches
+from diagrams.station.config import PlantConfig, StationConfig, check_station_config
+from diagrams.systems.hand_closer import SettleCloseHoldController
+from diagrams.systems.tactile_sensor import TactileSensor
+from hand_models import HandSpec
+from hand_models.tactile_layout import TactileLayout
+from object_models import ObjectAsset
+
+HAND_INSTANCE = "hand"
+OBJECT_INSTANCE = "object"
+OBJECT_COLOR = np.array([0.85, 0.55, 0.25, 1.0])
+
+
+def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, meshcat=None,
+                     verification: bool = False, tactile: bool = True):
+    """Builds the station diagram.
+
+    .. pydrake_system::
+
+        name: GraspStation
+        output_ports:
+        - hand.state
+        - hand.desired_state
+        - hand.contact_wrenches
+        - hand.tactile (absent with tactile=False)
+        - object.pose
+        - object.state
+        - contact_results
+        - body_poses
+        - query_object
+        - grasp.outcome (absent in verification mode)
+
+    ``hand.contact_wrenches`` holds the net contact wrench on each of the hand's tactile links
+    (see ``LinkContactWrenches``); ``hand.tactile`` the reading of the read-only tactile
+    sensors (``TactileSensor``), which nothing in the station consumes, so the physics is
+    the same with or without them. Subsystems are named ``plant``, ``scene_graph``,
+    ``controller``, ``contact_wrenches``, ``tactile_sensor`` and, with Meshcat,
+    ``meshcat_visualizer``.
+    """
+    check_station_config(config)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=config.plant.time_step,
+                             discrete_contact_approximation=config.plant.discrete_contact_approximation,
+                             contact_model="point"),
+        builder)
+    hand_instance = _add_hand(plant, hand)
+    object_body = _add_object(plant, asset, config.plant)
+    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    plant.Finalize()
+    _check_joint_order(plant, hand_instance, hand)
+    _set_hand_contact(plant, scene_graph, hand_instance, config.plant)
+
+    controller = builder.AddNamedSystem("controller", SettleCloseHoldController(
+        hand, object_body.index(), asset.mass, config.protocol, verification=verification))
+    object_pose = builder.AddNamedSystem("object_pose", BodyPoseSelector(object_body.index()))
+    builder.Connect(plant.get_body_poses_output_port(), object_pose.get_input_port())
+    builder.Connect(plant.get_state_output_port(hand_instance), controller.GetInputPort("hand.state"))
+    builder.Connect(object_pose.get_output_port(), controller.GetInputPort("object.pose"))
+    builder.Connect(plant.get_contact_results_output_port(), controller.GetInputPort("contact_results"))
+    builder.Connect(controller.GetOutputPort("hand.desired_state"),
+                    plant.get_desired_state_input_port(hand_instance))
+    builder.Connect(controller.GetOutputPort("object.applied_force"),
+                    plant.get_applied_spatial_force_input_port())
+
+    tactile_bodies = [plant.GetBodyByName(link, hand_instance).index() for link in hand.tactile_links]
+    wrenches = builder.AddNamedSystem("contact_wrenches", LinkContactWrenches(tactile_bodies))
+    builder.Connect(plant.get_contact_results_output_port(), wrenches.GetInputPort("contact_results"))
+    builder.Connect(plant.get_body_poses_output_port(), wrenches.GetInputPort("body_poses"))
+
+    if tactile:
+        sensor = builder.AddNamedSystem("tactile_sensor", TactileSensor(
+            hand, TactileLayout.from_hand(hand), asset.sdf, tactile_bodies, config.tactile, object_id=asset.id))
+        builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
+        builder.Connect(object_pose.get_output_port(), sensor.GetInputPort("object.pose"))
+        builder.ExportOutput(sensor.get_output_port(), "hand.tactile")
+
+    builder.ExportOutput(plant.get_state_output_port(hand_instance), "hand.state")
+    builder.ExportOutput(wrenches.get_output_port(), "hand.contact_wrenches")
+    builder.ExportOutput(controller.GetOutputPort("hand.desired_state"), "hand.desired_state")
+    builder.ExportOutput(object_pose.get_output_port(), "object.pose")
+    builder.ExportOutput(plant.get_state_output_port(plant.GetModelInstanceByName(OBJECT_INSTANCE)),
+                         "object.state")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    if not verification:
+        builder.ExportOutput(controller.GetOutputPort("grasp.outcome"), "grasp.outcome")
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                                    MeshcatVisualizerParams(prefix="station"))
+        visualizer.set_name("meshcat_visualizer")
+    diagram = builder.Build()
+    diagram.set_name("GraspStation")
+    return diagram
+
+
+def _add_hand(plant, hand: HandSpec):
+    (instance,) = Parser(plant).AddModels(str(hand.model_path))
+    plant.RenameModelInstance(instance, HAND_INSTANCE)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(hand.palm_link, instance), RigidTransform())
+    return instance
+
+
+def _contact_properties(config: PlantConfig, properties: ProximityProperties | None = None):
+    """Proximity properties with the configured contact material."""
+    properties = ProximityProperties() if properties is None else ProximityProperties(properties)
+    properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(config.friction, config.friction))
+    properties.UpdateProperty("material", "point_contact_stiffness", config.point_contact_stiffness)
+    properties.UpdateProperty("material", "hunt_crossley_dissipation", config.hunt_crossley_dissipation)
+    return properties
+
+
+def _add_object(plant, asset: ObjectAsset, config: PlantConfig):
+    instance = plant.AddModelInstance(OBJECT_INSTANCE)
+    inertia = RotationalInertia(*np.asarray(asset.I_OOo_O)[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
+    body = plant.AddRigidBody(OBJECT_INSTANCE, instance,
+                              SpatialInertia.MakeFromCentralInertia(asset.mass, np.zeros(3), inertia))
+    properties = _contact_properties(config)
+    for k, piece in enumerate(asset.convex_piece_paths):
+        plant.RegisterCollisionGeometry(body, RigidTransform(), Convex(str(piece)), f"piece_{k:03d}", properties)
+    plant.RegisterVisualGeometry(body, RigidTransform(), Mesh(str(asset.mesh_path)), "visual", OBJECT_COLOR)
+    return body
+
+
+def _check_joint_order(plant, instance, hand: HandSpec) -> None:
+    """The plant's state and actuation for the hand must follow the hand model's joint order."""
+    joints = [plant.get_joint(i) for i in plant.GetJointIndices(instance) if plant.get_joint(i).num_positions() == 1]
+    by_position = [j.name() for j in sorted(joints, key=lambda j: j.position_start())]
+    actuators = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices(instance)]
+    expected = list(hand.joint_names)
+    for what, order in (("state", by_position), ("actuator", actuators)):
+        if order != expected:
+            raise ValueError(f"hand model '{hand.model_path}': the plant's {what} order {order} "
+                             f"differs from the hand model's joint order {expected}")
+
+
+def _set_hand_contact(plant, scene_graph, instance, config: PlantConfig) -> None:
+    """Gives every hand collision geometry the configured contact material."""
+    inspector = scene_graph.model_inspector()
+    for body_index in plant.GetBodyIndices(instance):
+        for geometry_id in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
+            properties = _contact_properties(config, inspector.GetProximityProperties(geometry_id))
+            scene_graph.AssignRole(plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace)

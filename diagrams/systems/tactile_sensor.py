@@ -1,0 +1,88 @@
+"""The whole-hand tactile sensor: a read-only LeafSystem over the force field of
+`diagrams.tactile_field`, one reading of all 16 sensors per evaluation."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+
+from learned.tactile.field import TactileConfig, tactile_from_poses
+from hand_models import HandSpec
+from hand_models.tactile_layout import TactileLayout
+from object_models import SdfGrid
+from object_models.sdf_torch import TorchSdf
+
+
+@dataclass(frozen=True, eq=False)
+class TactileReading:
+    """One reading of every taxel: `pressure` (T,) in N/cm^2 and contact normals `n_O` (T, 3)
+    (the object's outward normal at each taxel, in O; meaningful where the pressure is
+    nonzero), flat in the layout's taxel order; and the same per link, in `link_names`
+    (= `HandSpec.tactile_links`) order, as (rows, cols) and (rows, cols, 3) grids."""
+
+    link_names: tuple[str, ...]
+    pressure: np.ndarray
+    n_O: np.ndarray
+    pressure_grids: tuple[np.ndarray, ...]
+    normal_grids: tuple[np.ndarray, ...]
+
+    @classmethod
+    def from_taxels(cls, layout: TactileLayout, pressure, n_O) -> TactileReading:
+        """A reading from flat per-taxel arrays, pressure (T,) and n_O (T, 3)."""
+        pressure, n_O = np.asarray(pressure, dtype=float), np.asarray(n_O, dtype=float)
+        return cls(layout.link_names, pressure, n_O, tuple(layout.split(pressure)),
+                   tuple(layout.split(n_O, axis=-2)))
+
+
+class TactileSensor(LeafSystem):
+    """Taxel pressures and contact normals of the hand's 16 tactile links against one object.
+
+    .. pydrake_system::
+
+        name: TactileSensor
+        input_ports:
+        - body_poses
+        - object.pose
+        output_ports:
+        - hand.tactile
+
+    ``body_poses`` is MultibodyPlant's body-poses output (X_WB by body index); the sensor
+    takes X_WL of the tactile links at ``body_indices`` (one per link of ``layout``, in its
+    order). ``object.pose`` is X_WO. ``hand.tactile`` is a `TactileReading`: every taxel
+    through one SDF query of the object's grid (``tactile_from_poses``), with the skin model
+    of ``config``. The sensor reads geometry only; nothing it outputs acts on the plant.
+    """
+
+    def __init__(self, hand_spec: HandSpec, layout: TactileLayout, sdf_grid: SdfGrid | None,
+                 body_indices: Sequence, config: TactileConfig | None = None, object_id: str = "object"):
+        super().__init__()
+        config = config if config is not None else TactileConfig()
+        config.check()
+        if layout.link_names != hand_spec.tactile_links:
+            raise ValueError(f"TactileSensor: the layout's links {list(layout.link_names)} are not hand "
+                             f"'{hand_spec.name}''s tactile_links {list(hand_spec.tactile_links)}")
+        if len(body_indices) != len(layout.links):
+            raise ValueError(f"TactileSensor: body_indices has {len(body_indices)} entries, expected one per "
+                             f"tactile link ({len(layout.links)})")
+        self._layout, self._config = layout, config
+        self._body_indices = [int(i) for i in body_indices]
+        self._sdf = TorchSdf.from_grid(sdf_grid, device=config.device, dtype=torch.float64, name=object_id)
+        self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareAbstractInputPort("object.pose", AbstractValue.Make(RigidTransform()))
+        T = layout.num_taxels
+        empty = TactileReading.from_taxels(layout, np.zeros(T), np.zeros((T, 3)))
+        self.DeclareAbstractOutputPort("hand.tactile", lambda: AbstractValue.Make(empty), self._calc)
+
+    def _calc(self, context, output):
+        X_WB = self.GetInputPort("body_poses").Eval(context)
+        X_OW = self.GetInputPort("object.pose").Eval(context).inverse()
+        X_OL = np.stack([(X_OW @ X_WB[i]).GetAsMatrix4() for i in self._body_indices])
+        X_OL = torch.from_numpy(X_OL)[None].to(self._config.device)
+        pressure, n_O = tactile_from_poses(self._layout, self._sdf, X_OL, self._config)
+        output.set_value(TactileReading.from_taxels(self._layout, pressure[0].cpu().numpy(), n_O[0].cpu().numpy()))

@@ -1,0 +1,89 @@
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from diagrams.runs.evaluation import EvalSettings, run_evaluation
+from object_models import ObjectLibrary
+
+TIMINGS = ("wall_s", "cpu_s")
+
+
+@pytest.fixture(scope="module")
+def settings():
+    seen = [i for i in ObjectLibrary.default().ids(split="seen") if i.startswith("procedural/")]
+    return EvalSettings("heuristic", "seen", objects=2, grasps=2, candidates=8, disturbance=False,
+                        object_ids=(seen[0], seen[len(seen) // 2]))
+
+
+def records(out):
+    lines = (out / "grasps.jsonl").read_text().splitlines()
+    found = [json.loads(line) for line in lines]
+    return sorted(({k: v for k, v in r.items() if k not in TIMINGS} for r in found),
+                  key=lambda r: (r["object_id"], r["grasp_index"]))
+
+
+@pytest.fixture(scope="module")
+def complete_run(settings, tmp_path_factory):
+    out = tmp_path_factory.mktemp("complete")
+    summary = run_evaluation(settings, out, workers=1, progress=False)
+    return out, summary
+
+
+def test_run_writes_records_and_summary(complete_run, settings):
+    out, summary = complete_run
+    found = records(out)
+    assert len(found) == 4 and summary["grasps"] == 4 and summary["objects"] == 2
+    assert {r["object_id"] for r in found} == set(settings.object_ids)
+    assert all(len(r["q"]) == 29 and r["reason"] for r in found)
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk["protocol_version"] == "v1" and on_disk["method"] == "heuristic"
+    assert 0.0 <= on_disk["sr"] <= 1.0
+
+
+def test_interrupted_run_resumes_without_repeating_or_losing(complete_run, settings, tmp_path):
+    out, _ = complete_run
+    lines = (out / "grasps.jsonl").read_text().splitlines(keepends=True)
+    (tmp_path / "run.json").write_text((out / "run.json").read_text())
+    # Killed after one grasp, in the middle of writing the second.
+    (tmp_path / "grasps.jsonl").write_text(lines[0] + lines[1][: len(lines[1]) // 2])
+    summary = run_evaluation(settings, tmp_path, workers=1, progress=False)
+    assert summary["grasps"] == 4
+    assert records(tmp_path) == records(out)
+
+
+def test_worker_pool_gives_the_same_records(complete_run, settings, tmp_path):
+    out, _ = complete_run
+    run_evaluation(settings, tmp_path, workers=2, progress=False)
+    assert records(tmp_path) == records(out)
+
+
+def test_other_settings_in_the_same_directory_are_refused(complete_run, settings):
+    out, _ = complete_run
+    other = EvalSettings("heuristic", "seen", objects=2, grasps=3, candidates=8, disturbance=False,
+                         object_ids=settings.object_ids)
+    with pytest.raises(ValueError, match="holds a different run .*grasps"):
+        run_evaluation(other, out, workers=1, progress=False)
+
+
+def test_unknown_method_and_split_are_named():
+    with pytest.raises(ValueError, match="--method 'nope'"):
+        EvalSettings("nope", "seen", 1, 1, 1)
+    with pytest.raises(ValueError, match="--split 'train'"):
+        EvalSettings("heuristic", "train", 1, 1, 1)
+
+
+def test_tactile_signatures_are_stored_per_grasp(settings, tmp_path):
+    tactile = dataclasses.replace(settings, store_tactile=True, tactile_period=0.02, object_ids=settings.object_ids[:1])
+    run_evaluation(tactile, tmp_path, workers=1, progress=False)
+    for record in records(tmp_path):
+        with np.load(tmp_path / record["tactile_file"]) as arrays:
+            assert arrays["pressure"].shape == (424,) and arrays["contact_wrenches"].shape == (16, 6)
+            assert arrays["series_pressure"].shape[1] == 424
+            assert arrays["series_t"][-1] <= record["closed_at"] + 1e-9
+
+
+def test_tactile_period_needs_store_tactile():
+    with pytest.raises(ValueError, match="--tactile-period 0.01: needs --store-tactile"):
+        EvalSettings("heuristic", "seen", 1, 1, 1, tactile_period=0.01)

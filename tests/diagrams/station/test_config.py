@@ -1,0 +1,40 @@
+import pytest
+
+from diagrams.station.config import PROTOCOL_VERSION, check_station_config, load_station_config
+
+
+def test_default_config_is_protocol_v1():
+    config = load_station_config()
+    assert config.protocol.version == PROTOCOL_VERSION == "v1"
+    assert config.plant.time_step == 0.002 and config.plant.friction == 0.8
+    assert config.protocol.hold_duration == 2.0 and config.protocol.success_displacement == 0.02
+
+
+def test_other_protocol_version_is_refused(tmp_path):
+    path = tmp_path / "station.yaml"
+    path.write_text("protocol:\n  version: v0\n")
+    with pytest.raises(ValueError, match="protocol version 'v0'"):
+        load_station_config(path)
+
+
+def test_missing_file_is_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nope.yaml"):
+        load_station_config(tmp_path / "nope.yaml")
+
+
+def test_unknown_key_is_refused(tmp_path):
+    path = tmp_path / "station.yaml"
+    path.write_text("plant:\n  time_stepp: 0.001\n")
+    with pytest.raises(RuntimeError, match="time_stepp"):
+        load_station_config(path)
+
+
+@pytest.mark.parametrize("time_step, ok", [(0.002, True), (0.001, True), (0.003, False), (0.008, False)])
+def test_control_period_must_be_whole_plant_steps(time_step, ok):
+    config = load_station_config()
+    config.plant.time_step = time_step
+    if ok:
+        check_station_config(config)
+    else:
+        with pytest.raises(ValueError, match="whole multiple of plant.time_step"):
+            check_station_config(config)

@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+import torch
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource
+
+from diagrams.systems.anchor_field import AnchorField
+from diagrams.systems.grasp_sampler import GraspSampler
+from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+
+
+@pytest.fixture(scope="module")
+def model(hand):
+    torch.manual_seed(0)
+    return GraspDiffusion(GraspDiffusionConfig.for_hand(hand)).eval()
+
+
+def build(model, can, K=3, M=2, connect_scores=True):
+    builder = DiagramBuilder()
+    points = builder.AddSystem(ConstantValueSource(AbstractValue.Make(np.array(can.points_O))))
+    normals = builder.AddSystem(ConstantValueSource(AbstractValue.Make(np.array(can.normals_O))))
+    sampler = builder.AddSystem(GraspSampler(model, K, M, seed=7))
+    builder.Connect(points.get_output_port(), sampler.GetInputPort("object.points"))
+    builder.Connect(normals.get_output_port(), sampler.GetInputPort("object.normals"))
+    if connect_scores:
+        field = builder.AddSystem(AnchorField())
+        builder.Connect(points.get_output_port(), field.GetInputPort("object.points"))
+        builder.Connect(field.GetOutputPort("object.anchor_scores"), sampler.GetInputPort("object.anchor_scores"))
+    builder.ExportOutput(sampler.GetOutputPort("grasp.candidates"), "grasp.candidates")
+    return builder.Build(), sampler
+
+
+def test_cloud_and_scores_in_candidate_grasps_out(model, can, hand):
+    diagram, sampler = build(model, can)
+    q = diagram.GetOutputPort("grasp.candidates").Eval(diagram.CreateDefaultContext())
+    assert q.shape == (6, 29)
+    assert np.all(q[:, 9:] >= hand.lower - 1e-6) and np.all(q[:, 9:] <= hand.upper + 1e-6)
+    scores = AnchorField().scores(can.points_O)
+    assert np.allclose(q, sampler.candidates(can.points_O, can.normals_O, scores))
+
+
+def test_bad_input_is_a_clear_error(model, can):
+    with pytest.raises(ValueError, match="K = 0"):
+        GraspSampler(model, 0, 2)
+    diagram, _ = build(model, can, connect_scores=False)
+    with pytest.raises(ValueError, match="anchor_scores must be connected"):
+        diagram.GetOutputPort("grasp.candidates").Eval(diagram.CreateDefaultContext())
+    _, sampler = build(model, can)
+    with pytest.raises(ValueError, match=r"points_O must have shape \(N, 3\)"):
+        sampler.candidates(can.points_O[:, :2], can.normals_O, np.zeros(1024))
