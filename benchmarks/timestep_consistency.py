@@ -9,6 +9,7 @@ Runs are resumable: the same command continues an interrupted run.
 import argparse
 from pathlib import Path
 
+from diagrams.station.config import resolve_station_yaml
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
 
 
@@ -22,7 +23,7 @@ def main():
     rates = {}
     for time_step in (0.002, 0.001):
         settings = EvalSettings("heuristic", "seen", args.objects, args.grasps, 64, disturbance=False,
-                                time_step=time_step)
+                                station_config=resolve_station_yaml(time_step=time_step))
         summary = run_evaluation(settings, args.out / f"dt_{time_step * 1e3:g}ms", workers=args.workers)
         rates[time_step] = summary["sr"]
         print(f"time step {time_step * 1e3:g} ms: SR {100 * summary['sr']:.1f}% "

@@ -51,6 +51,11 @@ def _parser() -> argparse.ArgumentParser:
                        help="run objects on this Ray cluster ('auto', 'ray://host:10001', or 'local')")
     info = dataset_commands.add_parser("info", help="counts and success ratio per category")
     info.add_argument("dir", type=Path)
+    hand_sim = commands.add_parser("hand-sim", help="a simulated hand on LCM, in real time (diagrams/station/hand_sim.py)")
+    hand_sim.add_argument("--object", default=None, help="object id (default: the bundled procedural can)")
+    hand_sim.add_argument("--lcm", default=None, help="LCM URL (default: the config's hand_driver bus)")
+    hand_sim.add_argument("--duration", type=float, default=None, help="simulated s (default: until Ctrl-C)")
+    hand_sim.add_argument("--config", default=None, help="station YAML (default: protocol v1, LcmHandDriver)")
     train = commands.add_parser("train", help="train a learned model on the seen split (resumable)")
     train.add_argument("model", choices=["where2grasp", "diffusion"])
     train.add_argument("options", nargs=argparse.REMAINDER,
@@ -66,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
             from object_models import DEFAULT_OBJECT_ID
             run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
                      method=args.method or DEFAULT_METHOD)
+        elif args.command == "hand-sim":
+            from diagrams.station.hand_sim import run_hand_sim
+            run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config)
         elif args.command == "dataset":
             _dataset(args)
         elif args.command == "train" and args.model == "diffusion":
@@ -76,9 +84,10 @@ def main(argv: list[str] | None = None) -> int:
             train_where2grasp(args.options)
         else:
             from diagrams.runs.evaluation import EvalSettings, run_evaluation
+            from diagrams.station.config import resolve_station_yaml
             settings = EvalSettings(args.method, args.split, args.objects, args.grasps, args.candidates,
                                     seed=args.seed, disturbance=not args.no_disturbance,
-                                    config=args.config, time_step=args.time_step,
+                                    station_config=resolve_station_yaml(args.config, args.time_step),
                                     store_tactile=args.store_tactile, tactile_period=args.tactile_period)
             summary = run_evaluation(settings, args.out, workers=args.workers, ray_address=args.ray_address)
             print(json.dumps(summary, indent=2))
@@ -90,13 +99,15 @@ def main(argv: list[str] | None = None) -> int:
 
 def _dataset(args) -> None:
     from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_info, format_info
+    from diagrams.station.config import resolve_station_yaml
     if args.dataset_command == "info":
         if not args.dir.is_dir():
             raise FileNotFoundError(f"dataset directory '{args.dir}' does not exist")
         print(format_info(dataset_info(args.dir)))
         return
     settings = BuildSettings(args.generator, args.split, args.objects, args.grasps_per_object,
-                             candidates=args.candidates, seed=args.seed, config=args.config)
+                             candidates=args.candidates, seed=args.seed,
+                             station_config=resolve_station_yaml(args.config))
     info = build_dataset(settings, args.out, workers=args.workers, ray_address=args.ray_address)
     print(format_info(info))
     run = info["this_run"]

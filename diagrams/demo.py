@@ -49,7 +49,7 @@ def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 8, can
         asset.points_O, asset.normals_O, asset, hand, candidates, grasps, object_rng(seed, object_id)))
     meshcat = StartMeshcat()
     runner = RolloutRunner(hand, asset, meshcat=meshcat)
-    visualizer = runner.diagram.GetSubsystemByName("meshcat_visualizer")
+    visualizer = runner.station.GetSubsystemByName("meshcat_visualizer")
     layout = TactileLayout.from_hand(hand)
     records, readings, titles = [], [], []
     for index, q in enumerate(ranked.q):

@@ -31,11 +31,11 @@ from tqdm import tqdm
 
 from diagrams.methods.propose import propose_grasps
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
-from diagrams.runs.manifest import check_method_and_split, claim_manifest
+from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.objects import object_seed, select_objects, worker_context
 from diagrams.runs.parallel import run_tasks
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
-from diagrams.station.config import load_station_config
+from diagrams.station.config import station_config_from_yaml
 from diagrams.systems.outcome import INVALID, GraspOutcome
 from hand_models import NUM_TACTILE
 from hand_models.tactile_layout import TactileLayout
@@ -56,11 +56,12 @@ class BuildSettings:
     grasps_per_object: int
     candidates: int | None = None
     seed: int = 0
-    config: str | None = None
+    station_config: str | None = None
     object_ids: tuple[str, ...] | None = None
 
     def __post_init__(self):
         check_method_and_split(self.generator, self.split, "--generator")
+        resolve_station_config(self)
         if self.objects <= 0 or self.grasps_per_object <= 0:
             raise ValueError(f"need --objects > 0 and --grasps-per-object > 0; got {self.objects}, "
                              f"{self.grasps_per_object}")
@@ -104,7 +105,7 @@ def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
         asset = library.load(task.object_id)
         ranked = propose_grasps(settings.generator, asset, hand, settings.budget, settings.grasps_per_object,
                                 settings.seed)
-        runner = RolloutRunner(hand, asset, load_station_config(settings.config))
+        runner = RolloutRunner(hand, asset, station_config_from_yaml(settings.station_config))
     except Exception as error:  # one bad object is recorded and the build goes on
         return task.object_id, None, f"{type(error).__name__}: {error}"
     taxels = TactileLayout.from_hand(hand).num_taxels

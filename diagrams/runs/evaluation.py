@@ -24,12 +24,12 @@ from tqdm import tqdm
 
 from diagrams.methods.propose import propose_grasps
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
-from diagrams.runs.manifest import check_method_and_split, claim_manifest
+from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.metrics import summarize
 from diagrams.runs.objects import select_objects, worker_context
 from diagrams.runs.parallel import run_tasks
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
-from diagrams.station.config import load_station_config
+from diagrams.station.config import station_config_from_yaml
 from diagrams.systems.outcome import INVALID, GraspOutcome
 from object_models import ObjectLibrary
 
@@ -45,14 +45,14 @@ class EvalSettings:
     candidates: int
     seed: int = 0
     disturbance: bool = True
-    config: str | None = None
-    time_step: float | None = None
+    station_config: str | None = None
     store_tactile: bool = False
     tactile_period: float | None = None
     object_ids: tuple[str, ...] | None = None
 
     def __post_init__(self):
         check_method_and_split(self.method, self.split, "--method")
+        resolve_station_config(self)
         if self.tactile_period is not None and not (self.store_tactile and self.tactile_period > 0):
             raise ValueError(f"--tactile-period {self.tactile_period}: needs --store-tactile and a positive period")
         if self.objects <= 0 or self.grasps <= 0 or self.candidates < self.grasps:
@@ -68,13 +68,6 @@ class _ObjectTask:
     out: Path
 
 
-def _station_config(settings: EvalSettings):
-    config = load_station_config(settings.config)
-    if settings.time_step is not None:
-        config.plant.time_step = settings.time_step
-    return config
-
-
 def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
     """Runs one object's G grasps in a worker; returns (id, records, error reason or None)."""
     settings = task.settings
@@ -82,7 +75,8 @@ def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
         library, hand = worker_context()
         asset = library.load(task.object_id)
         ranked = propose_grasps(settings.method, asset, hand, settings.candidates, settings.grasps, settings.seed)
-        runner = RolloutRunner(hand, asset, _station_config(settings), record_period=settings.tactile_period)
+        runner = RolloutRunner(hand, asset, station_config_from_yaml(settings.station_config),
+                               record_period=settings.tactile_period)
     except Exception as error:  # one bad object is recorded and the run goes on
         return task.object_id, [], f"{type(error).__name__}: {error}"
     records = []
@@ -151,7 +145,7 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
         bar.update(len(new_records))
     bar.close()
     summary = summarize(records, settings.disturbance, seed=settings.seed)
-    summary.update(protocol_version=load_station_config(settings.config).protocol.version,
+    summary.update(protocol_version=station_config_from_yaml(settings.station_config).protocol.version,
                    method=settings.method, split=settings.split, object_errors=len(errors))
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

@@ -1,7 +1,11 @@
 """Runs grasps through the station under protocol v1: pre-check, settle, close, hold, judge.
 
-A ``RolloutRunner`` owns one station for one object and runs any number of grasps on it by
-resetting its context, so a worker process builds one diagram per object, not per grasp.
+A ``RolloutRunner`` owns one protocol diagram (`diagrams.protocol.MakeProtocolDiagram`: the
+station, the closer, the hold load and the judge) for one object and runs any number of
+grasps on it, so a worker process builds one diagram per object, not per grasp. A grasp is
+started through the diagram's ports and the plant's initial state only: the hand at theta
+and the object at X_WO = X_OH^-1 in the plant, ``hand.preshape`` fixed to theta and
+``hold.direction_W`` to the hold's direction.
 """
 
 from __future__ import annotations
@@ -11,16 +15,19 @@ import time
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import EventStatus
 
+from diagrams.protocol import MakeProtocolDiagram
 from diagrams.station.config import StationConfig, load_station_config
-from diagrams.systems.outcome import INVALID, PENETRATION, SIM_ERROR, SUCCESS, GraspOutcome
+from diagrams.station.station import HAND_INSTANCE, OBJECT_INSTANCE
 from diagrams.systems.hand_closer import Phase
-from diagrams.station.station import OBJECT_INSTANCE, MakeGraspStation
+from diagrams.systems.outcome import INVALID, PENETRATION, SIM_ERROR, SUCCESS, GraspOutcome
 from learned.tactile.reading import TactileReading
 from hand_models import HandSpec, grasp_to_rigid_transform
 from object_models import ObjectAsset
+
+_CLOSED = int(Phase.CLOSED)
 
 # The disturbance test: hold directions in the object frame O (protocol v1).
 DISTURBANCE_DIRECTIONS_O = {
@@ -119,9 +126,10 @@ class SettledGrasp:
 class RolloutRunner:
     """Settle-close-hold rollouts of grasps on one object.
 
-    With ``verification=True`` the station stops after closing and ``run`` returns the
-    settled plant state instead of an outcome (see ``verify``). ``tactile=False`` builds the
-    station without tactile sensors; ``record_period`` (s) records a ``TimeSeries`` of each
+    With ``verification=True`` the diagram has the closer only (no hold load, no judge), the
+    simulation stops once the hand has closed and ``verify`` returns the settled state.
+    ``tactile=False`` builds the station without tactile sensors (the closer then detects
+    contact by tracking error alone); ``record_period`` (s) records a ``TimeSeries`` of each
     grasp until the end of closing.
     """
 
@@ -135,11 +143,13 @@ class RolloutRunner:
         if record_period is not None and not record_period > 0:
             raise ValueError(f"RolloutRunner: record_period must be positive, got {record_period}")
         self.record_period = record_period
-        self.diagram = MakeGraspStation(self.config, hand, asset, meshcat=meshcat, verification=verification,
-                                        tactile=tactile)
-        self.plant = self.diagram.GetSubsystemByName("plant")
-        self.controller = self.diagram.GetSubsystemByName("controller")
-        self._hand_instance = self.plant.GetModelInstanceByName("hand")
+        self.diagram = MakeProtocolDiagram(self.config, hand, asset, meshcat=meshcat, verification=verification,
+                                           tactile=tactile)
+        self.station = self.diagram.GetSubsystemByName("station")
+        self.plant = self.station.GetSubsystemByName("plant")
+        self.closer = self.diagram.GetSubsystemByName("closer")
+        self.judge = None if verification else self.diagram.GetSubsystemByName("judge")
+        self._hand_instance = self.plant.GetModelInstanceByName(HAND_INSTANCE)
         self._object_body = self.plant.GetBodyByName(OBJECT_INSTANCE)
         self.simulator = Simulator(self.diagram)
         self.simulator.set_monitor(self._monitor)
@@ -182,14 +192,19 @@ class RolloutRunner:
                           np.stack(wrenches))
 
     def _monitor(self, root_context):
-        progress = self.controller.progress(self.controller.GetMyContextFromRoot(root_context))
-        if progress.phase in (Phase.SETTLE, Phase.CLOSE):
+        phase = self.closer.phase(self.closer.GetMyContextFromRoot(root_context))
+        if phase != _CLOSED:
             self._record(root_context)
-        if progress.phase == Phase.HOLD and self._settled is None:
+        elif self.verification:
+            return EventStatus.ReachedTermination(self.closer, "the hand has closed")
+        elif self._settled is None:
             self._settled = root_context.Clone()
-        if progress.phase == Phase.DONE:
-            return EventStatus.ReachedTermination(self.controller, "protocol finished")
+        if self.judge is not None and self._outcome(root_context) is not None:
+            return EventStatus.ReachedTermination(self.judge, "the hold is judged")
         return EventStatus.Succeeded()
+
+    def _outcome(self, root_context) -> GraspOutcome | None:
+        return self.judge.outcome(self.judge.GetMyContextFromRoot(root_context))
 
     def _reset(self, X_OH: RigidTransform, theta: np.ndarray, hold_direction_O) -> None:
         context = self.simulator.get_mutable_context()
@@ -199,9 +214,9 @@ class RolloutRunner:
         self.plant.SetPositions(plant_context, self._hand_instance, theta)
         self.plant.SetFreeBodyPose(plant_context, self._object_body, X_WO)
         self._R_WO0 = X_WO.rotation().matrix()
-        self.controller.set_progress(
-            self.controller.GetMyMutableContextFromRoot(context),
-            self.controller.initial_progress(theta, self._R_WO0 @ np.asarray(hold_direction_O)))
+        self.diagram.GetInputPort("hand.preshape").FixValue(context, theta)
+        if not self.verification:
+            self._fix_hold_direction(context, hold_direction_O)
         self._settled = None
         self._samples = [] if self.record_period is not None else None
 
@@ -236,7 +251,7 @@ class RolloutRunner:
         try:
             self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
             outcome = self._simulate()
-            closed_at = self.controller.progress(self._controller_context()).closed_at
+            closed_at = self.closer.progress(self._closer_context()).closed_at
             signature = None if self._settled is None else self.signature(self._settled)
             series = self._series()
             robust, by_direction = self._disturbance_test(outcome) if disturbance else (None, None)
@@ -262,19 +277,24 @@ class RolloutRunner:
         plant_context = self.plant.GetMyContextFromRoot(self.context)
         return SettledGrasp(q, penetration, self.plant.GetPositions(plant_context, self._hand_instance),
                             self.plant.GetFreeBodyPose(plant_context, self._object_body),
-                            self.controller.progress(self._controller_context()).closed_at, None,
+                            self.closer.progress(self._closer_context()).closed_at, None,
                             self.signature(self.context), self._series())
 
-    def _controller_context(self):
-        return self.controller.GetMyContextFromRoot(self.simulator.get_context())
+    def _closer_context(self):
+        return self.closer.GetMyContextFromRoot(self.simulator.get_context())
 
-    def _simulate(self) -> GraspOutcome:
-        self.simulator.Initialize()
+    def _fix_hold_direction(self, context, hold_direction_O) -> None:
+        self.diagram.GetInputPort("hold.direction_W").FixValue(context, self._R_WO0 @ np.asarray(hold_direction_O))
+
+    def _simulate(self, resume: bool = False) -> GraspOutcome:
+        """Simulates to the end of the protocol from a reset (or, with ``resume``, from a
+        restored settled context, without re-initialising the closer)."""
+        self.simulator.Initialize(InitializeParams(suppress_initialization_events=resume))
         self.simulator.AdvanceTo(self._max_time)
         state = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(self.context))
         if not np.all(np.isfinite(state)):
             return GraspOutcome(False, SIM_ERROR, detail="the simulation diverged (non-finite state)")
-        outcome = self.controller.progress(self._controller_context()).outcome
+        outcome = self._outcome(self.context)
         if outcome is None:
             return GraspOutcome(False, SIM_ERROR, detail="the protocol did not finish within its time")
         return outcome
@@ -291,10 +311,7 @@ class RolloutRunner:
                 continue
             context = self.simulator.get_mutable_context()
             context.SetTimeStateAndParametersFrom(settled)
-            controller_context = self.controller.GetMyMutableContextFromRoot(context)
-            progress = self.controller.progress(controller_context)
-            self.controller.set_progress(controller_context, dataclasses.replace(
-                progress, hold_direction_W=self._R_WO0 @ np.asarray(d_O)))
+            self._fix_hold_direction(context, d_O)
             self._settled = settled
-            by_direction[name] = self._simulate().reason
+            by_direction[name] = self._simulate(resume=True).reason
         return all(reason == SUCCESS for reason in by_direction.values()), by_direction

@@ -1,37 +1,78 @@
-"""Configuration of the grasp station and of the evaluation protocol.
+"""The scenario of a grasp station: plant, contact material, hand driver, LCM buses, cameras,
+the evaluation protocol and the skin model.
 
 Dataclasses loaded from YAML with ``pydrake.common.yaml.yaml_load_typed``, as Drake's
-``hardware_sim`` example does; the same configuration drives simulation and hardware.
-``default_station.yaml`` beside this module holds the protocol v1 defaults.
+``hardware_sim`` example and ``manipulation``'s ``Scenario`` do; one file drives simulation
+(``MakeGraspStation(config, ...)``) and hardware (``hardware=True``: the ``hand_driver`` must
+then be an ``!LcmHandDriver``). ``default_station.yaml`` beside this module holds the
+protocol v1 defaults. An unknown key, a driver tag that does not exist or a protocol version
+other than this code's is an error naming it.
 """
 
 import dataclasses
+import typing
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.lcm import DrakeLcmParams
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.sensors import CameraConfig
 
 from learned.tactile.field import TactileConfig
 
 PROTOCOL_VERSION = "v1"
 DEFAULT_STATION_YAML = Path(__file__).with_name("default_station.yaml")
 
-@dataclasses.dataclass
-class PlantConfig:
-    """The MultibodyPlant: step, discrete solver, and the contact material of every hand and
-    object geometry (friction; point-contact stiffness in N/m, combined in series, so a
-    hand-object pair has half of it; Hunt-Crossley dissipation in s/m). Explicit stiffness
-    and dissipation keep outcomes independent of the time step (protocol v1's 3-point rule),
-    which Drake's estimates from the penetration allowance did not, with gravity off."""
 
-    time_step: float = 0.002
-    discrete_contact_approximation: str = "lagged"
+def _protocol_v1_plant() -> MultibodyPlantConfig:
+    return MultibodyPlantConfig(time_step=0.002, discrete_contact_approximation="lagged", contact_model="point")
+
+
+@dataclasses.dataclass
+class ContactMaterial:
+    """The contact material of every hand and object geometry: Coulomb friction; point-contact
+    stiffness in N/m, combined in series, so a hand-object pair has half of it; Hunt-Crossley
+    dissipation in s/m. Explicit stiffness and dissipation keep outcomes independent of the
+    time step (protocol v1's 3-point rule), which Drake's estimates from the penetration
+    allowance did not, with gravity off."""
+
     friction: float = 0.8
     point_contact_stiffness: float = 2.0e4
     hunt_crossley_dissipation: float = 5.0
 
+
+@dataclasses.dataclass
+class SimHandDriver:
+    """The simulated hand: the plant's PD position actuators (gains from the hand model file)
+    track ``hand.desired_state``; the tactile sensors read the object's SDF."""
+
+
+@dataclasses.dataclass
+class LcmHandDriver:
+    """A hand over LCM (a real one, or ``palmgrasp hand-sim``): ``drake.lcmt_allegro_command``
+    (20 joint positions) out on ``command_channel`` every ``command_period`` s;
+    ``drake.lcmt_allegro_status`` in on ``status_channel`` and the tactile message
+    ``palmgrasp_lcm.lcmt_palmhand_tactile`` on ``tactile_channel``, each published by the hand
+    every ``status_period`` s. The watchdog trips when no new status has arrived for
+    ``status_timeout`` s: the command then holds the last measured joint positions, or
+    ``safe_position`` (20 angles, rad) where one is given."""
+
+    lcm_bus: str = "default"
+    command_channel: str = "PALMHAND_COMMAND"
+    status_channel: str = "PALMHAND_STATUS"
+    tactile_channel: str = "PALMHAND_TACTILE"
+    command_period: float = 0.004
+    status_period: float = 0.004
+    status_timeout: float = 0.1
+    safe_position: list[float] = dataclasses.field(default_factory=list)
+
+
 @dataclasses.dataclass
 class ProtocolConfig:
-    """The settle-close-hold protocol (``shared/design/protocol.md``); lengths in m, angles in rad."""
+    """The settle-close-hold protocol (``shared/design/protocol.md``); lengths in m, angles in
+    rad. ``contact_pressure`` (N/cm^2) and ``contact_tracking_error`` (rad) are how the hand
+    closer detects the first contact from what a real hand reports: any taxel pressing harder
+    than the first, or any joint lagging its target by more than the second."""
 
     version: str = PROTOCOL_VERSION
     max_penetration: float = 0.005
@@ -46,35 +87,80 @@ class ProtocolConfig:
     success_displacement: float = 0.02
     gravity: float = 9.81
     control_period: float = 0.004
+    contact_pressure: float = 2.0
+    contact_tracking_error: float = 0.1
+
 
 @dataclasses.dataclass
 class StationConfig:
-    """Everything a station is built from, besides the hand model and the object."""
+    """Everything a station is built from, besides the hand model and the object.
 
-    plant: PlantConfig = dataclasses.field(default_factory=PlantConfig)
+    ``plant`` is Drake's own ``MultibodyPlantConfig`` (protocol v1: 2 ms, SAP lagged, point
+    contact); ``lcm_buses`` maps bus names to ``DrakeLcmParams`` (``lcm_url``, e.g.
+    ``memq://`` or ``udpm://239.255.76.67:7667?ttl=0``); ``cameras`` holds Drake
+    ``CameraConfig``s for depth cameras (none yet: the camera issue fills it)."""
+
+    plant: MultibodyPlantConfig = dataclasses.field(default_factory=_protocol_v1_plant)
+    contact: ContactMaterial = dataclasses.field(default_factory=ContactMaterial)
+    hand_driver: typing.Union[SimHandDriver, LcmHandDriver] = dataclasses.field(default_factory=SimHandDriver)
+    lcm_buses: dict[str, DrakeLcmParams] = dataclasses.field(default_factory=lambda: {"default": DrakeLcmParams()})
+    cameras: list[CameraConfig] = dataclasses.field(default_factory=list)
     protocol: ProtocolConfig = dataclasses.field(default_factory=ProtocolConfig)
     tactile: TactileConfig = dataclasses.field(default_factory=TactileConfig)
+
 
 def load_station_config(filename: Path | str | None = None) -> StationConfig:
     """Reads a StationConfig from YAML (default: the packaged protocol v1 file)."""
     path = Path(filename) if filename is not None else DEFAULT_STATION_YAML
     if not path.is_file():
         raise FileNotFoundError(f"station config '{path}': no such file")
-    config = yaml_load_typed(schema=StationConfig, filename=str(path), defaults=StationConfig())
+    return station_config_from_yaml(path.read_text(), str(path))
+
+
+def station_config_from_yaml(text: str, source: str = "station config") -> StationConfig:
+    """A StationConfig from the YAML text ``text`` (``source`` names it in errors), checked."""
+    try:
+        config = yaml_load_typed(schema=StationConfig, data=text, defaults=StationConfig())
+    except RuntimeError as error:
+        raise ValueError(f"{source}: {error}") from None
     if config.protocol.version != PROTOCOL_VERSION:
-        raise ValueError(
-            f"station config '{path}': protocol version '{config.protocol.version}' is not the "
-            f"one this code implements ('{PROTOCOL_VERSION}')"
-        )
-    check_station_config(config, str(path))
+        raise ValueError(f"{source}: protocol version '{config.protocol.version}' is not the one this code "
+                         f"implements ('{PROTOCOL_VERSION}')")
+    check_station_config(config, source)
     return config
 
 
+def station_config_yaml(config: StationConfig) -> str:
+    """The whole configuration as YAML text, as runs record it (its contents, not a path)."""
+    return yaml_dump_typed(config)
+
+
+def resolve_station_yaml(filename: Path | str | None = None, time_step: float | None = None) -> str:
+    """The YAML text a run records and its workers load: the file ``filename`` (default: the
+    packaged protocol v1 file) with ``plant.time_step`` overridden by ``time_step``, checked,
+    every field written out."""
+    config = load_station_config(filename)
+    if time_step is not None:
+        config.plant.time_step = time_step
+        check_station_config(config, f"--time-step {time_step}")
+    return station_config_yaml(config)
+
+
 def check_station_config(config: StationConfig, source: str = "station config") -> None:
-    """The control period must be a whole number of plant steps, so that the controller
-    samples the plant at step boundaries whatever the step."""
+    """The control period must be a whole number of plant steps, so that the protocol's systems
+    sample the plant at step boundaries whatever the step; the contact model is point contact."""
     step, period = config.plant.time_step, config.protocol.control_period
     steps = period / step if step > 0 else 0.0
     if step <= 0 or steps < 1 or abs(steps - round(steps)) > 1e-9:
         raise ValueError(f"{source}: protocol.control_period {period} must be a positive whole "
                          f"multiple of plant.time_step {step}")
+    if config.plant.contact_model != "point":
+        raise ValueError(f"{source}: plant.contact_model '{config.plant.contact_model}': the station's "
+                         f"object pieces and hand primitives support only 'point'")
+    if isinstance(config.hand_driver, LcmHandDriver) and config.hand_driver.lcm_bus not in config.lcm_buses:
+        raise ValueError(f"{source}: hand_driver.lcm_bus '{config.hand_driver.lcm_bus}' is not one of "
+                         f"lcm_buses {sorted(config.lcm_buses)}")
+    if config.cameras:
+        raise ValueError(f"{source}: cameras: depth cameras are not part of the station yet "
+                         f"({len(config.cameras)} given)")
+    config.tactile.check()

@@ -1,14 +1,17 @@
-"""The grasp station: a welded 20-DoF hand, one free object and the settle-close-hold controller.
+"""The grasp station: a welded 20-DoF hand and one free object, as a hardware interface.
 
-``MakeGraspStation`` is the one entry point, in the style of ``manipulation``'s
-``MakeHardwareStation``: it builds the MultibodyPlant + SceneGraph, the hand from its model
-file, the object from its processed asset, the controller and optional Meshcat, and exports
-the station-level ports named ``<instance>.<signal>``.
+``MakeGraspStation(config, hand, asset, meshcat, hardware=False)`` is the one entry point, in
+the style of ``manipulation``'s ``MakeHardwareStation``: in simulation it builds the
+MultibodyPlant + SceneGraph, the hand from its model file, the object from its processed
+asset, the read-only tactile sensors and optional Meshcat; with ``hardware=True`` the LCM
+interface to a hand. Both export the hand's ports under the same names
+(``<instance>.<signal>``); the protocol's systems (closer, hold load, judge) live outside
+(`diagrams.protocol`).
 
 Frames: the hand's palm frame H is welded at the world origin (X_WH = I); a grasp q places
-the object at X_WO = X_OH^-1. The plant's gravity field is zero: the hand base is fixed and its
-joints are position-controlled, and the object's weight is the controller's applied force,
-which is on only during the hold (protocol v1, phases 2 and 4).
+the object at X_WO = X_OH^-1. The plant's gravity field is zero: the hand base is fixed and
+its joints are position-controlled, and the object's weight is the hold load, an applied
+force on ``object.applied_force`` (protocol v1, phase 4).
 """
 
 from __future__ import annotations
@@ -24,14 +27,13 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.station.config import ContactMaterial, SimHandDriver, StationConfig, check_station_config
 from diagrams.systems.body_pose import BodyPoseSelector
 from diagrams.systems.contact_wrenches import LinkContactWrenches
-from diagrams.station.config import PlantConfig, StationConfig, check_station_config
-from diagrams.systems.hand_closer import SettleCloseHoldController
 from diagrams.systems.tactile_sensor import TactileSensor
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
@@ -42,81 +44,84 @@ OBJECT_INSTANCE = "object"
 OBJECT_COLOR = np.array([0.85, 0.55, 0.25, 1.0])
 
 
-def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset, meshcat=None,
-                     verification: bool = False, tactile: bool = True):
-    """Builds the station diagram.
+def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset | None = None, meshcat=None,
+                     hardware: bool = False, tactile: bool = True, lcm=None):
+    """Builds the station diagram: the simulated hand and object, or (``hardware=True``) the
+    LCM interface to a hand (`diagrams.station.hardware`), with the same hand ports.
 
     .. pydrake_system::
 
         name: GraspStation
+        input_ports:
+        - hand.desired_state
+        - object.applied_force (simulation only)
         output_ports:
         - hand.state
-        - hand.desired_state
+        - hand.tactile
+        - hand.tactile_pressure
         - hand.contact_wrenches
-        - hand.tactile (absent with tactile=False)
-        - object.pose
-        - object.state
-        - contact_results
-        - body_poses
-        - query_object
-        - grasp.outcome (absent in verification mode)
+        - hand.fault (hardware only)
+        - object.pose (simulation only)
+        - object.state (simulation only)
+        - contact_results (simulation only)
+        - body_poses (simulation only)
+        - query_object (simulation only)
 
-    ``hand.contact_wrenches`` holds the net contact wrench on each of the hand's tactile links
-    (see ``LinkContactWrenches``); ``hand.tactile`` the reading of the read-only tactile
-    sensors (``TactileSensor``), which nothing in the station consumes, so the physics is
-    the same with or without them. Subsystems are named ``plant``, ``scene_graph``,
-    ``controller``, ``contact_wrenches``, ``tactile_sensor`` and, with Meshcat,
-    ``meshcat_visualizer``.
+    ``hand.desired_state`` is [theta_desired, theta_dot_desired] (40) in the hand model's
+    joint order, tracked by the plant's PD actuators (on hardware: the positions are sent).
+    ``hand.state`` is [theta, theta_dot] (40). ``hand.tactile`` is a `TactileReading` of the
+    read-only sensors and ``hand.tactile_pressure`` its 424 taxel pressures (N/cm^2) as a
+    vector, for logging and publishing; ``hand.contact_wrenches`` is the net contact wrench
+    on each of the 16 tactile links (`LinkContactWrenches`, 96). Nothing in the station
+    consumes the tactile ports, so the physics is the same with or without them
+    (``tactile=False`` leaves them out). ``object.applied_force`` takes spatial forces on the
+    object (the protocol's hold load); ``object.pose`` is X_WO and ``object.state`` its
+    free-body state. The simulated station's subsystems are named ``plant``, ``scene_graph``,
+    ``contact_wrenches``, ``tactile_sensor`` and, with Meshcat, ``meshcat_visualizer``.
+    ``lcm`` (hardware only) is the LCM interface to use instead of the config's bus.
     """
     check_station_config(config)
+    if hardware:
+        from diagrams.station.hardware import MakeHandHardwareInterface
+        return MakeHandHardwareInterface(config, hand, lcm=lcm)
+    if not isinstance(config.hand_driver, SimHandDriver):
+        raise ValueError(f"station config: hand_driver {type(config.hand_driver).__name__} drives a hand over "
+                         f"LCM; build the station with hardware=True (or use a !SimHandDriver)")
+    if asset is None:
+        raise ValueError("MakeGraspStation: a simulated station needs the object's asset")
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.plant.time_step,
-                             discrete_contact_approximation=config.plant.discrete_contact_approximation,
-                             contact_model="point"),
-        builder)
+    plant, scene_graph = AddMultibodyPlant(config.plant, builder)
     hand_instance = _add_hand(plant, hand)
-    object_body = _add_object(plant, asset, config.plant)
+    object_body = _add_object(plant, asset, config.contact)
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
     _check_joint_order(plant, hand_instance, hand)
-    _set_hand_contact(plant, scene_graph, hand_instance, config.plant)
+    _set_hand_contact(plant, scene_graph, hand_instance, config.contact)
 
-    controller = builder.AddNamedSystem("controller", SettleCloseHoldController(
-        hand, object_body.index(), asset.mass, config.protocol, verification=verification))
     object_pose = builder.AddNamedSystem("object_pose", BodyPoseSelector(object_body.index()))
     builder.Connect(plant.get_body_poses_output_port(), object_pose.get_input_port())
-    builder.Connect(plant.get_state_output_port(hand_instance), controller.GetInputPort("hand.state"))
-    builder.Connect(object_pose.get_output_port(), controller.GetInputPort("object.pose"))
-    builder.Connect(plant.get_contact_results_output_port(), controller.GetInputPort("contact_results"))
-    builder.Connect(controller.GetOutputPort("hand.desired_state"),
-                    plant.get_desired_state_input_port(hand_instance))
-    builder.Connect(controller.GetOutputPort("object.applied_force"),
-                    plant.get_applied_spatial_force_input_port())
-
     tactile_bodies = [plant.GetBodyByName(link, hand_instance).index() for link in hand.tactile_links]
     wrenches = builder.AddNamedSystem("contact_wrenches", LinkContactWrenches(tactile_bodies))
     builder.Connect(plant.get_contact_results_output_port(), wrenches.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), wrenches.GetInputPort("body_poses"))
-
     if tactile:
         sensor = builder.AddNamedSystem("tactile_sensor", TactileSensor(
             hand, TactileLayout.from_hand(hand), asset.sdf, tactile_bodies, config.tactile, object_id=asset.id))
         builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
         builder.Connect(object_pose.get_output_port(), sensor.GetInputPort("object.pose"))
-        builder.ExportOutput(sensor.get_output_port(), "hand.tactile")
+        builder.ExportOutput(sensor.GetOutputPort("hand.tactile"), "hand.tactile")
+        builder.ExportOutput(sensor.GetOutputPort("hand.tactile_pressure"), "hand.tactile_pressure")
 
+    builder.ExportInput(plant.get_desired_state_input_port(hand_instance), "hand.desired_state")
+    builder.ExportInput(plant.get_applied_spatial_force_input_port(), "object.applied_force")
     builder.ExportOutput(plant.get_state_output_port(hand_instance), "hand.state")
     builder.ExportOutput(wrenches.get_output_port(), "hand.contact_wrenches")
-    builder.ExportOutput(controller.GetOutputPort("hand.desired_state"), "hand.desired_state")
     builder.ExportOutput(object_pose.get_output_port(), "object.pose")
     builder.ExportOutput(plant.get_state_output_port(plant.GetModelInstanceByName(OBJECT_INSTANCE)),
                          "object.state")
     builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    if not verification:
-        builder.ExportOutput(controller.GetOutputPort("grasp.outcome"), "grasp.outcome")
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
                                                     MeshcatVisualizerParams(prefix="station"))
@@ -133,7 +138,7 @@ def _add_hand(plant, hand: HandSpec):
     return instance
 
 
-def _contact_properties(config: PlantConfig, properties: ProximityProperties | None = None):
+def _contact_properties(config: ContactMaterial, properties: ProximityProperties | None = None):
     """Proximity properties with the configured contact material."""
     properties = ProximityProperties() if properties is None else ProximityProperties(properties)
     properties.UpdateProperty("material", "coulomb_friction", CoulombFriction(config.friction, config.friction))
@@ -142,7 +147,7 @@ def _contact_properties(config: PlantConfig, properties: ProximityProperties | N
     return properties
 
 
-def _add_object(plant, asset: ObjectAsset, config: PlantConfig):
+def _add_object(plant, asset: ObjectAsset, config: ContactMaterial):
     instance = plant.AddModelInstance(OBJECT_INSTANCE)
     inertia = RotationalInertia(*np.asarray(asset.I_OOo_O)[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
     body = plant.AddRigidBody(OBJECT_INSTANCE, instance,
@@ -166,7 +171,7 @@ def _check_joint_order(plant, instance, hand: HandSpec) -> None:
                              f"differs from the hand model's joint order {expected}")
 
 
-def _set_hand_contact(plant, scene_graph, instance, config: PlantConfig) -> None:
+def _set_hand_contact(plant, scene_graph, instance, config: ContactMaterial) -> None:
     """Gives every hand collision geometry the configured contact material."""
     inspector = scene_graph.model_inspector()
     for body_index in plant.GetBodyIndices(instance):

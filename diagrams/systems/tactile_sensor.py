@@ -1,10 +1,9 @@
 """The whole-hand tactile sensor: a read-only LeafSystem over the force field of
-`diagrams.tactile_field`, one reading of all 16 sensors per evaluation."""
+`learned.tactile.field`, one reading of all 16 sensors per evaluation."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -12,32 +11,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from learned.tactile.field import TactileConfig, tactile_from_poses
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
+from learned.tactile import TactileConfig, TactileReading, tactile_from_poses
 from object_models import SdfGrid
 from object_models.sdf_torch import TorchSdf
-
-
-@dataclass(frozen=True, eq=False)
-class TactileReading:
-    """One reading of every taxel: `pressure` (T,) in N/cm^2 and contact normals `n_O` (T, 3)
-    (the object's outward normal at each taxel, in O; meaningful where the pressure is
-    nonzero), flat in the layout's taxel order; and the same per link, in `link_names`
-    (= `HandSpec.tactile_links`) order, as (rows, cols) and (rows, cols, 3) grids."""
-
-    link_names: tuple[str, ...]
-    pressure: np.ndarray
-    n_O: np.ndarray
-    pressure_grids: tuple[np.ndarray, ...]
-    normal_grids: tuple[np.ndarray, ...]
-
-    @classmethod
-    def from_taxels(cls, layout: TactileLayout, pressure, n_O) -> TactileReading:
-        """A reading from flat per-taxel arrays, pressure (T,) and n_O (T, 3)."""
-        pressure, n_O = np.asarray(pressure, dtype=float), np.asarray(n_O, dtype=float)
-        return cls(layout.link_names, pressure, n_O, tuple(layout.split(pressure)),
-                   tuple(layout.split(n_O, axis=-2)))
 
 
 class TactileSensor(LeafSystem):
@@ -51,12 +29,15 @@ class TactileSensor(LeafSystem):
         - object.pose
         output_ports:
         - hand.tactile
+        - hand.tactile_pressure
 
     ``body_poses`` is MultibodyPlant's body-poses output (X_WB by body index); the sensor
     takes X_WL of the tactile links at ``body_indices`` (one per link of ``layout``, in its
     order). ``object.pose`` is X_WO. ``hand.tactile`` is a `TactileReading`: every taxel
     through one SDF query of the object's grid (``tactile_from_poses``), with the skin model
-    of ``config``. The sensor reads geometry only; nothing it outputs acts on the plant.
+    of ``config``; ``hand.tactile_pressure`` is the same reading's pressures as a vector (T,),
+    for logging and publishing. The sensor reads geometry only; nothing it outputs acts on
+    the plant.
     """
 
     def __init__(self, hand_spec: HandSpec, layout: TactileLayout, sdf_grid: SdfGrid | None,
@@ -77,7 +58,12 @@ class TactileSensor(LeafSystem):
         self.DeclareAbstractInputPort("object.pose", AbstractValue.Make(RigidTransform()))
         T = layout.num_taxels
         empty = TactileReading.from_taxels(layout, np.zeros(T), np.zeros((T, 3)))
-        self.DeclareAbstractOutputPort("hand.tactile", lambda: AbstractValue.Make(empty), self._calc)
+        self.DeclareAbstractOutputPort("hand.tactile", lambda: AbstractValue.Make(empty), self._calc,
+                                       {self.all_input_ports_ticket()})
+        self.DeclareVectorOutputPort("hand.tactile_pressure", T, self._calc_pressure, {self.all_input_ports_ticket()})
+
+    def _calc_pressure(self, context, output):
+        output.SetFromVector(self.GetOutputPort("hand.tactile").Eval(context).pressure)
 
     def _calc(self, context, output):
         X_WB = self.GetInputPort("body_poses").Eval(context)

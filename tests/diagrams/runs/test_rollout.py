@@ -5,7 +5,7 @@ import pytest
 
 from diagrams.systems.outcome import DROPPED, INVALID, PENETRATION, SUCCESS
 from diagrams.runs.rollout import RolloutRunner
-from diagrams.systems.hand_closer import SettleCloseHoldController
+from diagrams.systems.hand_closer import HandCloser
 
 
 def test_power_grasp_around_can_holds(can_runner, power_grasp):
@@ -18,7 +18,7 @@ def test_power_grasp_around_can_holds(can_runner, power_grasp):
 def test_power_grasp_makes_contact_while_closing(hand, can, power_grasp):
     runner = RolloutRunner(hand, can, verification=True)
     settled = runner.verify(power_grasp)
-    progress = runner.controller.progress(runner.controller.GetMyContextFromRoot(runner.context))
+    progress = runner.closer.progress(runner.closer.GetMyContextFromRoot(runner.context))
     assert np.isfinite(progress.first_contact)
     flexion = hand.is_flexion
     assert np.all(settled.theta[flexion] > hand.open_pose[flexion] + 0.1)
@@ -76,7 +76,7 @@ def test_wrong_length_grasp_is_rejected(can_runner, power_grasp):
 def test_verification_mode_has_no_outcome_and_cannot_hold(hand, can, power_grasp):
     runner = RolloutRunner(hand, can, verification=True)
     assert not runner.diagram.HasOutputPort("grasp.outcome")
-    assert not runner.controller.HasOutputPort("grasp.outcome")
+    assert not runner.diagram.HasInputPort("hold.direction_W")
     with pytest.raises(RuntimeError, match="verification mode"):
         runner.run(power_grasp)
     settled = runner.verify(power_grasp)
@@ -86,6 +86,6 @@ def test_verification_mode_has_no_outcome_and_cannot_hold(hand, can, power_grasp
 def test_simulation_that_raises_is_recorded_as_sim_error(can_runner, power_grasp, monkeypatch):
     def explode(*args):
         raise RuntimeError("solver failed to converge")
-    monkeypatch.setattr(SettleCloseHoldController, "_advance_close", explode)
+    monkeypatch.setattr(HandCloser, "_advance_close", explode)
     result = can_runner.run(power_grasp)
     assert result.outcome.reason == "sim_error" and "converge" in result.outcome.detail

@@ -6,7 +6,7 @@ from diagrams.station.config import PROTOCOL_VERSION, check_station_config, load
 def test_default_config_is_protocol_v1():
     config = load_station_config()
     assert config.protocol.version == PROTOCOL_VERSION == "v1"
-    assert config.plant.time_step == 0.002 and config.plant.friction == 0.8
+    assert config.plant.time_step == 0.002 and config.contact.friction == 0.8
     assert config.protocol.hold_duration == 2.0 and config.protocol.success_displacement == 0.02
 
 
@@ -25,7 +25,7 @@ def test_missing_file_is_named(tmp_path):
 def test_unknown_key_is_refused(tmp_path):
     path = tmp_path / "station.yaml"
     path.write_text("plant:\n  time_stepp: 0.001\n")
-    with pytest.raises(RuntimeError, match="time_stepp"):
+    with pytest.raises(ValueError, match="time_stepp"):
         load_station_config(path)
 
 

@@ -141,7 +141,8 @@ def test_sensor_errors_name_the_problem(hand, layout, sphere_grid):
     with pytest.raises(ValueError, match="body_indices has 15 entries, expected one per tactile link"):
         TactileSensor(hand, layout, sphere_grid, indices[:15])
     sensor = TactileSensor(hand, layout, sphere_grid, indices)
-    assert sensor.num_output_ports() == 1 and sensor.get_output_port().get_name() == "hand.tactile"
+    assert [sensor.get_output_port(i).get_name() for i in range(sensor.num_output_ports())] == [
+        "hand.tactile", "hand.tactile_pressure"]
     assert [sensor.get_input_port(i).get_name() for i in range(2)] == ["body_poses", "object.pose"]
 
 
