@@ -12,6 +12,7 @@ the pre-check would reject ranks below every other.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from pathlib import Path
@@ -39,6 +40,39 @@ def _where2grasp() -> Where2Grasp:
     return Where2Grasp.from_pretrained()
 
 
+@dataclasses.dataclass
+class GraspCandidates:
+    """A sampled candidate budget: grasps q (n, 29) and each one's anchor point index (n,),
+    -1 for the unanchored model."""
+
+    q: np.ndarray
+    anchor_index: np.ndarray
+
+
+def sample_candidates(model: GraspDiffusion, points_O, normals_O, scores, num_candidates: int,
+                      generator: torch.Generator) -> GraspCandidates:
+    """``num_candidates`` grasps of ``model`` for one cloud: K = ceil(n / M) anchors, M each."""
+    samples = model.sample(points_O, normals_O, scores, math.ceil(num_candidates / GRASPS_PER_ANCHOR),
+                           GRASPS_PER_ANCHOR, generator)
+    return GraspCandidates(samples.q[:num_candidates].double().cpu().numpy(),
+                           samples.anchor_index[:num_candidates].cpu().numpy())
+
+
+def rank_candidates(candidates: GraspCandidates, scores, depth: np.ndarray, num_grasps: int) -> RankedGrasps:
+    """The best ``num_grasps`` by score = s_anchor - w_pen depth - [depth > 5 mm] (anchored;
+    ``scores`` None: the same without s_anchor), stable among equal scores."""
+    rank = -PENETRATION_WEIGHT * depth - (depth > MAX_PENETRATION)
+    if scores is not None:
+        rank = rank + np.asarray(scores)[candidates.anchor_index]
+    order = np.argsort(-rank, kind="stable")[:num_grasps]
+    return RankedGrasps(candidates.q[order], rank[order])
+
+
+def shipped_model(anchored: bool) -> GraspDiffusion:
+    """The shipped palm-anchored or unanchored model (loaded once per process)."""
+    return _model(ANCHORED_WEIGHTS if anchored else UNANCHORED_WEIGHTS)
+
+
 class DiffusionMethod(GraspMethod):
     """Samples the candidate budget from a `GraspDiffusion` model and ranks it (see the module doc)."""
 
@@ -46,19 +80,11 @@ class DiffusionMethod(GraspMethod):
 
     def propose(self, request: GraspRequest) -> RankedGrasps:
         model = _model(self.weights)
-        anchored = model.config.anchored
-        scores = _where2grasp().predict(request.points_O) if anchored else None
+        scores = _where2grasp().predict(request.points_O) if model.config.anchored else None
         generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
-        n = request.num_candidates
-        samples = model.sample(request.points_O, request.normals_O, scores, math.ceil(n / GRASPS_PER_ANCHOR),
-                               GRASPS_PER_ANCHOR, generator)
-        q = samples.q[:n].double().numpy()
-        depth = penetration_depths(request, q)
-        rank = -PENETRATION_WEIGHT * depth - (depth > MAX_PENETRATION)
-        if anchored:
-            rank = rank + scores[samples.anchor_index[:n].numpy()]
-        order = np.argsort(-rank, kind="stable")[: request.num_grasps]
-        return RankedGrasps(q[order], rank[order])
+        candidates = sample_candidates(model, request.points_O, request.normals_O, scores, request.num_candidates,
+                                       generator)
+        return rank_candidates(candidates, scores, penetration_depths(request, candidates.q), request.num_grasps)
 
 
 class PalmDiffusionMethod(DiffusionMethod):

@@ -20,7 +20,7 @@ from pydrake.systems.framework import EventStatus
 
 from diagrams.protocol import MakeProtocolDiagram
 from diagrams.station.config import StationConfig, load_station_config
-from diagrams.station.station import HAND_INSTANCE, OBJECT_INSTANCE
+from diagrams.station.station import HAND_INSTANCE, OBJECT_INSTANCE, DeepestPenetration, SetGraspInitialState
 from diagrams.systems.hand_closer import Phase
 from diagrams.systems.outcome import INVALID, PENETRATION, SIM_ERROR, SUCCESS, GraspOutcome
 from learned.tactile.reading import TactileReading
@@ -209,11 +209,8 @@ class RolloutRunner:
     def _reset(self, X_OH: RigidTransform, theta: np.ndarray, hold_direction_O) -> None:
         context = self.simulator.get_mutable_context()
         context.SetTimeStateAndParametersFrom(self._default_context)
-        plant_context = self.plant.GetMyMutableContextFromRoot(context)
-        X_WO = X_OH.inverse()
-        self.plant.SetPositions(plant_context, self._hand_instance, theta)
-        self.plant.SetFreeBodyPose(plant_context, self._object_body, X_WO)
-        self._R_WO0 = X_WO.rotation().matrix()
+        SetGraspInitialState(self.station, self.station.GetMyMutableContextFromRoot(context), X_OH, theta)
+        self._R_WO0 = X_OH.inverse().rotation().matrix()
         self.diagram.GetInputPort("hand.preshape").FixValue(context, theta)
         if not self.verification:
             self._fix_hold_direction(context, hold_direction_O)
@@ -223,8 +220,7 @@ class RolloutRunner:
     def _penetration(self, X_OH: RigidTransform, theta: np.ndarray) -> float:
         """Deepest hand-object penetration (m) at the pose, 0 when they do not overlap."""
         self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
-        query = self.diagram.GetOutputPort("query_object").Eval(self.simulator.get_context())
-        return max((pair.depth for pair in query.ComputePointPairPenetration()), default=0.0)
+        return DeepestPenetration(self.station, self.station.GetMyContextFromRoot(self.context))
 
     def precheck(self, q) -> tuple[GraspOutcome | None, float]:
         """Phase 1: (an `invalid` or `penetration` failure or None, the penetration depth in m)."""

@@ -88,7 +88,7 @@ class ProtocolConfig:
     gravity: float = 9.81
     control_period: float = 0.004
     contact_pressure: float = 2.0
-    contact_tracking_error: float = 0.1
+    contact_tracking_error: float = 0.3
 
 
 @dataclasses.dataclass

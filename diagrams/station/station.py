@@ -28,6 +28,7 @@ from pydrake.geometry import (
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
@@ -178,3 +179,22 @@ def _set_hand_contact(plant, scene_graph, instance, config: ContactMaterial) -> 
         for geometry_id in plant.GetCollisionGeometriesForBody(plant.get_body(body_index)):
             properties = _contact_properties(config, inspector.GetProximityProperties(geometry_id))
             scene_graph.AssignRole(plant.get_source_id(), geometry_id, properties, RoleAssign.kReplace)
+
+
+def SetGraspInitialState(station, station_context, X_OH: RigidTransform, theta: np.ndarray) -> None:
+    """Sets a simulated station's plant to a grasp's initial state: the hand's joints at theta
+    (at rest) and the object at X_WO = X_OH^-1 (at rest). Simulation only."""
+    plant = station.GetSubsystemByName("plant")
+    plant_context = station.GetMutableSubsystemContext(plant, station_context)
+    plant.SetPositions(plant_context, plant.GetModelInstanceByName(HAND_INSTANCE), theta)
+    plant.SetVelocities(plant_context, plant.GetModelInstanceByName(HAND_INSTANCE), np.zeros(len(theta)))
+    object_body = plant.GetBodyByName(OBJECT_INSTANCE)
+    plant.SetFreeBodyPose(plant_context, object_body, X_OH.inverse())
+    plant.SetFreeBodySpatialVelocity(plant_context, object_body, SpatialVelocity.Zero())
+
+
+def DeepestPenetration(station, station_context) -> float:
+    """The deepest hand-object penetration (m) in a simulated station's current state, 0 when
+    nothing overlaps (the protocol's pre-check, phase 1)."""
+    query = station.GetOutputPort("query_object").Eval(station_context)
+    return max((pair.depth for pair in query.ComputePointPairPenetration()), default=0.0)

@@ -55,7 +55,8 @@ class GraspJudge(LeafSystem):
         self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
         self.DeclareAbstractOutputPort("grasp.outcome", lambda: AbstractValue.Make(GraspOutcome(False, PENDING)),
                                        self._calc_outcome, {self.discrete_state_ticket(self._state_index)})
-        self.DeclarePeriodicDiscreteUpdateEvent(protocol.control_period, 0.0, self._update)
+        # An unrestricted update, like the closer's: it reads the state before the plant steps.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(protocol.control_period, 0.0, self._update)
 
     def outcome(self, context) -> GraspOutcome | None:
         """The verdict in the judge's ``context``, None while pending."""
@@ -65,7 +66,7 @@ class GraspJudge(LeafSystem):
         reason = VERDICTS[int(x[VERDICT])]
         return GraspOutcome(reason == SUCCESS, reason, float(x[DISPLACEMENT]))
 
-    def _update(self, context, discrete_state):
+    def _update(self, context, state):
         x = context.get_discrete_state(self._state_index).get_value()
         if x[VERDICT] >= 0:
             return
@@ -86,7 +87,7 @@ class GraspJudge(LeafSystem):
             else:
                 reason = SLIPPED if self._touching(context) else DROPPED
             x[VERDICT], x[DISPLACEMENT] = VERDICTS.index(reason), displacement
-        discrete_state.set_value(self._state_index, x)
+        state.get_mutable_discrete_state(self._state_index).SetFromVector(x)
 
     def _touching(self, context) -> bool:
         contacts = self.GetInputPort("contact_results").Eval(context)

@@ -92,8 +92,10 @@ class HandCloser(LeafSystem):
         state = {self.discrete_state_ticket(self._state_index)}
         self.DeclareVectorOutputPort("hand.desired_state", 2 * n, self._calc_desired_state, state)
         self.DeclareVectorOutputPort("closer.status", 2, self._calc_status, state)
-        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(protocol.control_period, 0.0, self._update)
+        # Unrestricted updates run before the plant's discrete step at the same time, so the
+        # plant steps with the targets decided from the state at that time (not one step late).
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(protocol.control_period, 0.0, self._update)
 
     def phase(self, context) -> int:
         """The closer's `Phase` in its own ``context`` (as an int, cheaply)."""
@@ -106,14 +108,14 @@ class HandCloser(LeafSystem):
         scalars["phase"] = Phase(int(scalars["phase"]))
         return Progress(theta_desired=x[self._desired].copy(), theta_start=x[self._start_targets].copy(), **scalars)
 
-    def _initialize(self, context, discrete_state):
+    def _initialize(self, context, state):
         preshape = np.array(self.GetInputPort("hand.preshape").Eval(context), dtype=float)
-        x = np.full(discrete_state.get_vector(self._state_index).size(), np.nan)
+        x = np.full(context.get_discrete_state(self._state_index).size(), np.nan)
         x[self._desired] = x[self._start_targets] = preshape
         x[self._scalar["phase"]], x[self._scalar["start"]] = _SETTLE, context.get_time()
-        discrete_state.set_value(self._state_index, x)
+        state.get_mutable_discrete_state(self._state_index).SetFromVector(x)
 
-    def _update(self, context, discrete_state):
+    def _update(self, context, state):
         x = context.get_discrete_state(self._state_index).get_value()
         k = self._scalar
         phase = x[k["phase"]]
@@ -127,7 +129,7 @@ class HandCloser(LeafSystem):
             phase = _CLOSE
         if phase == _CLOSE:
             self._advance_close(context, x, t)
-        discrete_state.set_value(self._state_index, x)
+        state.get_mutable_discrete_state(self._state_index).SetFromVector(x)
 
     def _touching(self, context, theta: np.ndarray, theta_desired: np.ndarray) -> bool:
         cfg = self._protocol

@@ -87,3 +87,16 @@ def test_tactile_signatures_are_stored_per_grasp(settings, tmp_path):
 def test_tactile_period_needs_store_tactile():
     with pytest.raises(ValueError, match="--tactile-period 0.01: needs --store-tactile"):
         EvalSettings("heuristic", "seen", 1, 1, 1, tactile_period=0.01)
+
+
+def test_run_records_the_config_contents_not_a_path(complete_run, tmp_path):
+    out, _ = complete_run
+    manifest = json.loads((out / "run.json").read_text())
+    assert "time_step: 0.002" in manifest["station_config"] and "success_displacement: 0.02" in manifest["station_config"]
+    edited = tmp_path / "station.yaml"
+    edited.write_text("protocol:\n  hold_duration: 1.0\n")
+    from diagrams.station.config import resolve_station_yaml
+    settings = EvalSettings("heuristic", "seen", 1, 1, 1, station_config=resolve_station_yaml(edited))
+    assert "hold_duration: 1.0" in settings.station_config
+    with pytest.raises(ValueError, match="--config: .*hold_durationn"):
+        EvalSettings("heuristic", "seen", 1, 1, 1, station_config="protocol:\n  hold_durationn: 1.0\n")

@@ -1,6 +1,7 @@
 import pytest
 
-from diagrams.station.config import PROTOCOL_VERSION, check_station_config, load_station_config
+from diagrams.station.config import (PROTOCOL_VERSION, check_station_config, load_station_config,
+                                     station_config_from_yaml, station_config_yaml)
 
 
 def test_default_config_is_protocol_v1():
@@ -38,3 +39,23 @@ def test_control_period_must_be_whole_plant_steps(time_step, ok):
     else:
         with pytest.raises(ValueError, match="whole multiple of plant.time_step"):
             check_station_config(config)
+
+
+def test_unknown_driver_type_is_named(tmp_path):
+    path = tmp_path / "station.yaml"
+    path.write_text("hand_driver: !SerialHandDriver {}\n")
+    with pytest.raises(ValueError, match="station.yaml.*SerialHandDriver"):
+        load_station_config(path)
+
+
+def test_driver_must_name_a_configured_bus():
+    with pytest.raises(ValueError, match="hand_driver.lcm_bus 'right' is not one of lcm_buses"):
+        station_config_from_yaml("hand_driver: !LcmHandDriver {lcm_bus: right}\n")
+
+
+def test_the_written_out_config_reads_back_the_same():
+    config = load_station_config()
+    config.plant.time_step = 0.001
+    again = station_config_from_yaml(station_config_yaml(config))
+    assert station_config_yaml(again) == station_config_yaml(config) and again.plant.time_step == 0.001
+    assert again.plant.contact_model == "point" and isinstance(again.hand_driver, type(config.hand_driver))

@@ -1,10 +1,11 @@
 import numpy as np
 import pytest
 import torch
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.perception import PointCloud
 
 from diagrams.systems.anchor_field import AnchorField
 from diagrams.figures.anchors import render_anchor_png
+from diagrams.systems.point_cloud import make_point_cloud
 from learned.point_mae import PointMAEConfig
 from learned.where2grasp import Where2Grasp, Where2GraspConfig, sample_anchors
 
@@ -23,35 +24,27 @@ def points_O():
     return np.random.default_rng(0).uniform(-0.05, 0.05, size=(200, 3))
 
 
-def test_abstract_ports(model, points_O):
+def test_cloud_in_scores_out(model, points_O):
     field = AnchorField(model)
-    assert field.get_input_port(0).get_name() == "object.points"
+    assert field.get_input_port(0).get_name() == "object.cloud"
     assert field.get_output_port(0).get_name() == "object.anchor_scores"
     context = field.CreateDefaultContext()
-    field.get_input_port(0).FixValue(context, points_O)
+    field.get_input_port(0).FixValue(context, make_point_cloud(points_O, np.ones_like(points_O)))
     s = field.get_output_port(0).Eval(context)
     assert s.shape == (200,) and np.allclose(s, model.predict(points_O))
 
 
-def test_vector_ports_in_a_diagram(model, points_O):
-    builder = DiagramBuilder()
-    field = builder.AddSystem(AnchorField(model, num_points=200))
-    builder.ExportInput(field.get_input_port(0), "object.points")
-    builder.ExportOutput(field.get_output_port(0), "object.anchor_scores")
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    diagram.get_input_port(0).FixValue(context, points_O.reshape(-1))
-    assert np.allclose(diagram.get_output_port(0).Eval(context), model.predict(points_O))
-
-
-def test_bad_cloud_names_the_port(model):
+def test_bad_cloud_names_the_port(model, points_O):
     field = AnchorField(model)
     context = field.CreateDefaultContext()
-    field.get_input_port(0).FixValue(context, np.zeros((0, 3)))
-    with pytest.raises(ValueError, match="object.points: .*empty"):
+    field.get_input_port(0).FixValue(context, make_point_cloud(np.zeros((0, 3)), np.zeros((0, 3))))
+    with pytest.raises(ValueError, match="object.cloud: the point cloud is empty"):
         field.get_output_port(0).Eval(context)
-    field.get_input_port(0).FixValue(context, np.full((50, 3), np.nan))
-    with pytest.raises(ValueError, match="non-finite"):
+    field.get_input_port(0).FixValue(context, make_point_cloud(np.full((50, 3), np.nan), np.ones((50, 3))))
+    with pytest.raises(ValueError, match="object.cloud: .*non-finite"):
+        field.get_output_port(0).Eval(context)
+    field.get_input_port(0).FixValue(context, PointCloud(10))
+    with pytest.raises(ValueError, match="must have xyzs and normals"):
         field.get_output_port(0).Eval(context)
 
 

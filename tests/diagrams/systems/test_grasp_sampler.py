@@ -7,6 +7,7 @@ from pydrake.systems.primitives import ConstantValueSource
 
 from diagrams.systems.anchor_field import AnchorField
 from diagrams.systems.grasp_sampler import GraspSampler
+from diagrams.systems.point_cloud import make_point_cloud
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 
 
@@ -16,16 +17,14 @@ def model(hand):
     return GraspDiffusion(GraspDiffusionConfig.for_hand(hand)).eval()
 
 
-def build(model, can, K=3, M=2, connect_scores=True):
+def build(model, can, num_candidates=6, connect_scores=True):
     builder = DiagramBuilder()
-    points = builder.AddSystem(ConstantValueSource(AbstractValue.Make(np.array(can.points_O))))
-    normals = builder.AddSystem(ConstantValueSource(AbstractValue.Make(np.array(can.normals_O))))
-    sampler = builder.AddSystem(GraspSampler(model, K, M, seed=7))
-    builder.Connect(points.get_output_port(), sampler.GetInputPort("object.points"))
-    builder.Connect(normals.get_output_port(), sampler.GetInputPort("object.normals"))
+    cloud = builder.AddSystem(ConstantValueSource(AbstractValue.Make(make_point_cloud(can.points_O, can.normals_O))))
+    sampler = builder.AddSystem(GraspSampler(model, num_candidates, seed=7))
+    builder.Connect(cloud.get_output_port(), sampler.GetInputPort("object.cloud"))
     if connect_scores:
         field = builder.AddSystem(AnchorField())
-        builder.Connect(points.get_output_port(), field.GetInputPort("object.points"))
+        builder.Connect(cloud.get_output_port(), field.GetInputPort("object.cloud"))
         builder.Connect(field.GetOutputPort("object.anchor_scores"), sampler.GetInputPort("object.anchor_scores"))
     builder.ExportOutput(sampler.GetOutputPort("grasp.candidates"), "grasp.candidates")
     return builder.Build(), sampler
@@ -33,16 +32,17 @@ def build(model, can, K=3, M=2, connect_scores=True):
 
 def test_cloud_and_scores_in_candidate_grasps_out(model, can, hand):
     diagram, sampler = build(model, can)
-    q = diagram.GetOutputPort("grasp.candidates").Eval(diagram.CreateDefaultContext())
-    assert q.shape == (6, 29)
+    candidates = diagram.GetOutputPort("grasp.candidates").Eval(diagram.CreateDefaultContext())
+    q = candidates.q
+    assert q.shape == (6, 29) and candidates.anchor_index.shape == (6,)
     assert np.all(q[:, 9:] >= hand.lower - 1e-6) and np.all(q[:, 9:] <= hand.upper + 1e-6)
     scores = AnchorField().scores(can.points_O)
-    assert np.allclose(q, sampler.candidates(can.points_O, can.normals_O, scores))
+    assert np.allclose(q, sampler.candidates(can.points_O, can.normals_O, scores).q)
 
 
 def test_bad_input_is_a_clear_error(model, can):
-    with pytest.raises(ValueError, match="K = 0"):
-        GraspSampler(model, 0, 2)
+    with pytest.raises(ValueError, match="num_candidates must be positive"):
+        GraspSampler(model, 0)
     diagram, _ = build(model, can, connect_scores=False)
     with pytest.raises(ValueError, match="anchor_scores must be connected"):
         diagram.GetOutputPort("grasp.candidates").Eval(diagram.CreateDefaultContext())
