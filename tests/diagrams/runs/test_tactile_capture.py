@@ -5,8 +5,12 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
+from pydrake.systems.analysis import Simulator
+
 from diagrams.runs.rollout import RolloutRunner
-from hand_models import rigid_transform_to_grasp
+from diagrams.station.config import load_station_config
+from diagrams.station.station import MakeGraspStation, SetGraspInitialState
+from hand_models import grasp_to_rigid_transform, rigid_transform_to_grasp
 from hand_models.tactile_layout import TactileLayout
 from object_models.sdf import signed_distance
 
@@ -15,20 +19,38 @@ CONTACT_FORCE_THRESHOLD = 0.05  # N
 
 @pytest.fixture(scope="module")
 def recorded(hand, can, power_grasp):
-    """The power grasp with sensors read every step, and without any sensors."""
+    """The power grasp with sensors read every step, and with them read by the closer alone."""
     step = RolloutRunner(hand, can).config.plant.time_step
     with_sensors = RolloutRunner(hand, can, record_period=step).run(power_grasp)
-    without = RolloutRunner(hand, can, tactile=False, record_period=step).run(power_grasp)
-    return with_sensors, without
+    unread = RolloutRunner(hand, can).run(power_grasp)
+    return with_sensors, unread
 
 
-def test_sensors_do_not_change_the_physics(recorded):
-    with_sensors, without = recorded
-    assert with_sensors.series.pressure is not None and without.series.pressure is None
-    np.testing.assert_array_equal(with_sensors.series.t, without.series.t)
-    np.testing.assert_array_equal(with_sensors.series.x, without.series.x)  # bit-identical
-    assert with_sensors.outcome == without.outcome
+def test_reading_the_sensors_does_not_change_the_grasp(recorded):
+    with_sensors, unread = recorded
+    assert with_sensors.outcome == unread.outcome and with_sensors.closed_at == unread.closed_at
     assert with_sensors.series.pressure.any(), "the sensors were read and felt the grasp"
+
+
+def test_sensors_do_not_change_the_physics(hand, can, power_grasp):
+    """The same commands to a station with and without sensors: bit-identical states."""
+    states = []
+    for tactile in (True, False):
+        station = MakeGraspStation(load_station_config(), hand, can, tactile=tactile)
+        simulator = Simulator(station)
+        context = simulator.get_mutable_context()
+        X_OH, theta = grasp_to_rigid_transform(power_grasp)
+        SetGraspInitialState(station, context, X_OH, theta)
+        target = np.clip(theta + 3.0 * hand.closing_direction, hand.lower, hand.upper)  # fully closed
+        station.GetInputPort("hand.desired_state").FixValue(context, np.concatenate([target, np.zeros(len(theta))]))
+        station.GetInputPort("object.applied_force").FixValue(context, [])
+        if tactile:
+            station.GetOutputPort("hand.tactile_pressure").Eval(context)
+        simulator.AdvanceTo(0.4)
+        states.append(station.GetOutputPort("hand.state").Eval(context).copy())
+        if tactile:
+            assert station.GetOutputPort("hand.tactile_pressure").Eval(context).any()
+    np.testing.assert_array_equal(states[0], states[1])
 
 
 def test_links_pressed_on_their_sensed_side_feel_pressure(hand, can, power_grasp):
