@@ -73,8 +73,8 @@ def main():
     poses = AbstractValue.Make(list(X_WB))
     fix = lambda: sensor.GetInputPort("body_poses").FixValue(context, poses)  # noqa: E731 (invalidates the cache)
     fix_s = mean_seconds(fix, args.repeats)
-    read_s = mean_seconds(lambda: (fix(), sensor.get_output_port().Eval(context)), args.repeats) - fix_s
-    reading = sensor.get_output_port().Eval(context)
+    read_s = mean_seconds(lambda: (fix(), sensor.GetOutputPort("hand.tactile").Eval(context)), args.repeats) - fix_s
+    reading = sensor.GetOutputPort("hand.tactile").Eval(context)
     print(f"station: {asset.id}, {args.steps} plant steps of {dt * 1e3:.1f} ms from a power grasp "
           f"(t = {runner.context.get_time():.3f} s): {step_s * 1e3:.3f} ms per step")
     print(f"sensor read: {read_s * 1e3:.3f} ms ({layout.num_taxels} taxels, float64, cpu) = "
