@@ -1,0 +1,325 @@
+"""A simulated hand over LCM: the simulation station speaking the hardware station's messages.
+
+``MakeHandSim`` wraps ``MakeGraspStation(hardware=False)`` the way Drake's Allegro hand
+simulation (``examples/allegro_hand``) wraps its plant: an ``LcmSubscriberSystem`` for the
+``lcmt_allegro_command`` on ``command_channel``, the commanded positions into the plant's PD
+actuators, and ``lcmt_allegro_status`` and ``lcmt_palmhand_tactile`` published every
+``status_period`` s on ``status_channel`` and ``tactile_channel``. ``palmgrasp hand-sim``
+(`run_hand_sim`) runs it in real time, so that a hardware-mode station
+(`diagrams.station.hardware`) in another process drives it as it would a real hand.
+
+Composing in one process (the lead's equivalence tests): one outer ``DiagramBuilder``, one
+``lcm = builder.AddSystem(LcmInterfaceSystem(DrakeLcm("memq://")))``, then
+``builder.AddSystem(MakeHandSim(config, hand, asset, lcm=lcm, X_WO=..., theta=...))`` and
+``builder.AddSystem(MakeGraspStation(config, hand, hardware=True, lcm=lcm))``; the closer (or
+any controller) drives the hardware station's hand ports, and the hold load and judge read
+the hand-sim's simulation-only ports (``object.applied_force`` in; ``object.state``,
+``contact_results`` out). The hand-sim's plant is
+``hand_sim.GetSubsystemByName("station").GetSubsystemByName("plant")``. Both diagrams use the
+same ``config`` (its ``hand_driver`` an ``LcmHandDriver``, for the channels and periods).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import signal
+import time
+
+import numpy as np
+from drake import lcmt_allegro_command, lcmt_allegro_status
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
+
+from diagrams.station.config import SimHandDriver, StationConfig
+from diagrams.station.hardware import driver_lcm, lcm_hand_driver
+from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
+from diagrams.station.station import MakeGraspStation
+from hand_models import HandSpec
+from hand_models.palm_anchor import palm_anchor_H
+from hand_models.tactile_layout import TactileLayout
+from object_models import ObjectAsset
+
+OBJECT_STANDOFF = 0.01  # m between the default object's bounding box and the palm anchor, along +z_H
+
+
+class HandCommandReceiver(LeafSystem):
+    """The hand's side of ``lcmt_allegro_command``: the last non-empty command's positions as
+    the plant's desired state.
+
+    .. pydrake_system::
+
+        name: HandCommandReceiver
+        input_ports:
+        - lcmt_allegro_command
+        - hand.state
+        output_ports:
+        - hand.desired_state
+
+    ``hand.desired_state`` is [theta_commanded (n), 0 (n)]; theta_commanded is the positions
+    of the last command with ``num_joints`` > 0, read every ``period`` s (a periodic discrete
+    update), and before any the positions of ``hand.state`` (the plant's [theta, theta_dot])
+    when the context was initialised (``Simulator.Initialize``; ``theta0`` in a context not
+    yet initialised), so the hand holds still. An
+    empty command (``num_joints`` = 0, a watchdog's before any status) is ignored; one with
+    another number of joints is a ValueError naming ``channel``.
+    """
+
+    def __init__(self, num_joints: int, period: float, channel: str = "command", theta0=None):
+        super().__init__()
+        self._n, self._channel = num_joints, channel
+        self._theta = self.DeclareDiscreteState(np.zeros(num_joints) if theta0 is None else np.asarray(theta0, float))
+        self.DeclareAbstractInputPort("lcmt_allegro_command", AbstractValue.Make(lcmt_allegro_command()))
+        self.DeclareVectorInputPort("hand.state", 2 * num_joints)
+        self.DeclareVectorOutputPort("hand.desired_state", 2 * num_joints, self._calc,
+                                     {self.discrete_state_ticket(self._theta)})
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def _initialize(self, context, state):
+        theta = self.GetInputPort("hand.state").Eval(context)[: self._n]
+        state.get_mutable_vector(self._theta).SetFromVector(theta)
+
+    def _update(self, context, state):
+        command = self.GetInputPort("lcmt_allegro_command").Eval(context)
+        if command.num_joints == 0:
+            return
+        if command.num_joints != self._n or len(command.joint_position) != self._n:
+            raise ValueError(f"lcmt_allegro_command on {self._channel}: num_joints {command.num_joints} with "
+                             f"{len(command.joint_position)} positions, the hand has {self._n} joints")
+        state.get_mutable_vector(self._theta).SetFromVector(np.asarray(command.joint_position, dtype=float))
+
+    def _calc(self, context, output):
+        output.SetFromVector(np.concatenate([context.get_discrete_state(self._theta).value(), np.zeros(self._n)]))
+
+
+class HandStatusSender(LeafSystem):
+    """The hand's ``lcmt_allegro_status``, from the plant's state and the desired state.
+
+    .. pydrake_system::
+
+        name: HandStatusSender
+        input_ports:
+        - hand.state
+        - hand.desired_state
+        output_ports:
+        - lcmt_allegro_status
+
+    utime is the diagram time in us; ``joint_position_measured`` / ``joint_velocity_estimated``
+    are ``hand.state``, ``joint_position_commanded`` the desired positions, and
+    ``joint_torque_commanded`` the PD law of the plant's actuators, clamp(kp (theta_d - theta)
+    + kd (theta_dot_d - theta_dot), +-effort limit), an estimate (the station does not export
+    the plant's actuation). ``messages`` counts the distinct utimes it has output (one per
+    publish).
+    """
+
+    def __init__(self, hand: HandSpec):
+        super().__init__()
+        self._hand, self._n = hand, hand.num_joints
+        self.messages, self._last_utime = 0, None
+        self.DeclareVectorInputPort("hand.state", 2 * self._n)
+        self.DeclareVectorInputPort("hand.desired_state", 2 * self._n)
+        self.DeclareAbstractOutputPort("lcmt_allegro_status", lambda: AbstractValue.Make(lcmt_allegro_status()),
+                                       self._calc, {self.all_input_ports_ticket(), self.time_ticket()})
+
+    def _calc(self, context, output):
+        n, hand = self._n, self._hand
+        x = np.asarray(self.GetInputPort("hand.state").Eval(context))
+        x_d = np.asarray(self.GetInputPort("hand.desired_state").Eval(context))
+        torque = np.clip(hand.kp * (x_d[:n] - x[:n]) + hand.kd * (x_d[n:] - x[n:]),
+                         -hand.effort_limits, hand.effort_limits)
+        message = lcmt_allegro_status()
+        message.utime = int(round(context.get_time() * 1e6))
+        message.num_joints = n
+        message.joint_position_measured = x[:n].tolist()
+        message.joint_velocity_estimated = x[n:].tolist()
+        message.joint_position_commanded = x_d[:n].tolist()
+        message.joint_torque_commanded = torque.tolist()
+        if message.utime != self._last_utime:
+            self.messages, self._last_utime = self.messages + 1, message.utime
+        output.set_value(message)
+
+
+class HandTactileSender(LeafSystem):
+    """The hand's ``lcmt_palmhand_tactile``, from the simulated skin and link wrenches.
+
+    .. pydrake_system::
+
+        name: HandTactileSender
+        input_ports:
+        - hand.tactile_pressure
+        - hand.contact_wrenches
+        output_ports:
+        - lcmt_palmhand_tactile
+
+    utime is the diagram time in us; ``pressure`` the T taxel pressures (N/cm^2, sent as
+    float32), ``wrench`` one row [tau_LLo_L (3), f_L (3)] per tactile link.
+    """
+
+    def __init__(self, num_taxels: int, num_links: int):
+        super().__init__()
+        self._links = num_links
+        self.DeclareVectorInputPort("hand.tactile_pressure", num_taxels)
+        self.DeclareVectorInputPort("hand.contact_wrenches", 6 * num_links)
+        self.DeclareAbstractOutputPort("lcmt_palmhand_tactile", lambda: AbstractValue.Make(lcmt_palmhand_tactile()),
+                                       self._calc, {self.all_input_ports_ticket(), self.time_ticket()})
+
+    def _calc(self, context, output):
+        pressure = np.asarray(self.GetInputPort("hand.tactile_pressure").Eval(context))
+        wrench = np.asarray(self.GetInputPort("hand.contact_wrenches").Eval(context)).reshape(self._links, 6)
+        message = lcmt_palmhand_tactile()
+        message.utime = int(round(context.get_time() * 1e6))
+        message.num_taxels = len(pressure)
+        message.pressure = pressure.tolist()
+        message.num_links = self._links
+        message.wrench = [row.tolist() for row in wrench]
+        output.set_value(message)
+
+
+def default_object_pose(hand: HandSpec, asset: ObjectAsset) -> RigidTransform:
+    """X_WO of an object in front of the palm (X_WH = I): unrotated (R_WO = I), its bounding
+    box (of ``asset.points_O``) centred on the palm anchor ``palm_anchor_H(hand)`` in x and y
+    and ``OBJECT_STANDOFF`` (1 cm) above it along +z_H, clear of the open hand's palm."""
+    points = np.asarray(asset.points_O)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    centre = palm_anchor_H(hand) + np.array([0.0, 0.0, (hi[2] - lo[2]) / 2 + OBJECT_STANDOFF])
+    return RigidTransform(centre - (lo + hi) / 2)
+
+
+def MakeHandSim(config: StationConfig, hand: HandSpec, asset: ObjectAsset, lcm=None, X_WO=None, theta=None):
+    """The simulated hand on LCM, named ``HandSim``.
+
+    .. pydrake_system::
+
+        name: HandSim
+        input_ports:
+        - object.applied_force
+        output_ports:
+        - hand.desired_state
+        - every output of the simulation station, under its name (hand.state, hand.tactile,
+          hand.tactile_pressure, hand.contact_wrenches, object.pose, object.state,
+          contact_results, body_poses, query_object)
+
+    Subsystems: ``station`` (``MakeGraspStation(hardware=False)`` with ``config`` but a
+    ``SimHandDriver``), ``command_subscriber`` -> ``command_receiver`` (`HandCommandReceiver`,
+    updated every plant step) -> the station's ``hand.desired_state``, ``status_sender`` ->
+    ``status_publisher`` and ``tactile_sender`` -> ``tactile_publisher`` (every
+    ``status_period``), and, unless ``lcm`` is given, the bus's LcmInterfaceSystem.
+    ``hand.desired_state`` (out) is what the plant tracks; the station's outputs are the
+    ground truth a hardware-mode station sees through LCM.
+
+    ``config.hand_driver`` must be an ``LcmHandDriver`` (channels, periods, bus); ``lcm``, as
+    for ``MakeHandHardwareInterface``, replaces its bus. The plant's default state is the
+    hand at ``theta`` (default: ``hand.open_pose``), at rest, and the object at ``X_WO``
+    (default: `default_object_pose`, in front of the palm), at rest.
+    """
+    driver = lcm_hand_driver(config, "MakeHandSim")
+    n = hand.num_joints
+    layout = TactileLayout.from_hand(hand)
+    builder = DiagramBuilder()
+    lcm = driver_lcm(builder, config, driver, lcm)
+    sim_config = dataclasses.replace(config, hand_driver=SimHandDriver())
+    station = builder.AddNamedSystem("station", MakeGraspStation(sim_config, hand, asset, hardware=False, tactile=True))
+    plant = station.GetSubsystemByName("plant")
+    theta = hand.open_pose if theta is None else np.asarray(theta, dtype=float)
+    if theta.shape != (n,):
+        raise ValueError(f"MakeHandSim: theta must have shape ({n},), got {theta.shape}")
+    plant.SetDefaultPositions(plant.GetModelInstanceByName("hand"), theta)
+    X_WO = default_object_pose(hand, asset) if X_WO is None else X_WO
+    plant.SetDefaultFloatingBaseBodyPose(plant.GetBodyByName("object"), RigidTransform(X_WO))
+
+    command_sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
+        driver.command_channel, lcmt_allegro_command, lcm))
+    receiver = builder.AddNamedSystem("command_receiver", HandCommandReceiver(
+        n, config.plant.time_step, driver.command_channel, theta0=theta))
+    status = builder.AddNamedSystem("status_sender", HandStatusSender(hand))
+    tactile = builder.AddNamedSystem("tactile_sender", HandTactileSender(layout.num_taxels, len(hand.tactile_links)))
+    status_pub = builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(
+        driver.status_channel, lcmt_allegro_status, lcm, publish_period=driver.status_period))
+    tactile_pub = builder.AddNamedSystem("tactile_publisher", LcmPublisherSystem.Make(
+        driver.tactile_channel, lcmt_palmhand_tactile, lcm, publish_period=driver.status_period))
+
+    builder.Connect(command_sub.get_output_port(), receiver.GetInputPort("lcmt_allegro_command"))
+    builder.Connect(station.GetOutputPort("hand.state"), receiver.GetInputPort("hand.state"))
+    builder.Connect(receiver.get_output_port(), station.GetInputPort("hand.desired_state"))
+    builder.Connect(station.GetOutputPort("hand.state"), status.GetInputPort("hand.state"))
+    builder.Connect(receiver.get_output_port(), status.GetInputPort("hand.desired_state"))
+    builder.Connect(status.get_output_port(), status_pub.get_input_port())
+    builder.Connect(station.GetOutputPort("hand.tactile_pressure"), tactile.GetInputPort("hand.tactile_pressure"))
+    builder.Connect(station.GetOutputPort("hand.contact_wrenches"), tactile.GetInputPort("hand.contact_wrenches"))
+    builder.Connect(tactile.get_output_port(), tactile_pub.get_input_port())
+
+    builder.ExportOutput(receiver.get_output_port(), "hand.desired_state")
+    for i in range(station.num_output_ports()):
+        port = station.get_output_port(i)
+        if port.get_name() != "hand.desired_state":
+            builder.ExportOutput(port, port.get_name())
+    for i in range(station.num_input_ports()):
+        port = station.get_input_port(i)
+        if port.get_name() != "hand.desired_state":
+            builder.ExportInput(port, port.get_name())
+    diagram = builder.Build()
+    diagram.set_name("HandSim")
+    return diagram
+
+
+def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, duration: float | None = None,
+                 config: StationConfig | str | None = None, out=print) -> dict:
+    """``palmgrasp hand-sim``: ``MakeHandSim`` for object ``object_id`` (default: the bundled
+    can) placed by `default_object_pose`, under a Simulator at real-time rate 1.0, until Ctrl-C
+    (SIGINT or SIGTERM) or ``duration`` s of simulated time. ``config`` (a StationConfig or a
+    YAML path; default: the packaged one) gets an ``LcmHandDriver`` with its defaults where it
+    has a simulated one; ``lcm_url`` replaces the driver's bus URL. Returns (and prints) the
+    status messages published, the wall and simulated time, the status rate per wall second
+    and the real-time rate reached."""
+    from pydrake.lcm import DrakeLcmParams
+    from pydrake.systems.analysis import Simulator
+
+    from diagrams.station.config import LcmHandDriver, load_station_config
+    from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
+
+    object_id = DEFAULT_OBJECT_ID if object_id is None else object_id
+    config = config if isinstance(config, StationConfig) else load_station_config(config)
+    if not isinstance(config.hand_driver, LcmHandDriver):
+        config = dataclasses.replace(config, hand_driver=LcmHandDriver())
+    driver = config.hand_driver
+    if lcm_url is not None:
+        config = dataclasses.replace(config, lcm_buses={**config.lcm_buses,
+                                                        driver.lcm_bus: DrakeLcmParams(lcm_url=lcm_url)})
+    elif driver.lcm_bus not in config.lcm_buses:
+        raise ValueError(f"hand-sim: hand_driver.lcm_bus '{driver.lcm_bus}' is not one of lcm_buses "
+                         f"{sorted(config.lcm_buses)}")
+    hand = HandSpec.load()
+    asset = ObjectLibrary.default().load(object_id)
+    diagram = MakeHandSim(config, hand, asset)
+    status = diagram.GetSubsystemByName("status_sender")
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(1.0)
+    simulator.Initialize()
+    url = config.lcm_buses[driver.lcm_bus].lcm_url
+    out(f"hand-sim: object {object_id} on {url}: command {driver.command_channel}, status "
+        f"{driver.status_channel}, tactile {driver.tactile_channel} every {driver.status_period:g} s", flush=True)
+    stop = {"now": False}
+
+    def request_stop(signum, frame):
+        stop["now"] = True
+
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    start = time.monotonic()
+    try:
+        end = float("inf") if duration is None else duration
+        while not stop["now"] and simulator.get_context().get_time() < end - 1e-9:
+            simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.1))
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    wall = time.monotonic() - start
+    sim_time = simulator.get_context().get_time()
+    report = {"status_messages": status.messages, "wall_s": wall, "sim_s": sim_time,
+              "status_rate_hz": status.messages / wall if wall > 0 else 0.0,
+              "realtime_rate": sim_time / wall if wall > 0 else 0.0}
+    out(f"hand-sim: {status.messages} status messages in {wall:.2f} wall s: {report['status_rate_hz']:.1f} "
+        f"per wall second (nominal {1 / driver.status_period:.0f}); real-time rate {report['realtime_rate']:.2f}",
+        flush=True)
+    return report

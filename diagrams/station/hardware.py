@@ -1,0 +1,217 @@
+"""The grasp station in hardware mode: a hand over LCM, behind the same ports as the simulation.
+
+``MakeHandHardwareInterface`` is what ``MakeGraspStation(config, hand, hardware=True)``
+returns, in the manner of ``manipulation``'s ``MakeHardwareStation(hardware=True)``: LCM
+subscribers for the hand's status and tactile messages, a publisher of its command every
+``command_period`` s, and a watchdog between the desired state and the command. The hand at
+the other end is a real one or ``palmgrasp hand-sim`` (``diagrams.station.hand_sim``).
+
+Messages (``config.hand_driver``, an ``LcmHandDriver``): ``drake.lcmt_allegro_command`` out
+on ``command_channel``; ``drake.lcmt_allegro_status`` and
+``palmgrasp_lcm.lcmt_palmhand_tactile`` (``diagrams/station/lcmtypes``) in on
+``status_channel`` and ``tactile_channel``. Joints are in the hand model's joint order
+(``HandSpec.joint_names``), taxels in ``TactileLayout.from_hand(hand)``'s order, link
+wrenches in ``HandSpec.tactile_links`` order.
+
+Composing (e.g. the hand-sim and this station in one process over ``memq://``, which is
+private to one ``DrakeLcm``): add one ``LcmInterfaceSystem(DrakeLcm("memq://"))`` to the outer
+``DiagramBuilder`` and pass it as ``lcm`` to both ``MakeHandSim`` and
+``MakeHandHardwareInterface``, then ``AddSystem`` both diagrams; the outer diagram pumps the
+bus. A ``lcm`` that is not a system of the diagram is not pumped by the simulator: the
+caller must call its ``HandleSubscriptions``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from drake import lcmt_allegro_command, lcmt_allegro_status
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.lcm import ApplyLcmBusConfig, LcmPublisherSystem, LcmSubscriberSystem
+
+from diagrams.station.config import LcmHandDriver, StationConfig, check_station_config
+from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
+from diagrams.systems.hand_watchdog import HandFault, HandWatchdog, check_status_joints
+from hand_models import HandSpec
+from hand_models.tactile_layout import TactileLayout
+from learned.tactile.reading import TactileReading
+
+__all__ = ["HandFault", "HandStatusReceiver", "HandTactileReceiver", "MakeHandHardwareInterface",
+           "check_tactile_message", "lcm_hand_driver"]
+
+
+def lcm_hand_driver(config: StationConfig, what: str) -> LcmHandDriver:
+    """``config.hand_driver``, which must be an ``LcmHandDriver`` on a bus of ``lcm_buses``."""
+    check_station_config(config, what)
+    driver = config.hand_driver
+    if not isinstance(driver, LcmHandDriver):
+        raise ValueError(f"{what}: config.hand_driver must be an LcmHandDriver (a hand over LCM), got "
+                         f"{type(driver).__name__}")
+    return driver
+
+
+def driver_lcm(builder: DiagramBuilder, config: StationConfig, driver: LcmHandDriver, lcm=None):
+    """The DrakeLcmInterface to use: ``lcm`` where given, else the driver's bus added to
+    ``builder`` with ``ApplyLcmBusConfig`` (so that the diagram pumps it)."""
+    if lcm is not None:
+        return lcm
+    buses = ApplyLcmBusConfig({driver.lcm_bus: config.lcm_buses[driver.lcm_bus]}, builder)
+    return buses.Find("hand_driver", driver.lcm_bus)
+
+
+def check_tactile_message(message: lcmt_palmhand_tactile, num_taxels: int, num_links: int,
+                          channel: str) -> bool:
+    """True where ``message`` is a hand's reading, False for the empty message a subscriber
+    holds before any has arrived (``num_taxels`` = 0); a ValueError naming the channel where it
+    has the wrong number of taxels or links (0 links: the hand reports no wrenches)."""
+    if message.num_taxels == 0 and message.num_links == 0:
+        return False
+    if message.num_taxels != num_taxels or len(message.pressure) != num_taxels:
+        raise ValueError(f"lcmt_palmhand_tactile on {channel}: {message.num_taxels} taxels "
+                         f"({len(message.pressure)} pressures), the hand's layout has {num_taxels}")
+    if message.num_links not in (0, num_links) or len(message.wrench) != message.num_links:
+        raise ValueError(f"lcmt_palmhand_tactile on {channel}: {message.num_links} link wrenches "
+                         f"({len(message.wrench)} rows), expected 0 or {num_links} (the tactile links)")
+    return True
+
+
+class HandStatusReceiver(LeafSystem):
+    """Decodes the hand's ``lcmt_allegro_status`` into the station's joint state.
+
+    .. pydrake_system::
+
+        name: HandStatusReceiver
+        input_ports:
+        - lcmt_allegro_status
+        output_ports:
+        - hand.state
+
+    ``hand.state`` is [joint_position_measured (n), joint_velocity_estimated (n)], zeros until
+    a status has arrived. A status with another number of joints than ``num_joints`` is a
+    ValueError (naming ``channel``) when the output is evaluated.
+    """
+
+    def __init__(self, num_joints: int, channel: str = "status"):
+        super().__init__()
+        self._n, self._channel = num_joints, channel
+        self.DeclareAbstractInputPort("lcmt_allegro_status", AbstractValue.Make(lcmt_allegro_status()))
+        self.DeclareVectorOutputPort("hand.state", 2 * num_joints, self._calc, {self.all_input_ports_ticket()})
+
+    def _calc(self, context, output):
+        status = self.get_input_port().Eval(context)
+        if not check_status_joints(status, self._n, self._channel):
+            output.SetFromVector(np.zeros(2 * self._n))
+            return
+        output.SetFromVector(np.concatenate([status.joint_position_measured, status.joint_velocity_estimated]))
+
+
+class HandTactileReceiver(LeafSystem):
+    """Decodes the hand's ``lcmt_palmhand_tactile`` into the station's tactile outputs.
+
+    .. pydrake_system::
+
+        name: HandTactileReceiver
+        input_ports:
+        - lcmt_palmhand_tactile
+        output_ports:
+        - hand.tactile_pressure
+        - hand.tactile
+        - hand.contact_wrenches
+
+    ``hand.tactile_pressure`` holds the layout's T taxel pressures (N/cm^2); ``hand.tactile``
+    the same as a `TactileReading` with zero normals (a hand reports no contact normals);
+    ``hand.contact_wrenches`` the (num_links * 6) vector [tau_LLo_L (3), f_L (3)] per tactile
+    link, zeros where the hand reports no wrenches. All are zeros until a message has arrived;
+    a message with another number of taxels (or of links, other than 0) is a ValueError
+    naming ``channel`` when an output is evaluated.
+    """
+
+    def __init__(self, layout: TactileLayout, num_links: int, channel: str = "tactile"):
+        super().__init__()
+        self._layout, self._links, self._channel = layout, num_links, channel
+        T = layout.num_taxels
+        self.DeclareAbstractInputPort("lcmt_palmhand_tactile", AbstractValue.Make(lcmt_palmhand_tactile()))
+        inputs = {self.all_input_ports_ticket()}
+        empty = TactileReading.from_taxels(layout, np.zeros(T))
+        self.DeclareVectorOutputPort("hand.tactile_pressure", T, self._calc_pressure, inputs)
+        self.DeclareAbstractOutputPort("hand.tactile", lambda: AbstractValue.Make(empty), self._calc_reading, inputs)
+        self.DeclareVectorOutputPort("hand.contact_wrenches", 6 * num_links, self._calc_wrenches, inputs)
+
+    def _message(self, context):
+        message = self.get_input_port().Eval(context)
+        return message if check_tactile_message(message, self._layout.num_taxels, self._links, self._channel) else None
+
+    def _calc_pressure(self, context, output):
+        message = self._message(context)
+        output.SetFromVector(np.zeros(self._layout.num_taxels) if message is None else np.asarray(message.pressure))
+
+    def _calc_reading(self, context, output):
+        pressure = self.GetOutputPort("hand.tactile_pressure").Eval(context)
+        output.set_value(TactileReading.from_taxels(self._layout, pressure))
+
+    def _calc_wrenches(self, context, output):
+        message = self._message(context)
+        if message is None or message.num_links == 0:
+            output.SetFromVector(np.zeros(6 * self._links))
+        else:
+            output.SetFromVector(np.asarray(message.wrench, dtype=float).reshape(-1))
+
+
+def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
+    """The station's hardware mode: the hand over LCM behind the simulation's hand ports.
+
+    .. pydrake_system::
+
+        name: GraspStation
+        input_ports:
+        - hand.desired_state
+        output_ports:
+        - hand.state
+        - hand.tactile_pressure
+        - hand.tactile
+        - hand.contact_wrenches
+        - hand.fault
+
+    Port names and sizes are the simulation's (``MakeGraspStation(hardware=False)``):
+    ``hand.desired_state`` (2n: its positions are sent, its velocities ignored),
+    ``hand.state`` (2n, from the status), ``hand.tactile_pressure`` (T), ``hand.tactile``
+    (`TactileReading`, zero normals) and ``hand.contact_wrenches`` (16 x 6, zeros where the hand
+    reports none). ``hand.fault`` (a `HandFault`) exists in hardware mode only. Subsystems:
+    ``status_subscriber``, ``tactile_subscriber``, ``status_receiver``, ``tactile_receiver``,
+    ``watchdog`` (`HandWatchdog`, updated every ``command_period``), ``command_publisher``
+    (every ``command_period``) and, unless ``lcm`` is given, the bus's LcmInterfaceSystem.
+
+    ``lcm``: a DrakeLcmInterface to use instead of ``config.lcm_buses[driver.lcm_bus]``, e.g.
+    an ``LcmInterfaceSystem`` the caller added to an outer diagram (see the module docstring).
+    A ValueError where ``config.hand_driver`` is not an ``LcmHandDriver``.
+    """
+    driver = lcm_hand_driver(config, "MakeHandHardwareInterface")
+    n = hand.num_joints
+    layout = TactileLayout.from_hand(hand)
+    builder = DiagramBuilder()
+    lcm = driver_lcm(builder, config, driver, lcm)
+
+    status_sub = builder.AddNamedSystem("status_subscriber", LcmSubscriberSystem.Make(
+        driver.status_channel, lcmt_allegro_status, lcm))
+    tactile_sub = builder.AddNamedSystem("tactile_subscriber", LcmSubscriberSystem.Make(
+        driver.tactile_channel, lcmt_palmhand_tactile, lcm))
+    status = builder.AddNamedSystem("status_receiver", HandStatusReceiver(n, driver.status_channel))
+    tactile = builder.AddNamedSystem("tactile_receiver", HandTactileReceiver(
+        layout, len(hand.tactile_links), driver.tactile_channel))
+    watchdog = builder.AddNamedSystem("watchdog", HandWatchdog(
+        n, driver.command_period, driver.status_timeout, driver.safe_position, driver.status_channel))
+    publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
+        driver.command_channel, lcmt_allegro_command, lcm, publish_period=driver.command_period))
+    builder.Connect(status_sub.get_output_port(), status.get_input_port())
+    builder.Connect(status_sub.get_output_port(), watchdog.GetInputPort("hand.status"))
+    builder.Connect(tactile_sub.get_output_port(), tactile.get_input_port())
+    builder.Connect(watchdog.GetOutputPort("hand.command"), publisher.get_input_port())
+
+    builder.ExportInput(watchdog.GetInputPort("hand.desired_state"), "hand.desired_state")
+    builder.ExportOutput(status.get_output_port(), "hand.state")
+    for name in ("hand.tactile_pressure", "hand.tactile", "hand.contact_wrenches"):
+        builder.ExportOutput(tactile.GetOutputPort(name), name)
+    builder.ExportOutput(watchdog.GetOutputPort("hand.fault"), "hand.fault")
+    diagram = builder.Build()
+    diagram.set_name("GraspStation")
+    return diagram
