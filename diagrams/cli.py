@@ -1,4 +1,4 @@
-"""The ``palmgrasp`` command: ``demo``, ``eval``, ``dataset`` and ``train``."""
+"""The ``palmgrasp`` command: ``demo``, ``eval``, ``dataset``, ``train`` and ``hand-sim``."""
 
 from __future__ import annotations
 

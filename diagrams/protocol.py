@@ -32,11 +32,15 @@ class ProtocolSystems:
 
 
 def AddProtocol(builder: DiagramBuilder, station, hand: HandSpec, config: StationConfig,
-                object_mass: float | None = None, verification: bool = False) -> ProtocolSystems:
+                object_mass: float | None = None, verification: bool = False, world=None) -> ProtocolSystems:
     """Adds the closer (``closer``) between the station's hand ports and, unless
-    ``verification``, the hold load (``hold_load``) and judge (``judge``) on its
-    simulation-only ports; ``object_mass`` (kg) sizes the load. The closer's ``hand.preshape``
-    and the load's ``hold.direction_W`` are left for the caller to connect or fix."""
+    ``verification``, the hold load (``hold_load``) and judge (``judge``) on the simulated
+    world's simulation-only ports; ``object_mass`` (kg) sizes the load. ``world`` is the
+    diagram that simulates the object (``object.applied_force`` in, ``object.state`` and
+    ``contact_results`` out, its plant as subsystem ``plant`` or inside ``station``): by
+    default the station itself; for a hardware-mode station driving ``palmgrasp hand-sim``,
+    the hand-sim. The closer's ``hand.preshape`` and the load's ``hold.direction_W`` are left
+    for the caller to connect or fix."""
     closer = builder.AddNamedSystem("closer", HandCloser(hand, config.protocol,
                                                          TactileLayout.from_hand(hand).num_taxels))
     builder.Connect(station.GetOutputPort("hand.state"), closer.GetInputPort("hand.state"))
@@ -47,14 +51,16 @@ def AddProtocol(builder: DiagramBuilder, station, hand: HandSpec, config: Statio
         return ProtocolSystems(closer, None, None)
     if object_mass is None:
         raise ValueError("AddProtocol: the hold load needs the object's mass")
-    object_body = station.GetSubsystemByName("plant").GetBodyByName(OBJECT_INSTANCE).index()
+    world = station if world is None else world
+    plant = (world if world.HasSubsystemNamed("plant") else world.GetSubsystemByName("station")).GetSubsystemByName("plant")
+    object_body = plant.GetBodyByName(OBJECT_INSTANCE).index()
     load = builder.AddNamedSystem("hold_load", HoldLoad(object_body, object_mass * config.protocol.gravity))
     judge = builder.AddNamedSystem("judge", GraspJudge(object_body, config.protocol))
     builder.Connect(closer.GetOutputPort("closer.status"), load.GetInputPort("closer.status"))
-    builder.Connect(load.GetOutputPort("object.applied_force"), station.GetInputPort("object.applied_force"))
+    builder.Connect(load.GetOutputPort("object.applied_force"), world.GetInputPort("object.applied_force"))
     builder.Connect(closer.GetOutputPort("closer.status"), judge.GetInputPort("closer.status"))
-    builder.Connect(station.GetOutputPort("object.state"), judge.GetInputPort("object.state"))
-    builder.Connect(station.GetOutputPort("contact_results"), judge.GetInputPort("contact_results"))
+    builder.Connect(world.GetOutputPort("object.state"), judge.GetInputPort("object.state"))
+    builder.Connect(world.GetOutputPort("contact_results"), judge.GetInputPort("contact_results"))
     return ProtocolSystems(closer, load, judge)
 
 

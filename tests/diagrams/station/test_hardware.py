@@ -23,6 +23,7 @@ from diagrams.station.config import LcmHandDriver, StationConfig
 from diagrams.station.hand_sim import MakeHandSim
 from diagrams.station.hardware import MakeHandHardwareInterface
 from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
+from diagrams.runs.rollout import RolloutRunner
 from diagrams.station.station import MakeGraspStation
 from diagrams.systems.hand_watchdog import HandFault
 from hand_models import grasp_to_rigid_transform
@@ -373,3 +374,47 @@ def test_hand_sim_in_another_process_over_udp_multicast(hand, can):
         output, _ = process.communicate(timeout=30)
     assert process.returncode == 0, output
     assert "status messages in" in output and "per wall second" in output
+
+
+SETTLED_TOLERANCE = 0.02  # rad: the LCM loop adds one status and one command period of latency
+
+
+def test_a_grasp_over_lcm_matches_the_simulated_station(hand, can, power_grasp, can_runner):
+    """The power grasp run by the protocol's closer on the hardware-mode station against the
+    hand-sim (hold load and judge on the hand-sim's world) and by the simulated station: the
+    same settled joint angles within SETTLED_TOLERANCE and the same outcome."""
+    from diagrams.protocol import AddProtocol
+    from diagrams.systems.hand_closer import Phase
+
+    config = lcm_config()
+    X_OH, theta = grasp_to_rigid_transform(power_grasp)
+    builder = DiagramBuilder()
+    lcm = builder.AddSystem(LcmInterfaceSystem(DrakeLcm("memq://")))
+    sim = builder.AddSystem(MakeHandSim(config, hand, can, lcm=lcm, X_WO=X_OH.inverse(), theta=theta))
+    station = builder.AddSystem(MakeHandHardwareInterface(config, hand, lcm=lcm))
+    protocol = AddProtocol(builder, station, hand, config, can.mass, world=sim)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    protocol.closer.GetInputPort("hand.preshape").FixValue(protocol.closer.GetMyMutableContextFromRoot(context),
+                                                          theta)
+    R_WO = X_OH.inverse().rotation().matrix()
+    protocol.load.GetInputPort("hold.direction_W").FixValue(protocol.load.GetMyMutableContextFromRoot(context),
+                                                           R_WO @ np.array([0.0, 0.0, -1.0]))
+    closer_context = protocol.closer.GetMyContextFromRoot(context)
+    simulator.Initialize()
+    while protocol.closer.phase(closer_context) != Phase.CLOSED:
+        simulator.AdvanceTo(context.get_time() + PERIOD)
+    settled = sim.GetOutputPort("hand.state").Eval(sim.GetMyContextFromRoot(context))[:20]
+    closed_at = protocol.closer.progress(closer_context).closed_at
+    simulator.AdvanceTo(closed_at + config.protocol.hold_duration + 2 * PERIOD)
+    outcome = protocol.judge.outcome(protocol.judge.GetMyContextFromRoot(context))
+
+    reference = RolloutRunner(hand, can, verification=True).verify(power_grasp)
+    expected = can_runner.run(power_grasp).outcome
+    error = np.abs(settled - reference.theta).max()
+    print(f"over LCM: closed at {closed_at:.3f} s (station: {reference.closed_at:.3f} s); settled joints within "
+          f"{error:.4f} rad; {outcome.reason} with {1e3 * outcome.displacement:.2f} mm "
+          f"(station: {expected.reason}, {1e3 * expected.displacement:.2f} mm)")
+    assert error < SETTLED_TOLERANCE
+    assert outcome is not None and outcome.reason == expected.reason
