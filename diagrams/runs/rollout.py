@@ -153,6 +153,8 @@ class RolloutRunner:
         self._object_body = self.plant.GetBodyByName(OBJECT_INSTANCE)
         self.simulator = Simulator(self.diagram)
         self.simulator.set_monitor(self._monitor)
+        self._closer_context_cache = self.closer.GetMyContextFromRoot(self.simulator.get_context())
+        self._judge_context = None if self.judge is None else self.judge.GetMyContextFromRoot(self.simulator.get_context())
         self._default_context = self.diagram.CreateDefaultContext()
         self._settled = None
         self._samples: list | None = None
@@ -192,16 +194,17 @@ class RolloutRunner:
                           np.stack(wrenches))
 
     def _monitor(self, root_context):
-        phase = self.closer.phase(self.closer.GetMyContextFromRoot(root_context))
-        if phase != _CLOSED:
+        # Called after every step of the simulator's own context: its subsystem contexts are cached.
+        if self.closer.phase(self._closer_context()) != _CLOSED:
             self._record(root_context)
-        elif self.verification:
+            return EventStatus.Succeeded()
+        if self.verification:
             return EventStatus.ReachedTermination(self.closer, "the hand has closed")
-        elif self._settled is None:
+        if self._settled is None:
             self._settled = root_context.Clone()
-        if self.judge is not None and self._outcome(root_context) is not None:
-            return EventStatus.ReachedTermination(self.judge, "the hold is judged")
-        return EventStatus.Succeeded()
+        if self.judge.holding(self._judge_context):
+            return EventStatus.Succeeded()
+        return EventStatus.ReachedTermination(self.judge, "the hold is judged")
 
     def _outcome(self, root_context) -> GraspOutcome | None:
         return self.judge.outcome(self.judge.GetMyContextFromRoot(root_context))
@@ -277,7 +280,7 @@ class RolloutRunner:
                             self.signature(self.context), self._series())
 
     def _closer_context(self):
-        return self.closer.GetMyContextFromRoot(self.simulator.get_context())
+        return self._closer_context_cache
 
     def _fix_hold_direction(self, context, hold_direction_O) -> None:
         self.diagram.GetInputPort("hold.direction_W").FixValue(context, self._R_WO0 @ np.asarray(hold_direction_O))

@@ -66,6 +66,10 @@ class GraspJudge(LeafSystem):
         reason = VERDICTS[int(x[VERDICT])]
         return GraspOutcome(reason == SUCCESS, reason, float(x[DISPLACEMENT]))
 
+    def holding(self, context) -> bool:
+        """Whether the verdict is still pending, cheaply."""
+        return context.get_discrete_state(self._state_index).get_value()[VERDICT] < 0
+
     def _update(self, context, state):
         x = context.get_discrete_state(self._state_index).get_value()
         if x[VERDICT] >= 0:

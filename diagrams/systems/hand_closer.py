@@ -79,49 +79,60 @@ class HandCloser(LeafSystem):
         super().__init__()
         self._hand, self._protocol = hand, protocol
         n = self._n = len(hand.joint_names)
-        # Discrete state: theta_desired (n), theta_start (n), then the scalars of _SCALARS.
-        self._desired, self._start_targets = slice(0, n), slice(n, 2 * n)
-        self._scalar = {name: 2 * n + k for k, name in enumerate(_SCALARS)}
-        initial = np.full(2 * n + len(_SCALARS), np.nan)
-        initial[self._desired] = initial[self._start_targets] = hand.open_pose
-        initial[self._scalar["phase"]], initial[self._scalar["start"]] = _SETTLE, 0.0
-        self._state_index = self.DeclareDiscreteState(initial)
+        # One working vector x, kept as three discrete-state groups: the desired state
+        # [theta_desired, 0] (2n) and the status [phase, closed_at on the clock] (2), each
+        # exposed as a state output port (no Python per evaluation), then theta_start (n)
+        # and the scalars of _SCALARS[1:] (times since start).
+        self._desired, self._start_targets = slice(0, n), slice(2 * n + 2, 3 * n + 2)
+        self._scalar = {"phase": 2 * n, "closed_at_clock": 2 * n + 1}
+        self._scalar.update({name: 3 * n + 2 + k for k, name in enumerate(_SCALARS[1:])})
+        self._groups = (slice(0, 2 * n), slice(2 * n, 2 * n + 2), slice(2 * n + 2, 3 * n + 2 + len(_SCALARS) - 1))
+        initial = self._initial(hand.open_pose, 0.0)
+        self._group_index = [self.DeclareDiscreteState(initial[group]) for group in self._groups]
         self.DeclareVectorInputPort("hand.preshape", n)
         self.DeclareVectorInputPort("hand.state", 2 * n)
         self.DeclareVectorInputPort("hand.tactile_pressure", num_taxels)
-        state = {self.discrete_state_ticket(self._state_index)}
-        self.DeclareVectorOutputPort("hand.desired_state", 2 * n, self._calc_desired_state, state)
-        self.DeclareVectorOutputPort("closer.status", 2, self._calc_status, state)
+        self.DeclareStateOutputPort("hand.desired_state", self._group_index[0])
+        self.DeclareStateOutputPort("closer.status", self._group_index[1])
         # Unrestricted updates run before the plant's discrete step at the same time, so the
         # plant steps with the targets decided from the state at that time (not one step late).
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePeriodicUnrestrictedUpdateEvent(protocol.control_period, 0.0, self._update)
 
+    def _initial(self, preshape: np.ndarray, start: float) -> np.ndarray:
+        x = np.full(self._groups[-1].stop, np.nan)
+        x[self._desired] = x[self._start_targets] = preshape
+        x[self._n: 2 * self._n] = 0.0
+        x[self._scalar["phase"]], x[self._scalar["start"]] = _SETTLE, start
+        return x
+
+    def _read(self, context) -> np.ndarray:
+        return np.concatenate([context.get_discrete_state(i).get_value() for i in self._group_index])
+
+    def _write(self, state, x: np.ndarray) -> None:
+        for index, group in zip(self._group_index, self._groups):
+            state.get_mutable_discrete_state(index).SetFromVector(x[group])
+
     def phase(self, context) -> int:
         """The closer's `Phase` in its own ``context`` (as an int, cheaply)."""
-        return int(context.get_discrete_state(self._state_index).get_value()[self._scalar["phase"]])
+        return int(context.get_discrete_state(self._group_index[1]).get_value()[0])
 
     def progress(self, context) -> Progress:
         """The closer's state in its own ``context``."""
-        x = context.get_discrete_state(self._state_index).get_value()
-        scalars = {name: float(x[k]) for name, k in self._scalar.items()}
+        x = self._read(context)
+        scalars = {name: float(x[self._scalar[name]]) for name in _SCALARS}
         scalars["phase"] = Phase(int(scalars["phase"]))
         return Progress(theta_desired=x[self._desired].copy(), theta_start=x[self._start_targets].copy(), **scalars)
 
     def _initialize(self, context, state):
         preshape = np.array(self.GetInputPort("hand.preshape").Eval(context), dtype=float)
-        x = np.full(context.get_discrete_state(self._state_index).size(), np.nan)
-        x[self._desired] = x[self._start_targets] = preshape
-        x[self._scalar["phase"]], x[self._scalar["start"]] = _SETTLE, context.get_time()
-        state.get_mutable_discrete_state(self._state_index).SetFromVector(x)
+        self._write(state, self._initial(preshape, context.get_time()))
 
     def _update(self, context, state):
-        x = context.get_discrete_state(self._state_index).get_value()
-        k = self._scalar
-        phase = x[k["phase"]]
-        if phase == _CLOSED:
+        if self.phase(context) == _CLOSED:
             return
-        x = x.copy()
+        x, k = self._read(context), self._scalar
+        phase = x[k["phase"]]
         t = context.get_time() - x[k["start"]]
         if phase == _SETTLE and t >= self._protocol.settle_duration - 1e-9:
             x[k["phase"]], x[k["close_start"]] = _CLOSE, t
@@ -129,7 +140,7 @@ class HandCloser(LeafSystem):
             phase = _CLOSE
         if phase == _CLOSE:
             self._advance_close(context, x, t)
-        state.get_mutable_discrete_state(self._state_index).SetFromVector(x)
+        self._write(state, x)
 
     def _touching(self, context, theta: np.ndarray, theta_desired: np.ndarray) -> bool:
         cfg = self._protocol
@@ -156,15 +167,7 @@ class HandCloser(LeafSystem):
         if stalled or t - x[k["close_start"]] >= cfg.close_max_duration - 1e-9:
             squeeze = cfg.squeeze_offset * hand.closing_direction
             x[self._desired] = np.clip(theta + squeeze, hand.lower, hand.upper)
-            x[k["phase"]], x[k["closed_at"]] = _CLOSED, t
+            x[k["phase"]], x[k["closed_at"]], x[k["closed_at_clock"]] = _CLOSED, t, t + x[k["start"]]
             return
         ramp = cfg.closing_speed * (t - x[k["close_start"]]) * hand.closing_direction
         x[self._desired] = np.clip(x[self._start_targets] + ramp, hand.lower, hand.upper)
-
-    def _calc_desired_state(self, context, output):
-        x = context.get_discrete_state(self._state_index).get_value()
-        output.SetFromVector(np.concatenate([x[self._desired], np.zeros(self._n)]))
-
-    def _calc_status(self, context, output):
-        x = context.get_discrete_state(self._state_index).get_value()
-        output.SetFromVector([x[self._scalar["phase"]], x[self._scalar["closed_at"]] + x[self._scalar["start"]]])

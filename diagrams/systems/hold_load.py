@@ -43,12 +43,12 @@ class HoldLoad(LeafSystem):
                                        self._calc, {self.all_input_ports_ticket()})
 
     def _calc(self, context, output):
-        forces = []
-        if self.GetInputPort("closer.status").Eval(context)[0] == _CLOSED:
-            force = ExternallyAppliedSpatialForce_[float]()
-            force.body_index = self._body_index
-            force.p_BoBq_B = np.zeros(3)
-            direction_W = np.asarray(self.GetInputPort("hold.direction_W").Eval(context), dtype=float)
-            force.F_Bq_W = SpatialForce(tau=np.zeros(3), f=self._weight * direction_W)
-            forces.append(force)
-        output.set_value(forces)
+        if self.GetInputPort("closer.status").Eval(context)[0] != _CLOSED:
+            output.set_value([])
+            return
+        force = ExternallyAppliedSpatialForce_[float]()
+        force.body_index = self._body_index
+        force.p_BoBq_B = np.zeros(3)
+        direction_W = np.asarray(self.GetInputPort("hold.direction_W").Eval(context), dtype=float)
+        force.F_Bq_W = SpatialForce(tau=np.zeros(3), f=self._weight * direction_W)
+        output.set_value([force])

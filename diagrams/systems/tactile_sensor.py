@@ -13,7 +13,7 @@ from pydrake.systems.framework import LeafSystem
 
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
-from learned.tactile import TactileConfig, TactileReading, tactile_from_poses
+from learned.tactile import TactileConfig, TactileReading, pressure_from_poses, tactile_from_poses
 from object_models import SdfGrid
 from object_models.sdf_torch import TorchSdf
 
@@ -36,7 +36,8 @@ class TactileSensor(LeafSystem):
     order). ``object.pose`` is X_WO. ``hand.tactile`` is a `TactileReading`: every taxel
     through one SDF query of the object's grid (``tactile_from_poses``), with the skin model
     of ``config``; ``hand.tactile_pressure`` is the same reading's pressures as a vector (T,),
-    for logging and publishing. The sensor reads geometry only; nothing it outputs acts on
+    for logging and publishing (computed on its own, from one SDF sample per taxel, so reading
+    the pressures does not pay for the normals). The sensor reads geometry only; nothing it outputs acts on
     the plant.
     """
 
@@ -62,13 +63,18 @@ class TactileSensor(LeafSystem):
                                        {self.all_input_ports_ticket()})
         self.DeclareVectorOutputPort("hand.tactile_pressure", T, self._calc_pressure, {self.all_input_ports_ticket()})
 
-    def _calc_pressure(self, context, output):
-        output.SetFromVector(self.GetOutputPort("hand.tactile").Eval(context).pressure)
-
-    def _calc(self, context, output):
+    def _X_OL(self, context) -> torch.Tensor:
+        """(1, 16, 4, 4): each tactile link's pose in the object frame O."""
         X_WB = self.GetInputPort("body_poses").Eval(context)
         X_OW = self.GetInputPort("object.pose").Eval(context).inverse()
         X_OL = np.stack([(X_OW @ X_WB[i]).GetAsMatrix4() for i in self._body_indices])
-        X_OL = torch.from_numpy(X_OL)[None].to(self._config.device)
-        pressure, n_O = tactile_from_poses(self._layout, self._sdf, X_OL, self._config)
+        return torch.from_numpy(X_OL)[None].to(self._config.device)
+
+    def _calc_pressure(self, context, output):
+        # The same values as the reading's pressures, without the normals' extra SDF samples.
+        pressure = pressure_from_poses(self._layout, self._sdf, self._X_OL(context), self._config)
+        output.SetFromVector(pressure[0].cpu().numpy())
+
+    def _calc(self, context, output):
+        pressure, n_O = tactile_from_poses(self._layout, self._sdf, self._X_OL(context), self._config)
         output.set_value(TactileReading.from_taxels(self._layout, pressure[0].cpu().numpy(), n_O[0].cpu().numpy()))

@@ -51,22 +51,35 @@ def skin_pressure(phi: torch.Tensor, config: TactileConfig) -> torch.Tensor:
     return config.stiffness * torch.clamp(config.skin_thickness - phi, min=0.0)
 
 
-def tactile_from_poses(layout: TactileLayout, sdf: TorchSdf, X_OL: torch.Tensor,
-                       config: TactileConfig | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-    """Pressures (B, T) and contact normals n_O (B, T, 3) of every taxel of `layout`.
-
-    X_OL: (B, S, 4, 4) pose in the object frame O of each tactile link, S = len(layout.links)
-    in `layout.links` order (B environments; `sdf` holds one grid for all or one per
-    environment). All B * T taxels go through one batched SDF query, on X_OL's device and dtype.
-    `config` defaults to `TactileConfig()`.
-    """
-    config = config if config is not None else TactileConfig()
+def taxel_positions(layout: TactileLayout, X_OL: torch.Tensor) -> torch.Tensor:
+    """p_OT (B, T, 3): every taxel of `layout` in the object frame O, from X_OL (B, S, 4, 4),
+    the pose in O of each tactile link, S = len(layout.links) in `layout.links` order."""
     S = len(layout.links)
     if X_OL.ndim != 4 or X_OL.shape[1:] != (S, 4, 4):
         raise ValueError(f"X_OL: expected shape (B, {S}, 4, 4), got {tuple(X_OL.shape)}")
     link_row = torch.as_tensor(layout.link_row, device=X_OL.device)
     p_LT = torch.as_tensor(layout.p_LT, dtype=X_OL.dtype, device=X_OL.device)
     X_OT = X_OL.index_select(1, link_row)  # (B, T, 4, 4): each taxel's link pose (not X_OL[:, link_row]: slow)
-    p_OT = (X_OT[..., :3, :3] @ p_LT[..., None])[..., 0] + X_OT[..., :3, 3]
-    phi, gradient = sdf.query_and_gradient(p_OT)
+    return (X_OT[..., :3, :3] @ p_LT[..., None])[..., 0] + X_OT[..., :3, 3]
+
+
+def tactile_from_poses(layout: TactileLayout, sdf: TorchSdf, X_OL: torch.Tensor,
+                       config: TactileConfig | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Pressures (B, T) and contact normals n_O (B, T, 3) of every taxel of `layout`.
+
+    X_OL: (B, S, 4, 4) pose in the object frame O of each tactile link (`taxel_positions`; B
+    environments; `sdf` holds one grid for all or one per environment). All B * T taxels go
+    through one batched SDF query, on X_OL's device and dtype. `config` defaults to
+    `TactileConfig()`.
+    """
+    config = config if config is not None else TactileConfig()
+    phi, gradient = sdf.query_and_gradient(taxel_positions(layout, X_OL))
     return skin_pressure(phi, config), torch.nn.functional.normalize(gradient, dim=-1)
+
+
+def pressure_from_poses(layout: TactileLayout, sdf: TorchSdf, X_OL: torch.Tensor,
+                        config: TactileConfig | None = None) -> torch.Tensor:
+    """The pressures (B, T) of `tactile_from_poses` alone (the same values), from one SDF
+    sample per taxel instead of the seven the normals need."""
+    config = config if config is not None else TactileConfig()
+    return skin_pressure(sdf.query(taxel_positions(layout, X_OL)), config)

@@ -15,7 +15,7 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.systems.body_pose import BodyPoseSelector
-from learned.tactile.field import TactileConfig, tactile_from_poses
+from learned.tactile.field import TactileConfig, pressure_from_poses, tactile_from_poses
 from diagrams.figures.tactile import render_tactile_png
 from diagrams.systems.tactile_sensor import TactileSensor
 from learned.tactile.reading import TactileReading
@@ -153,3 +153,14 @@ def test_render_tactile_png(tmp_path, station, layout):
     assert image.shape[0] > 300 and image.shape[1] > 600 and image[..., :3].std() > 0.05
     with pytest.raises(ValueError, match="2 readings but 1 titles"):
         render_tactile_png(tmp_path / "x.png", layout, readings, ["one"])
+
+
+def test_pressure_alone_equals_the_readings_pressure(layout, sphere_grid):
+    sdf = TorchSdf.from_grid(sphere_grid, dtype=torch.float64)
+    rng = np.random.default_rng(3)
+    X_OL = np.tile(np.eye(4), (5, len(layout.links), 1, 1))
+    X_OL[..., :3, 3] = rng.uniform(-0.03, 0.03, size=(5, len(layout.links), 3))
+    X_OL = torch.tensor(X_OL)
+    pressure, _ = tactile_from_poses(layout, sdf, X_OL)
+    alone = pressure_from_poses(layout, sdf, X_OL)
+    assert pressure.max() > 0 and torch.equal(alone, pressure)
