@@ -225,6 +225,18 @@ def test_messages_of_the_wrong_size_are_errors(hand):
 CLOSING = 0.8  # rad beyond the open pose along the closing directions
 
 
+def sim_and_station(hand, can, grasp):
+    """A builder holding the hand-sim (the can placed by ``grasp``, the hand at its joints) and
+    the hardware-mode station on one memq:// bus: (builder, config, X_OH, theta, sim, station)."""
+    config = lcm_config()
+    X_OH, theta = grasp_to_rigid_transform(grasp)
+    builder = DiagramBuilder()
+    lcm = builder.AddSystem(LcmInterfaceSystem(DrakeLcm("memq://")))
+    sim = builder.AddSystem(MakeHandSim(config, hand, can, lcm=lcm, X_WO=X_OH.inverse(), theta=theta))
+    station = builder.AddSystem(MakeHandHardwareInterface(config, hand, lcm=lcm))
+    return builder, config, X_OH, theta, sim, station
+
+
 @pytest.fixture(scope="module")
 def in_process_run(hand, can, power_grasp):
     return run_in_process(hand, can, power_grasp, CLOSING)
@@ -234,12 +246,7 @@ def run_in_process(hand, can, power_grasp, closing):
     """The hand-sim with the can in the power grasp and the hardware station on one memq://
     bus; desired: the open pose for 0.1 s, then a closing target ``closing`` rad further, which
     presses on the can (free, no gravity: the fingers push it away). Logs every status period."""
-    config = lcm_config()
-    X_OH, theta = grasp_to_rigid_transform(power_grasp)
-    builder = DiagramBuilder()
-    lcm = builder.AddSystem(LcmInterfaceSystem(DrakeLcm("memq://")))
-    sim = builder.AddSystem(MakeHandSim(config, hand, can, lcm=lcm, X_WO=X_OH.inverse(), theta=theta))
-    station = builder.AddSystem(MakeHandHardwareInterface(config, hand, lcm=lcm))
+    builder, config, X_OH, theta, sim, station = sim_and_station(hand, can, power_grasp)
     builder.ExportInput(station.GetInputPort("hand.desired_state"), "hand.desired_state")
     period = DRIVER.status_period
     logs = {(who, name): LogVectorOutput(system.GetOutputPort(name), builder, period)
@@ -386,12 +393,7 @@ def test_a_grasp_over_lcm_matches_the_simulated_station(hand, can, power_grasp, 
     from diagrams.protocol import AddProtocol
     from diagrams.systems.hand_closer import Phase
 
-    config = lcm_config()
-    X_OH, theta = grasp_to_rigid_transform(power_grasp)
-    builder = DiagramBuilder()
-    lcm = builder.AddSystem(LcmInterfaceSystem(DrakeLcm("memq://")))
-    sim = builder.AddSystem(MakeHandSim(config, hand, can, lcm=lcm, X_WO=X_OH.inverse(), theta=theta))
-    station = builder.AddSystem(MakeHandHardwareInterface(config, hand, lcm=lcm))
+    builder, config, X_OH, theta, sim, station = sim_and_station(hand, can, power_grasp)
     protocol = AddProtocol(builder, station, hand, config, can.mass, world=sim)
     diagram = builder.Build()
     simulator = Simulator(diagram)
