@@ -187,6 +187,9 @@ def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
     """
     driver = lcm_hand_driver(config, "MakeHandHardwareInterface")
     n = hand.num_joints
+    if len(driver.safe_position) == n and hand.check_theta(driver.safe_position, tol=0.0):
+        raise ValueError(f"hand_driver.safe_position: outside the joint limits at "
+                         f"{', '.join(hand.check_theta(driver.safe_position, tol=0.0))}")
     layout = TactileLayout.from_hand(hand)
     builder = DiagramBuilder()
     lcm = driver_lcm(builder, config, driver, lcm)

@@ -183,7 +183,7 @@ def test_watchdog_holds_the_last_measured_position_when_status_stops(hand, caplo
 
 
 def test_watchdog_sends_the_safe_position(hand):
-    safe = hand.open_pose + 0.01
+    safe = np.clip(hand.open_pose + 0.01, hand.lower, hand.upper)
     diagram, station, listener, _ = hardware_rig(
         hand, closing_target(hand, hand.open_pose, 0.3), lcm_config(safe_position=safe.tolist()))
     simulator = Simulator(diagram)
@@ -192,6 +192,10 @@ def test_watchdog_sends_the_safe_position(hand):
     assert command.num_joints == 20 and np.allclose(command.joint_position, safe)
     with pytest.raises(ValueError, match="safe_position has 3 angles"):
         MakeHandHardwareInterface(lcm_config(safe_position=[0.0, 0.0, 0.0]), hand)
+    beyond = hand.open_pose.copy()
+    beyond[5] = hand.upper[5] + 0.1
+    with pytest.raises(ValueError, match=f"safe_position: outside the joint limits at {hand.joint_names[5]}"):
+        MakeHandHardwareInterface(lcm_config(safe_position=beyond.tolist()), hand)
 
 
 def test_messages_of_the_wrong_size_are_errors(hand):
