@@ -12,10 +12,10 @@ import os
 
 import numpy as np
 
-from diagrams.runs.objects import object_rng, select_objects
 from diagrams.methods.interface import GraspRequest
 from diagrams.methods.registry import make_method
 from diagrams.runs.metrics import bootstrap_interval
+from diagrams.runs.objects import object_rng, select_objects
 from diagrams.runs.rollout import RolloutRunner
 from hand_models import HandSpec
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp

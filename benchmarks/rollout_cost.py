@@ -11,10 +11,10 @@ import time
 
 import numpy as np
 
-from diagrams.runs.objects import object_rng, select_objects
 from diagrams.methods.interface import GraspRequest
 from diagrams.methods.registry import make_method
 from diagrams.runs.metrics import PRECHECK_REASONS
+from diagrams.runs.objects import object_rng, select_objects
 from diagrams.runs.rollout import RolloutRunner
 from hand_models import HandSpec
 from object_models import ObjectLibrary

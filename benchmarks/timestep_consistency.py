@@ -9,8 +9,8 @@ Runs are resumable: the same command continues an interrupted run.
 import argparse
 from pathlib import Path
 
-from diagrams.station.config import resolve_station_yaml
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
+from diagrams.station.config import resolve_station_yaml
 
 
 def main():

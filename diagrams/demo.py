@@ -14,13 +14,13 @@ import numpy as np
 from pydrake.geometry import StartMeshcat
 
 from diagrams.figures.anchors import render_asset_anchors
+from diagrams.figures.grasp_png import render_grasp_png
+from diagrams.figures.tactile import render_tactile_png
+from diagrams.figures.taxels import TAXEL_PATH, show_taxels
 from diagrams.methods.interface import GraspRequest
 from diagrams.methods.registry import make_method
 from diagrams.runs.objects import object_rng
-from diagrams.figures.grasp_png import render_grasp_png
 from diagrams.runs.rollout import RolloutRunner
-from diagrams.figures.tactile import render_tactile_png
-from diagrams.figures.taxels import TAXEL_PATH, show_taxels
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary

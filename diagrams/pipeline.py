@@ -19,9 +19,9 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from diagrams.methods.diffusion import shipped_model
-from diagrams.methods.precheck import PenetrationProbe
 from diagrams.protocol import AddProtocol
 from diagrams.station.config import StationConfig
+from diagrams.station.probe import PenetrationProbe
 from diagrams.station.station import MakeGraspStation, SetGraspInitialState
 from diagrams.systems.anchor_field import AnchorField
 from diagrams.systems.grasp_ranker import GraspRanker, GraspSelector

@@ -11,8 +11,8 @@ import numpy as np
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
-from learned.tactile.reading import TactileReading
 from hand_models.tactile_layout import TactileLayout
+from learned.tactile.reading import TactileReading
 
 COLORMAP = "inferno"
 SHRINK = 0.92  # each sensor drawn at this scale about its centre, leaving gaps between links

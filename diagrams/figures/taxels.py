@@ -7,8 +7,8 @@ from matplotlib import colormaps
 from pydrake.perception import BaseField, Fields, PointCloud
 
 from diagrams.figures.tactile import COLORMAP
-from learned.tactile.reading import TactileReading
 from hand_models.tactile_layout import TactileLayout
+from learned.tactile.reading import TactileReading
 
 TAXEL_PATH = "tactile/taxels"
 

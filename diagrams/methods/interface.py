@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+
 import numpy as np
 
 from hand_models import GRASP_DIM, HandSpec

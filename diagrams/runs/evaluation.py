@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from diagrams.methods.propose import propose_grasps
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.metrics import summarize
 from diagrams.runs.objects import select_objects, worker_context
 from diagrams.runs.parallel import run_tasks
+from diagrams.runs.propose import propose_grasps
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import station_config_from_yaml
 from diagrams.systems.outcome import INVALID, GraspOutcome

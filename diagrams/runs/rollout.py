@@ -23,8 +23,8 @@ from diagrams.station.config import StationConfig, load_station_config
 from diagrams.station.station import HAND_INSTANCE, OBJECT_INSTANCE, DeepestPenetration, SetGraspInitialState
 from diagrams.systems.hand_closer import Phase
 from diagrams.systems.outcome import INVALID, PENETRATION, SIM_ERROR, SUCCESS, GraspOutcome
-from learned.tactile.reading import TactileReading
 from hand_models import HandSpec, grasp_to_rigid_transform
+from learned.tactile.reading import TactileReading
 from object_models import ObjectAsset
 
 _CLOSED = int(Phase.CLOSED)

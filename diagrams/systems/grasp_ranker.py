@@ -8,7 +8,7 @@ from pydrake.systems.framework import LeafSystem
 
 from diagrams.methods.diffusion import GraspCandidates, rank_candidates
 from diagrams.methods.interface import RankedGrasps
-from diagrams.methods.precheck import PenetrationProbe
+from diagrams.station.probe import PenetrationProbe
 from hand_models import GRASP_DIM
 
 

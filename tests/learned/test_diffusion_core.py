@@ -1,8 +1,8 @@
 import pytest
 import torch
 
-from learned.threads import torch_threads
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleConfig, sample, x0_loss
+from learned.threads import torch_threads
 
 MODES = torch.tensor([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])
 

@@ -1,13 +1,12 @@
 import numpy as np
 import pytest
+import torch
 
 from diagrams.methods.heuristic import CLEARANCE
-from hand_models.palm_anchor import PALM_ANCHOR_TOWARD_FINGERS as ANCHOR_TOWARD_FINGERS
 from diagrams.methods.interface import GraspRequest
 from diagrams.methods.registry import make_method, method_names
 from hand_models import grasp_to_transform
-
-import torch
+from hand_models.palm_anchor import PALM_ANCHOR_TOWARD_FINGERS as ANCHOR_TOWARD_FINGERS
 
 
 def request(hand, asset, points=None, normals=None, candidates=32, grasps=8, seed=0):

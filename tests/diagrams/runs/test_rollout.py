@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from diagrams.systems.outcome import DROPPED, INVALID, PENETRATION, SUCCESS
 from diagrams.runs.rollout import RolloutRunner
 from diagrams.systems.hand_closer import HandCloser
+from diagrams.systems.outcome import DROPPED, INVALID, PENETRATION, SUCCESS
 
 
 def test_power_grasp_around_can_holds(can_runner, power_grasp):

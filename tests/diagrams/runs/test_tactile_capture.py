@@ -4,7 +4,6 @@ and the capture of settled signatures and time series by the runner."""
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
-
 from pydrake.systems.analysis import Simulator
 
 from diagrams.runs.rollout import RolloutRunner

@@ -1,7 +1,12 @@
 import pytest
 
-from diagrams.station.config import (PROTOCOL_VERSION, check_station_config, load_station_config,
-                                     station_config_from_yaml, station_config_yaml)
+from diagrams.station.config import (
+    PROTOCOL_VERSION,
+    check_station_config,
+    load_station_config,
+    station_config_from_yaml,
+    station_config_yaml,
+)
 
 
 def test_default_config_is_protocol_v1():

@@ -19,11 +19,11 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from diagrams.runs.rollout import RolloutRunner
 from diagrams.station.config import LcmHandDriver, StationConfig
 from diagrams.station.hand_sim import MakeHandSim
 from diagrams.station.hardware import MakeHandHardwareInterface
 from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
-from diagrams.runs.rollout import RolloutRunner
 from diagrams.station.station import MakeGraspStation
 from diagrams.systems.hand_watchdog import HandFault
 from hand_models import grasp_to_rigid_transform

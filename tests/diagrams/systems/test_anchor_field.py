@@ -3,8 +3,8 @@ import pytest
 import torch
 from pydrake.perception import PointCloud
 
-from diagrams.systems.anchor_field import AnchorField
 from diagrams.figures.anchors import render_anchor_png
+from diagrams.systems.anchor_field import AnchorField
 from diagrams.systems.point_cloud import make_point_cloud
 from learned.point_mae import PointMAEConfig
 from learned.where2grasp import Where2Grasp, Where2GraspConfig, sample_anchors

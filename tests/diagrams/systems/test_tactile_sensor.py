@@ -14,12 +14,12 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.systems.body_pose import BodyPoseSelector
-from learned.tactile.field import TactileConfig, pressure_from_poses, tactile_from_poses
 from diagrams.figures.tactile import render_tactile_png
+from diagrams.systems.body_pose import BodyPoseSelector
 from diagrams.systems.tactile_sensor import TactileSensor
-from learned.tactile.reading import TactileReading
 from hand_models.tactile_layout import TactileLayout
+from learned.tactile.field import TactileConfig, pressure_from_poses, tactile_from_poses
+from learned.tactile.reading import TactileReading
 from object_models import SdfGrid
 from object_models.sdf_torch import TorchSdf
 

@@ -11,8 +11,9 @@ The Python in palmgrasp_lcm/ is generated from this file (see README.md here): f
 folder, with lcm-gen 1.5.3,  lcm-gen -p --ppath . lcmt_palmhand_tactile.lcm
 """
 
-from io import BytesIO
 import struct
+from io import BytesIO
+
 
 class lcmt_palmhand_tactile(object):
 
