@@ -26,19 +26,19 @@ from object_models import ObjectLibrary
 METHODS = ("heuristic", "palm-diffusion")
 
 
-def _from_checkout(module: str, name: str):
-    """``name`` from ``diagrams.runs.<module>``, or from a checkout from before the diagrams/
-    subpackages, ``diagrams.<module>``."""
+def _from_checkout(module: str, old_module: str, name: str):
+    """``name`` from ``diagrams.runs.<module>``, or, in a checkout from before the diagrams/
+    subpackages, from ``diagrams.<old_module>``."""
     import importlib
     try:
         return getattr(importlib.import_module(f"diagrams.runs.{module}"), name)
     except ImportError:
-        return getattr(importlib.import_module(f"diagrams.{module}"), name)
+        return getattr(importlib.import_module(f"diagrams.{old_module}"), name)
 
 
 def make(args) -> None:
-    propose_grasps = _from_checkout("evaluation", "propose_grasps")
-    select_objects = _from_checkout("evaluation", "select_objects")
+    propose_grasps = _from_checkout("propose", "evaluation", "propose_grasps")
+    select_objects = _from_checkout("objects", "evaluation", "select_objects")
     library, hand = ObjectLibrary.default(), HandSpec.load()
     grasps = []
     for object_id in select_objects(library, "seen", args.objects, seed=args.seed):
@@ -52,7 +52,7 @@ def make(args) -> None:
 
 
 def run(args) -> None:
-    RolloutRunner = _from_checkout("rollout", "RolloutRunner")
+    RolloutRunner = _from_checkout("rollout", "rollout", "RolloutRunner")
     grasps = json.loads(args.grasps.read_text())
     done = len(args.out.read_text().splitlines()) if args.out.exists() else 0
     library, hand = ObjectLibrary.default(), HandSpec.load()
