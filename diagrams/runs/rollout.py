@@ -153,7 +153,8 @@ class RolloutRunner:
         self._object_body = self.plant.GetBodyByName(OBJECT_INSTANCE)
         self.simulator = Simulator(self.diagram)
         self.simulator.set_monitor(self._monitor)
-        self._closer_context_cache = self.closer.GetMyContextFromRoot(self.simulator.get_context())
+        # The simulator keeps one context: its subsystem contexts, read after every step, are cached.
+        self._closer_context = self.closer.GetMyContextFromRoot(self.simulator.get_context())
         self._judge_context = None if self.judge is None else self.judge.GetMyContextFromRoot(self.simulator.get_context())
         self._default_context = self.diagram.CreateDefaultContext()
         self._settled = None
@@ -194,8 +195,7 @@ class RolloutRunner:
                           np.stack(wrenches))
 
     def _monitor(self, root_context):
-        # Called after every step of the simulator's own context: its subsystem contexts are cached.
-        if self.closer.phase(self._closer_context()) != _CLOSED:
+        if self.closer.phase(self._closer_context) != _CLOSED:
             self._record(root_context)
             return EventStatus.Succeeded()
         if self.verification:
@@ -205,9 +205,6 @@ class RolloutRunner:
         if self.judge.holding(self._judge_context):
             return EventStatus.Succeeded()
         return EventStatus.ReachedTermination(self.judge, "the hold is judged")
-
-    def _outcome(self, root_context) -> GraspOutcome | None:
-        return self.judge.outcome(self.judge.GetMyContextFromRoot(root_context))
 
     def _reset(self, X_OH: RigidTransform, theta: np.ndarray, hold_direction_O) -> None:
         context = self.simulator.get_mutable_context()
@@ -250,7 +247,7 @@ class RolloutRunner:
         try:
             self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
             outcome = self._simulate()
-            closed_at = self.closer.progress(self._closer_context()).closed_at
+            closed_at = self.closer.progress(self._closer_context).closed_at
             signature = None if self._settled is None else self.signature(self._settled)
             series = self._series()
             robust, by_direction = self._disturbance_test(outcome) if disturbance else (None, None)
@@ -276,11 +273,8 @@ class RolloutRunner:
         plant_context = self.plant.GetMyContextFromRoot(self.context)
         return SettledGrasp(q, penetration, self.plant.GetPositions(plant_context, self._hand_instance),
                             self.plant.GetFreeBodyPose(plant_context, self._object_body),
-                            self.closer.progress(self._closer_context()).closed_at, None,
+                            self.closer.progress(self._closer_context).closed_at, None,
                             self.signature(self.context), self._series())
-
-    def _closer_context(self):
-        return self._closer_context_cache
 
     def _fix_hold_direction(self, context, hold_direction_O) -> None:
         self.diagram.GetInputPort("hold.direction_W").FixValue(context, self._R_WO0 @ np.asarray(hold_direction_O))
@@ -293,7 +287,7 @@ class RolloutRunner:
         state = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(self.context))
         if not np.all(np.isfinite(state)):
             return GraspOutcome(False, SIM_ERROR, detail="the simulation diverged (non-finite state)")
-        outcome = self._outcome(self.context)
+        outcome = self.judge.outcome(self._judge_context)
         if outcome is None:
             return GraspOutcome(False, SIM_ERROR, detail="the protocol did not finish within its time")
         return outcome
