@@ -12,10 +12,10 @@ import os
 
 import numpy as np
 
-from diagrams.methods.interface import GraspRequest
 from diagrams.methods.registry import make_method
 from diagrams.runs.metrics import bootstrap_interval
-from diagrams.runs.objects import object_rng, select_objects
+from diagrams.runs.objects import select_objects
+from diagrams.runs.propose import grasp_request
 from diagrams.runs.rollout import RolloutRunner
 from hand_models import HandSpec
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
@@ -34,8 +34,7 @@ def _object_rates(task):
     heuristic, runner = make_method("heuristic"), RolloutRunner(hand, asset)
     rates = []
     for anchors in (order[:count], order[-count:]):
-        request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, 64, grasps,
-                               object_rng(0, object_id))
+        request = grasp_request(heuristic, asset, hand, runner.config, 64, grasps, seed=0)
         ranked = heuristic.propose_at(request, anchors)
         rates.append(np.mean([runner.run(q).outcome.success for q in ranked.q]))
     return object_id, rates

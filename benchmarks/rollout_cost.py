@@ -11,11 +11,11 @@ import time
 
 import numpy as np
 
-from diagrams.methods.interface import GraspRequest
-from diagrams.methods.registry import make_method
 from diagrams.runs.metrics import PRECHECK_REASONS
-from diagrams.runs.objects import object_rng, select_objects
+from diagrams.runs.objects import select_objects
+from diagrams.runs.propose import propose_grasps
 from diagrams.runs.rollout import RolloutRunner
+from diagrams.station.config import load_station_config
 from hand_models import HandSpec
 from object_models import ObjectLibrary
 
@@ -25,14 +25,13 @@ def main():
     parser.add_argument("--objects", type=int, default=6)
     parser.add_argument("--grasps", type=int, default=8)
     args = parser.parse_args()
-    library, hand, method = ObjectLibrary.default(), HandSpec.load(), make_method("heuristic")
+    library, hand, config = ObjectLibrary.default(), HandSpec.load(), load_station_config()
     cpu, wall, sim = [], [], []
     for object_id in select_objects(library, "seen", args.objects, seed=0):
         asset = library.load(object_id)
-        ranked = method.propose(GraspRequest(asset.points_O, asset.normals_O, asset, hand, 64, args.grasps,
-                                             object_rng(0, object_id)))
+        ranked, _ = propose_grasps("heuristic", asset, hand, config, 64, args.grasps, 0)
         build = time.process_time()
-        runner = RolloutRunner(hand, asset)
+        runner = RolloutRunner(hand, asset, config)
         build = time.process_time() - build
         for q in ranked.q:
             result = runner.run(q)

@@ -17,10 +17,9 @@ from diagrams.figures.anchors import render_asset_anchors
 from diagrams.figures.grasp_png import render_grasp_png
 from diagrams.figures.tactile import render_tactile_png
 from diagrams.figures.taxels import TAXEL_PATH, show_taxels
-from diagrams.methods.interface import GraspRequest
-from diagrams.methods.registry import make_method
-from diagrams.runs.objects import object_rng
+from diagrams.runs.propose import propose_grasps
 from diagrams.runs.rollout import RolloutRunner
+from diagrams.station.config import load_station_config
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
@@ -45,10 +44,10 @@ def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 8, can
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     hand, asset = HandSpec.load(), ObjectLibrary.default().load(object_id)
-    ranked = make_method(method).propose(GraspRequest(
-        asset.points_O, asset.normals_O, asset, hand, candidates, grasps, object_rng(seed, object_id)))
+    config = load_station_config()
+    ranked, _ = propose_grasps(method, asset, hand, config, candidates, grasps, seed)
     meshcat = StartMeshcat()
-    runner = RolloutRunner(hand, asset, meshcat=meshcat)
+    runner = RolloutRunner(hand, asset, config, meshcat=meshcat)
     visualizer = runner.station.GetSubsystemByName("meshcat_visualizer")
     layout = TactileLayout.from_hand(hand)
     records, readings, titles = [], [], []

@@ -6,7 +6,8 @@
 - ``diffusion-unanchored``: the same denoiser with neither anchor conditioning nor hierarchy
   (DexDiffuser-like); score = -w_pen depth - [depth > 5 mm].
 
-depth is the pre-check penetration at q (protocol phase 1, which a method may run); a grasp
+depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
+which a method may run); a grasp
 the pre-check would reject ranks below every other.
 """
 
@@ -21,7 +22,6 @@ import numpy as np
 import torch
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
-from diagrams.methods.precheck import penetration_depths
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.where2grasp import Where2Grasp
 
@@ -84,7 +84,7 @@ class DiffusionMethod(GraspMethod):
         generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
         candidates = sample_candidates(model, request.points_O, request.normals_O, scores, request.num_candidates,
                                        generator)
-        return rank_candidates(candidates, scores, penetration_depths(request, candidates.q), request.num_grasps)
+        return rank_candidates(candidates, scores, request.verifier.penetration(candidates.q), request.num_grasps)
 
 
 class PalmDiffusionMethod(DiffusionMethod):

@@ -12,16 +12,20 @@ from object_models.sdf_torch import TorchSdf
 
 
 class ForceClosureMethod(GraspMethod):
-    """Optimises `num_candidates` grasps on the request's object and returns the `num_grasps`
-    of least energy; the torch generator is seeded from the request's rng."""
+    """Optimises `num_candidates` grasps against the request's SDF (``needs_geometry``) and
+    returns the `num_grasps` of least energy; the torch generator is seeded from the request's rng."""
+
+    needs_geometry = True
 
     def __init__(self, config: ForceClosureConfig | None = None, device=None):
         self.config = config if config is not None else ForceClosureConfig()
         self.device = device
 
     def propose(self, request: GraspRequest) -> RankedGrasps:
+        if request.geometry is None:
+            raise ValueError("force-closure: the request carries no object geometry (the method needs_geometry)")
         generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
-        sdf = TorchSdf.from_grid(request.asset.sdf, device=self.device, name=request.asset.id)
+        sdf = TorchSdf.from_grid(request.geometry.sdf, device=self.device, name="the request's object")
         result = optimize_grasps(request.hand, sdf, request.points_O, request.normals_O, request.num_candidates,
                                  generator, self.config)
         scores = -result.energy.double().cpu().numpy()

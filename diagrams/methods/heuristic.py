@@ -10,8 +10,8 @@ p_OH = p_i + c n_i - R_OH p_HA = p_i + (h + c) n_i - a x_H (c: clearance). Candi
 
 d_COM: the distance from the object's centre of mass to the approach line through p_i
 along n_i; a_long: the object's principal axis of largest extent (fingers that wrap around
-it score higher); depth: the deepest hand-object penetration at q from the station's
-pre-check (protocol phase 1, which a method may run).
+it score higher); depth: the deepest hand-object penetration at q from the request's verifier (the
+pre-check, protocol phase 1, which a method may run).
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ import numpy as np
 import torch
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
-from diagrams.methods.precheck import penetration_depths
 from hand_models import frames_facing, transform_to_grasp
 from hand_models.palm_anchor import palm_anchor_H
 
@@ -45,8 +44,8 @@ class NormalStandoffHeuristic(GraspMethod):
         """Like ``propose``, with the surface points p_i drawn from the point indices ``anchors``."""
         anchors = np.asarray(anchors)
         if anchors.ndim != 1 or len(anchors) == 0 or anchors.min() < 0 or anchors.max() >= len(request.points_O):
-            raise ValueError(f"heuristic for '{request.asset.id}': anchors must be a non-empty list of point "
-                             f"indices below {len(request.points_O)}")
+            raise ValueError(f"heuristic: anchors must be a non-empty list of point indices below "
+                             f"{len(request.points_O)}")
         hand, rng, n = request.hand, request.rng, request.num_candidates
         p_HA = palm_anchor_H(hand)
         index = anchors[rng.integers(0, len(anchors), size=n)]
@@ -57,7 +56,7 @@ class NormalStandoffHeuristic(GraspMethod):
         X_OH[:, :3, :3] = frames_facing(torch.from_numpy(n_i), torch.from_numpy(roll)).numpy()
         X_OH[:, :3, 3] = p_i + CLEARANCE * n_i - X_OH[:, :3, :3] @ p_HA
         q = transform_to_grasp(torch.from_numpy(X_OH), torch.from_numpy(np.tile(hand.open_pose, (n, 1)))).numpy()
-        depth = penetration_depths(request, q)
+        depth = request.verifier.penetration(q)
         d_com = np.linalg.norm(np.cross(-p_i, n_i), axis=1)
         wrap = np.abs(X_OH[:, :3, 0] @ _longest_axis(request.points_O))
         scores = -d_com - WRAP_WEIGHT * wrap - PENETRATION_WEIGHT * depth

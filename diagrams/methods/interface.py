@@ -1,48 +1,68 @@
 """The interface every grasp method implements (the registry is `diagrams.methods.registry`).
 
-A method receives the object's point cloud (and its library entry) and returns its grasps
-ranked best first; the runner executes the first G. Under the fair-comparison rule every
-method gets the same ``num_candidates`` budget and ranks with its own score.
+A method receives what protocol v1's fair-comparison rule allows and nothing more
+(``docs/protocol.md``): the object's point cloud (points and outward normals in O), the
+candidate budget, G, a seeded generator, the hand, and a verifier that runs phases 1-3 only
+(`diagrams.runs.verifier.GraspVerifier`: the pre-check and settle-close in verification
+mode, no hold, no outcome; it counts what it ran). A method that optimises against the
+object's shape declares ``needs_geometry = True`` and then also gets `ObjectGeometry`, the
+signed-distance grid alone: no mass, category, split, id or hold. The runner executes
+exactly G grasps and refuses another number; a method that raises fails all G.
+
+Python cannot stop a method that digs into another object's private attributes; what the
+interface hands over is the rule, and the runner records how much verification each method ran.
 """
 
 from __future__ import annotations
 
 import abc
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hand_models import GRASP_DIM, HandSpec
-from object_models import ObjectAsset
+from object_models.sdf import SdfGrid
+
+if TYPE_CHECKING:
+    from diagrams.runs.verifier import GraspVerifier
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjectGeometry:
+    """The object's shape for methods that declare ``needs_geometry``: its SDF grid in O."""
+
+    sdf: SdfGrid
 
 
 @dataclasses.dataclass
 class GraspRequest:
-    """What a method is given for one object: points and outward normals in O, shape (N, 3)."""
+    """What a method is given for one object: points and outward normals in O, shape (N, 3);
+    the candidate budget and G; ``rng``, seeded by the run; the phase 1-3 ``verifier``; and
+    ``geometry`` only when the method declares ``needs_geometry``."""
 
     points_O: np.ndarray
     normals_O: np.ndarray
-    asset: ObjectAsset
     hand: HandSpec
     num_candidates: int
     num_grasps: int
     rng: np.random.Generator
+    verifier: GraspVerifier
+    geometry: ObjectGeometry | None = None
 
     def __post_init__(self):
         for name in ("points_O", "normals_O"):
             cloud = np.asarray(getattr(self, name))
             if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) == 0:
-                raise ValueError(f"grasp request for '{self.asset.id}': {name} must have shape (N, 3) "
-                                 f"with N > 0, got {cloud.shape}")
+                raise ValueError(f"grasp request: {name} must have shape (N, 3) with N > 0, got {cloud.shape}")
             if not np.all(np.isfinite(cloud)):
-                raise ValueError(f"grasp request for '{self.asset.id}': {name} holds "
-                                 f"{int(np.sum(~np.isfinite(cloud)))} NaN or infinite values")
+                raise ValueError(f"grasp request: {name} holds {int(np.sum(~np.isfinite(cloud)))} NaN or "
+                                 f"infinite values")
         if len(self.points_O) != len(self.normals_O):
-            raise ValueError(f"grasp request for '{self.asset.id}': {len(self.points_O)} points but "
-                             f"{len(self.normals_O)} normals")
+            raise ValueError(f"grasp request: {len(self.points_O)} points but {len(self.normals_O)} normals")
         if not 0 < self.num_grasps <= self.num_candidates:
-            raise ValueError(f"grasp request for '{self.asset.id}': need 0 < num_grasps <= num_candidates, "
-                             f"got {self.num_grasps} and {self.num_candidates}")
+            raise ValueError(f"grasp request: need 0 < num_grasps <= num_candidates, got {self.num_grasps} "
+                             f"and {self.num_candidates}")
 
 
 @dataclasses.dataclass
@@ -60,9 +80,11 @@ class RankedGrasps:
 
 
 class GraspMethod(abc.ABC):
-    """A grasp method: ``propose`` returns ``request.num_grasps`` grasps ranked best first."""
+    """A grasp method: ``propose`` returns ``request.num_grasps`` grasps ranked best first.
+    ``needs_geometry``: the method optimises against the object's SDF (`ObjectGeometry`)."""
 
     name: str
+    needs_geometry: bool = False
 
     @abc.abstractmethod
     def propose(self, request: GraspRequest) -> RankedGrasps:

@@ -103,9 +103,10 @@ def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
     try:
         library, hand = worker_context()
         asset = library.load(task.object_id)
-        ranked = propose_grasps(settings.generator, asset, hand, settings.budget, settings.grasps_per_object,
-                                settings.seed)
-        runner = RolloutRunner(hand, asset, station_config_from_yaml(settings.station_config))
+        config = station_config_from_yaml(settings.station_config)
+        ranked, _ = propose_grasps(settings.generator, asset, hand, config, settings.budget,
+                                   settings.grasps_per_object, settings.seed)
+        runner = RolloutRunner(hand, asset, config)
     except Exception as error:  # one bad object is recorded and the build goes on
         return task.object_id, None, f"{type(error).__name__}: {error}"
     taxels = TactileLayout.from_hand(hand).num_taxels

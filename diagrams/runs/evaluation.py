@@ -1,15 +1,25 @@
 """``palmgrasp eval``: grasps of one method on a split, executed under protocol v1 in worker
 processes, written as per-grasp JSONL and a summary; an interrupted run resumes.
 
+The fair-comparison rule holds by construction (``docs/protocol.md``): a method gets only its
+`GraspRequest` (cloud, budget, G, seed, a phase 1-3 verifier; the SDF when it declares
+``needs_geometry``), exactly G of its grasps are executed, and an object on which it raises
+or returns another number counts as G failed grasps with reason ``method_error``.
+
 Files in the output directory:
-- ``run.json``: the run's settings; a resumed run must match them.
-- ``grasps.jsonl``: one record per executed grasp (object id, category, grasp index, q,
-  success, reason, displacement, penetration, closing time, disturbance, timings).
-- ``errors.jsonl``: one record per object that could not be evaluated, with its reason.
-- ``summary.json``: the metrics of ``diagrams.metrics.summarize`` plus the protocol version.
+- ``run.json``: the run's settings, with the station config's full text, its sha256 and the
+  protocol label; a resumed run must match them.
+- ``grasps.jsonl``: one record per executed grasp (object id, category, split, source, grasp
+  index, q, success, reason, displacement, penetration, closing time, disturbance, timings,
+  the verifier's counts for the object, the protocol label and the config's sha256).
+- ``errors.jsonl``: one record per object that could not be loaded or simulated at all,
+  with its reason (a method's failure is not one of them: it is G records).
+- ``summary.json``: the metrics of ``diagrams.runs.metrics.summarize``, the protocol label
+  (``v1``, or ``v1-modified`` with ``protocol_differences``) and the verifier's totals.
 - with ``store_tactile``: ``tactile/<object>/grasp_<k>.npz`` per simulated grasp, the settled
   tactile signature (pressure (T,), n_O (T, 3), contact_wrenches (16, 6)) and, with
-  ``tactile_period``, its time series up to the end of closing (``series_*`` arrays).
+  ``tactile_period``, its time series up to the end of closing (``series_*`` arrays); the
+  arrays come back with the worker's result and the driver writes them.
 """
 
 from __future__ import annotations
@@ -17,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +40,8 @@ from diagrams.runs.objects import select_objects, worker_context
 from diagrams.runs.parallel import run_tasks
 from diagrams.runs.propose import propose_grasps
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
-from diagrams.station.config import station_config_from_yaml
-from diagrams.systems.outcome import INVALID, GraspOutcome
+from diagrams.station.config import protocol_label, station_config_digest, station_config_from_yaml
+from diagrams.systems.outcome import INVALID, METHOD_ERROR, GraspOutcome
 from object_models import ObjectLibrary
 
 
@@ -59,27 +70,58 @@ class EvalSettings:
             raise ValueError(f"need --objects > 0, --grasps > 0 and --candidates >= --grasps; got "
                              f"{self.objects}, {self.grasps}, {self.candidates}")
 
+    @property
+    def config_sha256(self) -> str:
+        return station_config_digest(self.station_config)
+
+    @property
+    def protocol(self) -> tuple[str, dict]:
+        """(label, differences from v1) of the run's station config (`protocol_label`)."""
+        return protocol_label(station_config_from_yaml(self.station_config))
+
 
 @dataclasses.dataclass(frozen=True)
 class _ObjectTask:
     object_id: str
     settings: EvalSettings
     skip: frozenset[int]
-    out: Path
 
 
-def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
-    """Runs one object's G grasps in a worker; returns (id, records, error reason or None)."""
+@dataclasses.dataclass
+class _ObjectResult:
+    """What a worker sends back: the records, the tactile arrays of each stored grasp index
+    (written by the driver), or the reason the object could not be evaluated at all."""
+
+    object_id: str
+    records: list[dict]
+    tactile: dict[int, dict[str, np.ndarray]]
+    error: str | None = None
+
+
+def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
+    """Runs one object's G grasps in a worker."""
     settings = task.settings
     try:
         library, hand = worker_context()
         asset = library.load(task.object_id)
-        ranked = propose_grasps(settings.method, asset, hand, settings.candidates, settings.grasps, settings.seed)
-        runner = RolloutRunner(hand, asset, station_config_from_yaml(settings.station_config),
-                               record_period=settings.tactile_period)
+        config = station_config_from_yaml(settings.station_config)
+        runner = RolloutRunner(hand, asset, config, record_period=settings.tactile_period)
     except Exception as error:  # one bad object is recorded and the run goes on
-        return task.object_id, [], f"{type(error).__name__}: {error}"
-    records = []
+        return _ObjectResult(task.object_id, [], {}, f"{type(error).__name__}: {error}")
+    label, _ = protocol_label(config)
+    common = {"object_id": asset.id, "category": asset.category, "split": asset.split,
+              "source": library.info(asset.id).source, "protocol_version": label,
+              "config_sha256": settings.config_sha256}
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        ranked, counts = propose_grasps(settings.method, asset, hand, config, settings.candidates, settings.grasps,
+                                        settings.seed)
+    except Exception as error:  # the method failed on this object: G failed grasps, and the run goes on
+        failed = _method_error_record(f"{type(error).__name__}: {error}", settings.disturbance,
+                                      time.perf_counter() - wall0, time.process_time() - cpu0)
+        return _ObjectResult(task.object_id, [{**common, "grasp_index": index, **failed}
+                                              for index in range(settings.grasps) if index not in task.skip], {})
+    records, tactile = [], {}
     for index, q in enumerate(ranked.q):
         if index in task.skip:
             continue
@@ -87,65 +129,114 @@ def _evaluate_object(task: _ObjectTask) -> tuple[str, list[dict], str | None]:
             result = runner.run(q, disturbance=settings.disturbance)
         except ValueError as error:  # a malformed grasp is recorded and the object goes on
             result = RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan"))
-        record = result.to_record()
+        record = {**common, "grasp_index": index, "score": _finite(ranked.scores[index]), "verifier": counts,
+                  **result.to_record()}
         if settings.store_tactile and result.signature is not None:
-            record["tactile_file"] = _store_tactile(task.out, asset.id, index, result)
-        records.append({"object_id": asset.id, "category": asset.category, "split": asset.split,
-                        "grasp_index": index, "score": float(ranked.scores[index]),
-                        "protocol_version": runner.config.protocol.version, **record})
-    return task.object_id, records, None
+            tactile[index] = result.signature.arrays()
+            if result.series is not None:
+                tactile[index].update(result.series.arrays())
+            record["tactile_file"] = str(_tactile_path(asset.id, index))
+        records.append(record)
+    return _ObjectResult(task.object_id, records, tactile)
 
 
-def _store_tactile(out: Path, object_id: str, index: int, result: RolloutResult) -> str:
-    """Writes a grasp's tactile arrays atomically; returns the path relative to ``out``."""
-    relative = Path("tactile") / object_id.replace("/", "__") / f"grasp_{index:03d}.npz"
+def _finite(value) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _method_error_record(detail: str, disturbance: bool, wall_s: float, cpu_s: float) -> dict:
+    """The record of a grasp the method never produced: failed, reason ``method_error``."""
+    return {"score": None, "verifier": None, "q": None, "success": False, "reason": METHOD_ERROR,
+            "detail": detail, "displacement": None, "penetration": None, "closed_at": None,
+            "robust": False if disturbance else None, "disturbance": None, "wall_s": wall_s, "cpu_s": cpu_s}
+
+
+def _tactile_path(object_id: str, index: int) -> Path:
+    """Where a grasp's tactile arrays go, relative to the run's directory."""
+    return Path("tactile") / object_id.replace("/", "__") / f"grasp_{index:03d}.npz"
+
+
+def _write_tactile(out: Path, relative: str, arrays: dict[str, np.ndarray]) -> None:
+    """Writes a grasp's tactile arrays atomically (in the driver, never on a worker's disk)."""
     path = out / relative
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = result.signature.arrays()
-    if result.series is not None:
-        arrays.update(result.series.arrays())
     temporary = path.with_suffix(".tmp")
     with open(temporary, "wb") as f:
         np.savez_compressed(f, **arrays)
     os.replace(temporary, path)
-    return str(relative)
+
+
+def check_workers(workers: int | None) -> None:
+    """``--workers`` must be a positive number of processes (None: all cores)."""
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers}: must be at least 1")
+
+
+def _check_records(records: list[dict], path: Path, settings: EvalSettings) -> None:
+    """Every record of a resumed run must come from this run's config and object list."""
+    wanted = set(settings.object_ids)
+    for line, record in enumerate(records, start=1):
+        if record.get("config_sha256") != settings.config_sha256:
+            raise ValueError(f"{path} line {line}: a record of another station config "
+                             f"(config_sha256 {record.get('config_sha256')}, this run {settings.config_sha256})")
+        if record.get("object_id") not in wanted:
+            raise ValueError(f"{path} line {line}: object '{record.get('object_id')}' is not one of this run's")
 
 
 def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None,
                    progress: bool = True, ray_address: str | None = None) -> dict:
     """Runs (or resumes) an evaluation into ``out`` and returns its summary; objects go to
-    ``workers`` processes here, or to the Ray cluster at ``ray_address`` (see `run_tasks`)."""
-    out.mkdir(parents=True, exist_ok=True)
+    ``workers`` processes here, or to the Ray cluster at ``ray_address`` (see `run_tasks`).
+    Every run-wide setting is checked before anything is written."""
+    check_workers(workers)
     library = ObjectLibrary.default()
     object_ids = list(settings.object_ids) if settings.object_ids else select_objects(
         library, settings.split, settings.objects, settings.seed)
     settings = dataclasses.replace(settings, object_ids=tuple(object_ids))
+    label, differences = settings.protocol
     wanted = dataclasses.asdict(settings)
-    wanted["object_ids"] = list(object_ids)
+    wanted.update(object_ids=list(object_ids), config_sha256=settings.config_sha256, protocol_version=label)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     claim_manifest(out / "run.json", wanted, "a different run")
     grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
     records = read_jsonl(grasps_path)
+    _check_records(records, grasps_path, settings)
     errors = read_jsonl(errors_path)
     done: dict[str, set[int]] = {}
     for record in records:
         done.setdefault(record["object_id"], set()).add(record["grasp_index"])
     failed = {e["object_id"] for e in errors}
-    tasks = [_ObjectTask(oid, settings, frozenset(done.get(oid, ())), out)
+    tasks = [_ObjectTask(oid, settings, frozenset(done.get(oid, ())))
              for oid in object_ids if oid not in failed and len(done.get(oid, ())) < settings.grasps]
     total = len(object_ids) * settings.grasps
     bar = tqdm(total=total, initial=len(records), unit="grasp", disable=not progress, desc=settings.method)
-    workers = max(1, min(workers or os.cpu_count() or 1, len(tasks) or 1))
-    for object_id, new_records, error in run_tasks(_evaluate_object, tasks, workers, ray_address):
-        if error is not None:
-            append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
-            errors.append({"object_id": object_id, "reason": error})
-            bar.write(f"object '{object_id}' skipped: {error}")
-        append_jsonl(grasps_path, new_records)
-        records.extend(new_records)
-        bar.update(len(new_records))
+    workers = min(workers or os.cpu_count() or 1, len(tasks) or 1)
+    for result in run_tasks(_evaluate_object, tasks, workers, ray_address):
+        if result.error is not None:
+            append_jsonl(errors_path, [{"object_id": result.object_id, "reason": result.error}])
+            errors.append({"object_id": result.object_id, "reason": result.error})
+            bar.write(f"object '{result.object_id}' skipped: {result.error}")
+        for record in result.records:
+            if record["grasp_index"] in result.tactile:
+                _write_tactile(out, record["tactile_file"], result.tactile[record["grasp_index"]])
+        append_jsonl(grasps_path, result.records)
+        records.extend(result.records)
+        bar.update(len(result.records))
     bar.close()
     summary = summarize(records, settings.disturbance, seed=settings.seed)
-    summary.update(protocol_version=station_config_from_yaml(settings.station_config).protocol.version,
-                   method=settings.method, split=settings.split, object_errors=len(errors))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    summary.update(protocol_version=label, protocol_differences=differences, config_sha256=settings.config_sha256,
+                   method=settings.method, split=settings.split, object_errors=len(errors),
+                   verifier=_verifier_totals(records))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
     return summary
+
+
+def _verifier_totals(records: list[dict]) -> dict[str, int]:
+    """The verification the method ran, summed over objects (each object's counts once)."""
+    per_object = {r["object_id"]: r["verifier"] for r in records if r.get("verifier")}
+    totals: dict[str, int] = {}
+    for counts in per_object.values():
+        for key, value in counts.items():
+            totals[key] = totals.get(key, 0) + value
+    return totals

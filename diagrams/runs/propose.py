@@ -1,21 +1,40 @@
-"""A method's ranked grasps for one object, as every run asks for them."""
+"""A method's ranked grasps for one object, as every run asks for them: the request the
+fair-comparison rule allows, and exactly G grasps back."""
 
 from __future__ import annotations
 
-from diagrams.methods.interface import GraspRequest, RankedGrasps
+from diagrams.methods.interface import GraspMethod, GraspRequest, ObjectGeometry, RankedGrasps
 from diagrams.methods.registry import make_method
 from diagrams.runs.objects import object_rng
+from diagrams.runs.verifier import GraspVerifier
+from diagrams.station.config import StationConfig
 from hand_models import HandSpec
 from learned.threads import torch_threads
 from object_models import ObjectAsset
 
 
-def propose_grasps(method: str, asset: ObjectAsset, hand: HandSpec, candidates: int, grasps: int,
-                   seed: int) -> RankedGrasps:
-    """The ranked grasps of the registered method ``method`` for one object, from the object's
-    own generator (`object_rng`), so a run and its resume propose the same grasps. Torch runs
-    on one thread: a worker per core, and results that do not depend on the thread count."""
-    request = GraspRequest(asset.points_O, asset.normals_O, asset, hand, candidates, grasps,
-                           object_rng(seed, asset.id))
+def grasp_request(method: GraspMethod, asset: ObjectAsset, hand: HandSpec, config: StationConfig,
+                  candidates: int, grasps: int, seed: int) -> GraspRequest:
+    """The request ``method`` gets for one object: its cloud, the budget, G, the object's own
+    generator (`object_rng`, so a run and its resume propose the same grasps), a phase 1-3
+    verifier, and the SDF only when the method declares ``needs_geometry``."""
+    geometry = ObjectGeometry(asset.sdf) if method.needs_geometry else None
+    return GraspRequest(asset.points_O, asset.normals_O, hand, candidates, grasps, object_rng(seed, asset.id),
+                        GraspVerifier(hand, asset, config), geometry)
+
+
+def propose_grasps(method: str, asset: ObjectAsset, hand: HandSpec, config: StationConfig, candidates: int,
+                   grasps: int, seed: int) -> tuple[RankedGrasps, dict[str, int]]:
+    """The ranked grasps of the registered method ``method`` for one object and the
+    verifier's counts; a method that returns other than ``grasps`` grasps is a ValueError.
+    Torch runs on one thread: a worker per core, and results that do not depend on the
+    thread count."""
+    instance = make_method(method)
+    request = grasp_request(instance, asset, hand, config, candidates, grasps, seed)
     with torch_threads(1):
-        return make_method(method).propose(request)
+        ranked = instance.propose(request)
+    if not isinstance(ranked, RankedGrasps):
+        raise ValueError(f"method '{method}' returned a {type(ranked).__name__}, not RankedGrasps")
+    if len(ranked.q) != grasps:
+        raise ValueError(f"method '{method}' returned {len(ranked.q)} grasps for G = {grasps}")
+    return ranked, request.verifier.counts

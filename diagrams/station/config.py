@@ -10,6 +10,7 @@ other than this code's is an error naming it.
 """
 
 import dataclasses
+import hashlib
 import typing
 from pathlib import Path
 
@@ -21,6 +22,9 @@ from pydrake.systems.sensors import CameraConfig
 from learned.tactile.field import TactileConfig
 
 PROTOCOL_VERSION = "v1"
+MODIFIED_SUFFIX = "-modified"
+# Fields that change neither the physics nor the protocol's decisions.
+NOT_PROTOCOL_PARAMETERS = ("tactile.device",)
 DEFAULT_STATION_YAML = Path(__file__).with_name("default_station.yaml")
 
 
@@ -164,3 +168,29 @@ def check_station_config(config: StationConfig, source: str = "station config") 
         raise ValueError(f"{source}: cameras: depth cameras are not part of the station yet "
                          f"({len(config.cameras)} given)")
     config.tactile.check()
+
+
+def station_config_digest(text: str) -> str:
+    """The sha256 of a run's written-out station config (`station_config_yaml`), which its
+    manifest and every record carry, so records of two configurations never mix."""
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def protocol_parameters(config: StationConfig) -> dict[str, object]:
+    """Every parameter that decides a protocol outcome, by dotted name: the plant config, the
+    contact material, the protocol and the skin model (not the drivers, buses or cameras)."""
+    flat = {f"plant.{field.name}": getattr(config.plant, field.name) for field in MultibodyPlantConfig.__fields__}
+    for section in ("contact", "protocol", "tactile"):
+        for key, value in dataclasses.asdict(getattr(config, section)).items():
+            flat[f"{section}.{key}"] = value
+    return {key: value for key, value in flat.items() if key not in NOT_PROTOCOL_PARAMETERS}
+
+
+def protocol_label(config: StationConfig) -> tuple[str, dict[str, dict]]:
+    """The protocol label of a run and its differences from protocol v1: ``v1`` when every
+    protocol parameter has its v1 value, else ``v1-modified`` with each differing parameter
+    as ``{name: {"v1": value, "run": value}}``, so a modified run never passes as v1."""
+    reference, found = protocol_parameters(StationConfig()), protocol_parameters(config)
+    differences = {key: {"v1": reference[key], "run": value} for key, value in found.items()
+                   if value != reference[key]}
+    return PROTOCOL_VERSION + (MODIFIED_SUFFIX if differences else ""), differences

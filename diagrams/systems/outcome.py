@@ -10,7 +10,8 @@ INVALID = "invalid"
 DROPPED = "dropped"
 SLIPPED = "slipped"
 SIM_ERROR = "sim_error"
-REASONS = (SUCCESS, PENETRATION, INVALID, DROPPED, SLIPPED, SIM_ERROR)
+METHOD_ERROR = "method_error"  # the method raised on the object, or returned another number than G
+REASONS = (SUCCESS, PENETRATION, INVALID, DROPPED, SLIPPED, SIM_ERROR, METHOD_ERROR)
 PENDING = "pending"  # not a verdict: the hold has not been judged yet
 
 

@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from diagrams.methods.interface import GraspRequest
-from diagrams.methods.registry import make_method
 from diagrams.pipeline import MakeGraspPipeline, StartGrasp
 from diagrams.runs.objects import object_rng
+from diagrams.runs.propose import propose_grasps
 from diagrams.station.config import load_station_config
 from diagrams.systems.point_cloud import make_point_cloud
 
@@ -30,8 +29,7 @@ def context(pipeline, can):
 
 def test_diagram_ranks_as_the_palm_diffusion_method(pipeline, context, hand, can):
     ranked = pipeline.GetOutputPort("grasp.ranked").Eval(context)
-    request = GraspRequest(can.points_O, can.normals_O, can, hand, CANDIDATES, GRASPS, object_rng(0, can.id))
-    method = make_method("palm-diffusion").propose(request)
+    method, _ = propose_grasps("palm-diffusion", can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
     assert ranked.q.shape == (GRASPS, 29)
     assert np.array_equal(ranked.q, method.q) and np.array_equal(ranked.scores, method.scores)
     assert np.array_equal(pipeline.GetOutputPort("grasp.q").Eval(context), ranked.q[0])

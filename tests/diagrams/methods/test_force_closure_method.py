@@ -3,15 +3,18 @@ inside the joint limits that pass the protocol's pre-check on the default object
 
 import numpy as np
 
-from diagrams.methods.interface import GraspRequest
 from diagrams.methods.registry import make_method, method_names
+from diagrams.runs.propose import grasp_request
 from diagrams.runs.rollout import RolloutRunner
+from diagrams.station.config import load_station_config
 
 
 def test_force_closure_grasps_are_ranked_valid_and_pass_the_precheck(hand, can):
     assert "force-closure" in method_names()
-    request = GraspRequest(can.points_O, can.normals_O, can, hand, 16, 8, np.random.default_rng(0))
-    ranked = make_method("force-closure").propose(request)
+    method = make_method("force-closure")
+    request = grasp_request(method, can, hand, load_station_config(), 16, 8, seed=0)
+    assert request.geometry is not None  # the capability it declares
+    ranked = method.propose(request)
     assert ranked.q.shape == (8, 29)
     assert np.all(np.diff(ranked.scores) <= 0), "grasps must be ranked best first"
     assert all(hand.check_theta(q[9:], tol=0.0) == [] for q in ranked.q)

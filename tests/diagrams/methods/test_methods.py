@@ -4,6 +4,8 @@ import torch
 
 from diagrams.methods.heuristic import CLEARANCE
 from diagrams.methods.interface import GraspRequest
+from diagrams.runs.verifier import GraspVerifier
+from diagrams.station.config import load_station_config
 from diagrams.methods.registry import make_method, method_names
 from hand_models import grasp_to_transform
 from hand_models.palm_anchor import PALM_ANCHOR_TOWARD_FINGERS as ANCHOR_TOWARD_FINGERS
@@ -12,7 +14,8 @@ from hand_models.palm_anchor import PALM_ANCHOR_TOWARD_FINGERS as ANCHOR_TOWARD_
 def request(hand, asset, points=None, normals=None, candidates=32, grasps=8, seed=0):
     return GraspRequest(asset.points_O if points is None else points,
                         asset.normals_O if normals is None else normals,
-                        asset, hand, candidates, grasps, np.random.default_rng(seed))
+                        hand, candidates, grasps, np.random.default_rng(seed),
+                        GraspVerifier(hand, asset, load_station_config()))
 
 
 def test_unknown_method_is_named_with_the_known_ones():

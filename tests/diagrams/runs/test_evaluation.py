@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
+from diagrams.runs.rollout import RolloutRunner
 from object_models import ObjectLibrary
 
 TIMINGS = ("wall_s", "cpu_s")
@@ -31,15 +32,33 @@ def complete_run(settings, tmp_path_factory):
     return out, summary
 
 
-def test_run_writes_records_and_summary(complete_run, settings):
+def strict_json(path):
+    """The file's JSON, refusing NaN and Infinity as strict parsers do."""
+    def refuse(constant):
+        raise ValueError(f"{path}: non-standard JSON constant {constant}")
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+def test_run_writes_records_and_summary(complete_run, settings, hand):
     out, summary = complete_run
     found = records(out)
     assert len(found) == 4 and summary["grasps"] == 4 and summary["objects"] == 2
     assert {r["object_id"] for r in found} == set(settings.object_ids)
-    assert all(len(r["q"]) == 29 and r["reason"] for r in found)
-    on_disk = json.loads((out / "summary.json").read_text())
-    assert on_disk["protocol_version"] == "v1" and on_disk["method"] == "heuristic"
-    assert 0.0 <= on_disk["sr"] <= 1.0
+    assert all(len(r["q"]) == 29 and r["success"] == (r["reason"] == "success") for r in found)
+    assert {r["source"] for r in found} == {"procedural"} and {r["split"] for r in found} == {"seen"}
+    # The records are the protocol's outcomes: the first grasp re-run directly gives the same one.
+    first = found[0]
+    again = RolloutRunner(hand, ObjectLibrary.default().load(first["object_id"])).run(np.array(first["q"]))
+    assert (again.outcome.reason, again.outcome.success) == (first["reason"], first["success"])
+    # SR is the mean over objects of each object's rate, and the summary file is strict JSON.
+    rates = [np.mean([r["success"] for r in found if r["object_id"] == oid]) for oid in settings.object_ids]
+    on_disk = strict_json(out / "summary.json")
+    assert on_disk["sr"] == pytest.approx(np.mean(rates))
+    assert sum(on_disk["reasons"].values()) == 4
+    assert on_disk["protocol_version"] == "v1" and on_disk["protocol_differences"] == {}
+    assert on_disk["method"] == "heuristic" and on_disk["verifier"]["settle_close"] == 0
+    manifest = strict_json(out / "run.json")
+    assert {r["config_sha256"] for r in found} == {manifest["config_sha256"]} == {on_disk["config_sha256"]}
 
 
 def test_interrupted_run_resumes_without_repeating_or_losing(complete_run, settings, tmp_path):
