@@ -1,5 +1,6 @@
-"""Prints SR (95% CI) and diversity of methods on seen-split objects that no training corpus
-holds: the set for model selection, which must never use unseen categories (protocol v1).
+"""Prints SR (95% CI), overall and per object source, and diversity of methods on seen-split
+objects that no training corpus holds: the set for model selection, which must never use
+unseen categories (protocol v1).
 
     python benchmarks/heldout_seen_sr.py --methods palm-diffusion [--objects 40]
         [--corpus runs/corpus/heuristic runs/corpus/force-closure] [--out runs/heldout_seen_sr]
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
+from diagrams.runs.metrics import format_rates
 from learned.grasp_dataset import read_shards
 from object_models import ObjectLibrary
 
@@ -35,9 +37,11 @@ def main():
     for method in args.methods:
         settings = EvalSettings(method, "seen", len(chosen), 8, 64, disturbance=False, object_ids=chosen)
         s = run_evaluation(settings, args.out / method)
-        print(f"{method:<22} SR {100 * s['sr']:5.1f}% ({100 * s['sr_ci95'][0]:.1f}-{100 * s['sr_ci95'][1]:.1f}) on "
-              f"{s['objects']} held-out seen objects; reasons {s['reasons']}; palm spread "
-              f"{1e3 * s['palm_spread_m']:.1f} mm, joint spread {s['joint_spread_rad']:.3f} rad")
+        spread = ("n/a" if s["palm_spread_m"] is None else
+                  f"palm spread {1e3 * s['palm_spread_m']:.1f} mm, joint spread {s['joint_spread_rad']:.3f} rad")
+        print(f"{method:<22} {format_rates(s)} (held-out seen objects); reasons {s['reasons']}; diversity {spread}")
+        for source, rates in s["by_source"].items():
+            print(f"{'':<24}{source:<20} {format_rates(rates)}")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 """Prints SR (95% CI), robust SR, the fraction of executed grasps that held, penetration at q,
 the reasons and the diversity of the executed grasps, for several methods on the same seen and unseen objects, and each method's
-paired SR difference to the first one.
+paired SR difference to the first one; each with a row per object source (procedural,
+random_urdfs, ycb, a user's), since the sources differ in difficulty and size.
 
     python benchmarks/method_sr.py --methods heuristic force-closure [--objects 50] [--grasps 8]
         [--candidates 64] [--no-disturbance] [--out runs/method_sr]
@@ -15,11 +16,23 @@ import json
 from pathlib import Path
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
-from diagrams.runs.metrics import paired_difference
+from diagrams.runs.metrics import format_difference, format_rates, paired_difference
 
 
-def _percent(low_high) -> str:
-    return f"{100 * low_high[0]:.1f}-{100 * low_high[1]:.1f}"
+def _number(value, scale: float, digits: int) -> str:
+    return "n/a" if value is None else f"{scale * value:.{digits}f}"
+
+
+def _summary_rows(split: str, method: str, summary: dict, held: float) -> list[str]:
+    """The run's line, then one line per object source."""
+    pen = summary["penetration_m"] or {}
+    line = (f"{split:<7}{method:<22} {format_rates(summary)}, grasps held {100 * held:.1f}%; penetration at q "
+            f"median {_number(pen.get('median'), 1e3, 2)} p95 {_number(pen.get('p95'), 1e3, 2)} "
+            f"max {_number(pen.get('max'), 1e3, 2)} mm; reasons {summary['reasons']}; "
+            f"object errors {summary['object_errors']}; diversity: palm spread "
+            f"{_number(summary['palm_spread_m'], 1e3, 1)} mm, joint spread {_number(summary['joint_spread_rad'], 1, 3)} "
+            f"rad; {_number(summary['core_seconds_per_rollout'], 1, 2)} core-s per rollout")
+    return [line] + [f"{'':<9}{source:<20} {format_rates(rates)}" for source, rates in summary["by_source"].items()]
 
 
 def main():
@@ -41,21 +54,12 @@ def main():
             summary = run_evaluation(settings, out, workers=args.workers)
             records[split, method] = [json.loads(line) for line in (out / "grasps.jsonl").read_text().splitlines()]
             held = sum(r["success"] for r in records[split, method]) / max(1, len(records[split, method]))
-            pen = summary.get("penetration_m", {})
-            robust = (f", robust SR {100 * summary['robust_sr']:.1f}% ({_percent(summary['robust_sr_ci95'])})"
-                      if "robust_sr" in summary else "")
-            rows.append(f"{split:<7}{method:<22} SR {100 * summary['sr']:5.1f}% ({_percent(summary['sr_ci95'])})"
-                        f"{robust}, grasps held {100 * held:.1f}%, {summary['objects']} objects, "
-                        f"{summary['grasps']} grasps; penetration at q median {1e3 * pen.get('median', float('nan')):.2f} "
-                        f"p95 {1e3 * pen.get('p95', float('nan')):.2f} max {1e3 * pen.get('max', float('nan')):.2f} mm; "
-                        f"reasons {summary['reasons']}; object errors {summary['object_errors']}; "
-                        f"diversity: palm spread {1e3 * summary['palm_spread_m']:.1f} mm, joint spread "
-                        f"{summary['joint_spread_rad']:.3f} rad; {summary['core_seconds_per_rollout']:.2f} core-s per rollout")
+            rows += _summary_rows(split, method, summary, held)
             if method != args.methods[0]:
                 paired = paired_difference(records[split, method], records[split, args.methods[0]])
-                rows.append(f"{'':<7}{method} - {args.methods[0]}: {100 * paired['difference']:+.1f} points "
-                            f"(95% CI {100 * paired['ci95'][0]:+.1f} to {100 * paired['ci95'][1]:+.1f}) "
-                            f"on {paired['objects']} shared objects")
+                rows.append(f"{'':<7}{method} - {args.methods[0]}: {format_difference(paired)}")
+                rows += [f"{'':<9}{source:<20} {format_difference(by_source)}"
+                         for source, by_source in paired["by_source"].items()]
     print("\n".join(rows))
 
 

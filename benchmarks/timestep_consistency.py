@@ -1,4 +1,5 @@
-"""Prints heuristic SR at a 2 ms and a 1 ms time step on the same fixed set of grasps.
+"""Prints heuristic SR (overall and per object source) at a 2 ms and a 1 ms time step on the
+same fixed set of grasps.
 
     python benchmarks/timestep_consistency.py [--objects 25] [--grasps 8] [--out runs/timestep]
 
@@ -10,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
+from diagrams.runs.metrics import NULL_REASONS, format_rates
 from diagrams.station.config import resolve_station_yaml
 
 
@@ -26,10 +28,13 @@ def main():
                                 station_config=resolve_station_yaml(time_step=time_step))
         summary = run_evaluation(settings, args.out / f"dt_{time_step * 1e3:g}ms", workers=args.workers)
         rates[time_step] = summary["sr"]
-        print(f"time step {time_step * 1e3:g} ms: SR {100 * summary['sr']:.1f}% "
-              f"(95% CI {100 * summary['sr_ci95'][0]:.1f}-{100 * summary['sr_ci95'][1]:.1f}) "
-              f"on {summary['grasps']} grasps, {summary['objects']} objects; reasons {summary['reasons']}")
-    print(f"SR(2 ms) - SR(1 ms) = {100 * (rates[0.002] - rates[0.001]):+.1f} points (protocol bound: 3)")
+        print(f"time step {time_step * 1e3:g} ms: {format_rates(summary)}; reasons {summary['reasons']}")
+        for source, by_source in summary["by_source"].items():
+            print(f"{'':<20}{source:<20} {format_rates(by_source)}")
+    if None in rates.values():
+        print(f"SR(2 ms) - SR(1 ms) = n/a ({NULL_REASONS['sr']})")
+    else:
+        print(f"SR(2 ms) - SR(1 ms) = {100 * (rates[0.002] - rates[0.001]):+.1f} points (protocol bound: 3)")
 
 
 if __name__ == "__main__":
