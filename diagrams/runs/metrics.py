@@ -15,13 +15,14 @@ import collections
 import numpy as np
 
 PRECHECK_REASONS = ("penetration", "invalid")
+NOT_SIMULATED_REASONS = PRECHECK_REASONS + ("method_error",)  # no rollout: rejected at q, or q never came
 
 _NO_GRASPS = "no executed grasps"
 NULL_REASONS = {
     "sr": _NO_GRASPS, "sr_ci95": _NO_GRASPS, "robust_sr": _NO_GRASPS, "robust_sr_ci95": _NO_GRASPS,
     "penetration_m": "no grasp has a penetration depth",
     "palm_spread_m": "no grasp has q", "joint_spread_rad": "no grasp has q",
-    "core_seconds_per_rollout": "no simulated grasp (none passed the pre-check)",
+    "core_seconds_per_rollout": "no simulated grasp (none passed the pre-check, or the method failed)",
     "difference": "no object in both runs", "ci95": "no object in both runs",
 }
 
@@ -104,7 +105,7 @@ def summarize(records: list[dict], disturbance: bool, seed: int = 0) -> dict:
                                  "p95": float(np.percentile(depths, 95)), "max": float(depths.max())}
                                 if len(depths) else None)
     summary.update(diversity(records))
-    simulated = [r["cpu_s"] for r in records if r["reason"] not in PRECHECK_REASONS]
+    simulated = [r["cpu_s"] for r in records if r["reason"] not in NOT_SIMULATED_REASONS]
     summary["core_seconds_per_rollout"] = float(np.mean(simulated)) if simulated else None
     return _with_null_reasons(summary)
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from diagrams.runs.metrics import (
+    NULL_REASONS,
     bootstrap_interval,
     diversity,
     format_difference,
@@ -80,7 +81,7 @@ def test_a_summary_is_strict_json_and_says_why_a_value_is_none():
         assert json.loads(json.dumps(summary, allow_nan=False)) == json.loads(json.dumps(summary))
         assert set(summary["null_reasons"]) == {key for key, value in summary.items() if value is None}
         assert summary["core_seconds_per_rollout"] is None and summary["palm_spread_m"] is None
-        assert summary["null_reasons"]["core_seconds_per_rollout"] == "no simulated grasp (none passed the pre-check)"
+        assert summary["null_reasons"]["core_seconds_per_rollout"] == NULL_REASONS["core_seconds_per_rollout"]
     assert summary["sr"] == 0.0 and summary["by_source"]["procedural"]["grasps"] == 1
     empty = summarize([], disturbance=True)
     assert empty["sr"] is None and empty["robust_sr_ci95"] is None and empty["by_source"] == {}
