@@ -1,5 +1,5 @@
 """Protocol v1 as systems beside the station: the hand closer, and in simulation the hold load
-and the judge (``shared/design/protocol.md``, phases 2-5).
+and the judge (``docs/protocol.md``, phases 2-5).
 
 ``AddProtocol`` wires them to a station in a builder; ``MakeProtocolDiagram`` builds the
 simulated station and the protocol as one diagram, which `RolloutRunner` runs. Verification

@@ -73,7 +73,7 @@ class LcmHandDriver:
 
 @dataclasses.dataclass
 class ProtocolConfig:
-    """The settle-close-hold protocol (``shared/design/protocol.md``); lengths in m, angles in
+    """The settle-close-hold protocol (``docs/protocol.md``); lengths in m, angles in
     rad. ``contact_pressure`` (N/cm^2) and ``contact_tracking_error`` (rad) are how the hand
     closer detects the first contact from what a real hand reports: any taxel pressing harder
     than the first, or any joint lagging its target by more than the second."""

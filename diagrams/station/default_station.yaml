@@ -1,4 +1,4 @@
-# The grasp station under the evaluation protocol v1 (shared/design/protocol.md).
+# The grasp station under the evaluation protocol v1 (docs/protocol.md).
 plant:                         # Drake's MultibodyPlantConfig
   time_step: 0.002
   discrete_contact_approximation: lagged
