@@ -91,6 +91,10 @@ def main(argv: list[str] | None = None) -> int:
                                     store_tactile=args.store_tactile, tactile_period=args.tactile_period)
             summary = run_evaluation(settings, args.out, workers=args.workers, ray_address=args.ray_address)
             print(json.dumps(summary, indent=2))
+            if summary["grasps"] == 0:
+                print(f"palmgrasp eval: error: no grasp was executed ({summary['object_errors']} object errors in "
+                      f"{args.out / 'errors.jsonl'})", file=sys.stderr)
+                return 1
     except (ValueError, KeyError, FileNotFoundError) as error:
         print(f"palmgrasp {args.command}: error: {error}", file=sys.stderr)
         return 2

@@ -29,10 +29,13 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from tqdm import tqdm
 
+from diagrams.methods.interface import GraspMethod
+from diagrams.methods.registry import method_class
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.metrics import summarize
@@ -82,8 +85,13 @@ class EvalSettings:
 
 @dataclasses.dataclass(frozen=True)
 class _ObjectTask:
+    """One object's work. ``method`` is the method's class, pickled by reference, so a worker
+    process imports the module that defines (and registers) it: a method of one's own must
+    live in an importable module to run in worker processes."""
+
     object_id: str
     settings: EvalSettings
+    method: Callable[[], GraspMethod]
     skip: frozenset[int]
 
 
@@ -114,7 +122,7 @@ def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
               "config_sha256": settings.config_sha256}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        ranked, counts = propose_grasps(settings.method, asset, hand, config, settings.candidates, settings.grasps,
+        ranked, counts = propose_grasps(task.method(), asset, hand, config, settings.candidates, settings.grasps,
                                         settings.seed)
     except Exception as error:  # the method failed on this object: G failed grasps, and the run goes on
         failed = _method_error_record(f"{type(error).__name__}: {error}", settings.disturbance,
@@ -189,6 +197,8 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     ``workers`` processes here, or to the Ray cluster at ``ray_address`` (see `run_tasks`).
     Every run-wide setting is checked before anything is written."""
     check_workers(workers)
+    method = method_class(settings.method)
+    method()  # a method that cannot even be built fails the run here, not per object
     library = ObjectLibrary.default()
     object_ids = list(settings.object_ids) if settings.object_ids else select_objects(
         library, settings.split, settings.objects, settings.seed)
@@ -207,7 +217,7 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     for record in records:
         done.setdefault(record["object_id"], set()).add(record["grasp_index"])
     failed = {e["object_id"] for e in errors}
-    tasks = [_ObjectTask(oid, settings, frozenset(done.get(oid, ())))
+    tasks = [_ObjectTask(oid, settings, method, frozenset(done.get(oid, ())))
              for oid in object_ids if oid not in failed and len(done.get(oid, ())) < settings.grasps]
     total = len(object_ids) * settings.grasps
     bar = tqdm(total=total, initial=len(records), unit="grasp", disable=not progress, desc=settings.method)

@@ -23,18 +23,19 @@ def grasp_request(method: GraspMethod, asset: ObjectAsset, hand: HandSpec, confi
                         GraspVerifier(hand, asset, config), geometry)
 
 
-def propose_grasps(method: str, asset: ObjectAsset, hand: HandSpec, config: StationConfig, candidates: int,
-                   grasps: int, seed: int) -> tuple[RankedGrasps, dict[str, int]]:
-    """The ranked grasps of the registered method ``method`` for one object and the
-    verifier's counts; a method that returns other than ``grasps`` grasps is a ValueError.
-    Torch runs on one thread: a worker per core, and results that do not depend on the
-    thread count."""
-    instance = make_method(method)
+def propose_grasps(method: str | GraspMethod, asset: ObjectAsset, hand: HandSpec, config: StationConfig,
+                   candidates: int, grasps: int, seed: int) -> tuple[RankedGrasps, dict[str, int]]:
+    """The ranked grasps of ``method`` (a registered name, or an instance) for one object and
+    the verifier's counts; a method that returns other than ``grasps`` grasps is a
+    ValueError. Torch runs on one thread: a worker per core, and results that do not depend
+    on the thread count."""
+    instance = make_method(method) if isinstance(method, str) else method
     request = grasp_request(instance, asset, hand, config, candidates, grasps, seed)
     with torch_threads(1):
         ranked = instance.propose(request)
+    name = getattr(instance, "name", type(instance).__name__)
     if not isinstance(ranked, RankedGrasps):
-        raise ValueError(f"method '{method}' returned a {type(ranked).__name__}, not RankedGrasps")
+        raise ValueError(f"method '{name}' returned a {type(ranked).__name__}, not RankedGrasps")
     if len(ranked.q) != grasps:
-        raise ValueError(f"method '{method}' returned {len(ranked.q)} grasps for G = {grasps}")
+        raise ValueError(f"method '{name}' returned {len(ranked.q)} grasps for G = {grasps}")
     return ranked, request.verifier.counts

@@ -1,6 +1,8 @@
 import base64
 import re
 
+import pytest
+
 from diagrams.cli import main
 
 
@@ -21,3 +23,30 @@ def test_demo_writes_replay_and_picture(tmp_path, capsys):
     assert any(b"tactile/taxels" in base64.b64decode(blob) for blob in blobs), "the replay shows the taxels"
     out = capsys.readouterr().out
     assert "grasp 0:" in out and "grasp 1:" in out and "/2 grasps held" in out
+
+
+EVAL = ["eval", "--method", "heuristic", "--split", "seen", "--objects", "1", "--grasps", "1", "--candidates", "2"]
+
+
+@pytest.mark.parametrize("config, flags, message", [
+    ("protocol:\n  hold_duraton: 0.2\n", [], r"The fields \['hold_duraton'\] were unknown"),
+    ("protocol:\n  version: v2\n", [], "protocol version 'v2' is not the one this code implements"),
+    (None, ["--time-step", "-0.002"], "--time-step -0.002: protocol.control_period 0.004 must be a positive whole"),
+    (None, ["--workers", "-4"], "--workers -4: must be at least 1"),
+], ids=["config-typo", "protocol-version", "time-step", "workers"])
+def test_run_wide_errors_fail_the_eval_before_anything_is_written(tmp_path, capsys, config, flags, message):
+    if config is not None:
+        (tmp_path / "station.yaml").write_text(config)
+        flags = flags + ["--config", str(tmp_path / "station.yaml")]
+    out = tmp_path / "out"
+    assert main(EVAL + ["--out", str(out)] + flags) == 2
+    err = capsys.readouterr().err.strip()
+    assert re.search(message, err) and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_an_out_that_is_a_file_is_named(tmp_path, capsys):
+    (tmp_path / "taken").write_text("not a directory")
+    assert main(EVAL + ["--out", str(tmp_path / "taken")]) == 2
+    assert "taken" in capsys.readouterr().err
+    assert (tmp_path / "taken").read_text() == "not a directory"
