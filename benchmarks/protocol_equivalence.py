@@ -37,14 +37,16 @@ def _from_checkout(module: str, old_module: str, name: str):
 
 
 def make(args) -> None:
-    propose_grasps = _from_checkout("propose", "evaluation", "propose_grasps")
-    select_objects = _from_checkout("objects", "evaluation", "select_objects")
-    library, hand = ObjectLibrary.default(), HandSpec.load()
+    """The grasp set, from this checkout (it is made once and run under both)."""
+    from diagrams.runs.objects import select_objects
+    from diagrams.runs.propose import propose_grasps
+    from diagrams.station.config import load_station_config
+    library, hand, config = ObjectLibrary.default(), HandSpec.load(), load_station_config()
     grasps = []
     for object_id in select_objects(library, "seen", args.objects, seed=args.seed):
         asset = library.load(object_id)
         for method in METHODS:
-            ranked = propose_grasps(method, asset, hand, 64, args.per_method, args.seed)
+            ranked, _ = propose_grasps(method, asset, hand, config, 64, args.per_method, args.seed)
             grasps += [{"object_id": object_id, "method": method, "q": [float(v) for v in q]} for q in ranked.q]
         print(f"{object_id}: {len(grasps)} grasps so far")
     args.out.parent.mkdir(parents=True, exist_ok=True)
