@@ -1,5 +1,5 @@
-"""Resumable training checkpoints as safetensors + JSON, and the learning-rate schedule the
-trainers share.
+"""Resumable training checkpoints as safetensors + JSON (the low-level part of
+`learned.run_directory`), and the learning-rate schedule the trainers share.
 
 A checkpoint is a directory ``checkpoint_<epoch>/`` holding ``model.safetensors`` (named
 tensors), ``optimizer.safetensors`` (the optimizer's per-parameter state, flattened) and
@@ -16,8 +16,9 @@ import shutil
 from pathlib import Path
 
 import torch
-from torch import nn
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
+
+from learned.tensor_files import read_tensors
 
 
 def cosine_lr(base: float, step: int, total: int, warmup: int) -> float:
@@ -68,21 +69,11 @@ def latest_checkpoint(out_dir: Path) -> Path | None:
     return done[-1] if done else None
 
 
-def load_checkpoint(checkpoint: Path, opt: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], dict]:
-    """(model tensors, state) of a checkpoint; the optimizer state is loaded into ``opt``."""
-    load_optimizer(opt, load_file(str(checkpoint / "optimizer.safetensors")))
-    return load_file(str(checkpoint / "model.safetensors")), json.loads((checkpoint / "state.json").read_text())
-
-
-def load_state_checked(module: nn.Module, state: dict, source: str, strict: bool) -> list[str]:
-    """Copies `state` into `module`; ValueError listing missing (when strict) or misshaped keys."""
-    own = module.state_dict()
-    missing = sorted(set(own) - set(state))
-    misshaped = [f"{k}: checkpoint {tuple(v.shape)}, model {tuple(own[k].shape)}"
-                 for k, v in state.items() if k in own and tuple(v.shape) != tuple(own[k].shape)]
-    if misshaped:
-        raise ValueError(f"checkpoint {source}: {len(misshaped)} misshaped keys: " + "; ".join(misshaped[:5]))
-    if strict and missing:
-        raise ValueError(f"checkpoint {source}: {len(missing)} missing keys: " + ", ".join(missing[:8]))
-    module.load_state_dict({k: v for k, v in state.items() if k in own}, strict=False)
-    return missing
+def load_checkpoint(checkpoint: Path) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor], dict]:
+    """(model tensors, optimizer tensors, state) of a checkpoint; ValueError naming a bad file."""
+    state_file = checkpoint / "state.json"
+    try:
+        state = json.loads(state_file.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"'{state_file}': not JSON ({e})") from None
+    return read_tensors(checkpoint / "model.safetensors"), read_tensors(checkpoint / "optimizer.safetensors"), state

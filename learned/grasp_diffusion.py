@@ -18,30 +18,26 @@ With ``anchored=False`` (a DexDiffuser-like baseline) there is one stage: the fu
 position as p_OH / position_scale, conditioned on c_P(P) alone (no score channel, no anchor).
 
 Rotations are the 6-D representation (unit scale); joint angles are mapped from their limits
-to [-1, 1]. Weights: `save_pretrained` / `from_pretrained` (safetensors + config.json).
+to [-1, 1]. Weights: `save_pretrained` / `from_pretrained` (`learned.pretrained`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
 from torch import nn
 
 from hand_models import GRASP_DIM, HandSpec, matrix_to_rotation_6d, rotation_6d_to_matrix
-from learned.checkpoints import load_state_checked
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleConfig, sample, x0_loss
 from learned.point_ops import farthest_point_sample
 from learned.pointnet2 import PointNet2Config, PointNet2Encoder
+from learned.pretrained import PretrainedModel
 from learned.where2grasp import sample_anchors
 
-MODEL_NAME = "grasp_diffusion"
-WEIGHTS_FILE, CONFIG_FILE = "model.safetensors", "config.json"
 WEIGHTS_DIR = Path(__file__).with_name("weights")
 ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS = WEIGHTS_DIR / "palm_diffusion", WEIGHTS_DIR / "diffusion_unanchored"
 
@@ -84,23 +80,6 @@ class GraspDiffusionConfig:
         """The config with ``hand``'s joint limits (and any other field overridden)."""
         return cls(joint_lower=tuple(map(float, hand.lower)), joint_upper=tuple(map(float, hand.upper)), **overrides)
 
-    def to_dict(self) -> dict:
-        return {"model": MODEL_NAME, **dataclasses.asdict(self)}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> GraspDiffusionConfig:
-        d = dict(d)
-        if d.pop("model", None) != MODEL_NAME:
-            raise ValueError(f"config is not a {MODEL_NAME} config")
-        nested = {"encoder": PointNet2Config.from_dict, "hand_denoiser": lambda x: DenoiserConfig(**x),
-                  "palm_denoiser": lambda x: DenoiserConfig(**x), "schedule": lambda x: ScheduleConfig(**x)}
-        for key, make in nested.items():
-            if key in d:
-                d[key] = make(d[key])
-        for key in ("joint_lower", "joint_upper"):
-            d[key] = tuple(d.get(key, ()))
-        return cls(**d)
-
 
 class DiffusionStage(nn.Module):
     """One conditional model: c = [c_P, MLP(stage input)] -> x0_hat of a D-dimensional target."""
@@ -129,8 +108,10 @@ class GraspSamples:
     palm_O: torch.Tensor
 
 
-class GraspDiffusion(nn.Module):
+class GraspDiffusion(PretrainedModel):
     """The hierarchical (``anchored``) or the single-stage grasp diffusion model; see the module doc."""
+
+    model_name, config_class, default_weights = "grasp_diffusion", GraspDiffusionConfig, ANCHORED_WEIGHTS
 
     def __init__(self, config: GraspDiffusionConfig):
         super().__init__()
@@ -262,34 +243,6 @@ class GraspDiffusion(nn.Module):
 
     def _subsample(self, points: torch.Tensor) -> torch.Tensor:
         return points[self._subsample_index(points)]
-
-    # --- weights ----------------------------------------------------------------------------
-
-    def save_pretrained(self, directory) -> Path:
-        """Writes model.safetensors and config.json into ``directory`` (created)."""
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        save_file({k: v.detach().cpu().contiguous() for k, v in self.state_dict().items()},
-                  str(directory / WEIGHTS_FILE))
-        (directory / CONFIG_FILE).write_text(json.dumps(self.config.to_dict(), indent=2) + "\n")
-        return directory
-
-    @classmethod
-    def from_pretrained(cls, directory=ANCHORED_WEIGHTS, device: str | torch.device = "cpu") -> GraspDiffusion:
-        """The model saved by `save_pretrained` (default: the shipped palm-anchored weights), in
-        eval mode; weights of another model are a ValueError naming the directory."""
-        directory = Path(directory)
-        for name in (WEIGHTS_FILE, CONFIG_FILE):
-            if not (directory / name).is_file():
-                raise FileNotFoundError(f"grasp diffusion weights '{directory}': missing {name}")
-        found = json.loads((directory / CONFIG_FILE).read_text())
-        if not isinstance(found, dict) or found.get("model") != MODEL_NAME:
-            kind = found.get("model", "unnamed") if isinstance(found, dict) else type(found).__name__
-            raise ValueError(f"weights '{directory}': config.json describes a '{kind}' model, not {MODEL_NAME}")
-        model = cls(GraspDiffusionConfig.from_dict(found))
-        load_state_checked(model, load_file(str(directory / WEIGHTS_FILE)), f"'{directory / WEIGHTS_FILE}'",
-                           strict=True)
-        return model.to(device).eval()
 
 
 def _cloud(points, name: str, like: torch.Tensor) -> torch.Tensor:

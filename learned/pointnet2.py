@@ -15,7 +15,6 @@ random FPS starts (training augmentation).
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import torch
@@ -44,18 +43,6 @@ class PointNet2Config:
                              f"{self.neighbours} and sa_mlps {self.sa_mlps} must have one entry per SA level")
         if self.extra_channels < 0:
             raise ValueError(f"PointNet2Config: extra_channels = {self.extra_channels} is negative")
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> PointNet2Config:
-        """The config of `to_dict` (JSON lists become tuples)."""
-        return cls(**{k: _tuples(v) for k, v in d.items()})
-
-
-def _tuples(v):
-    return tuple(_tuples(x) for x in v) if isinstance(v, (list, tuple)) else v
 
 
 def shared_mlp(width_in: int, widths: tuple[int, ...]) -> nn.Sequential:

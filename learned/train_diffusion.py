@@ -8,9 +8,10 @@ x0 loss of every stage. A grasp's anchor is the cloud point nearest its palm anc
 (`hand_models.palm_anchor`); the hand stage is re-centred at p_OH plus Gaussian jitter.
 Where2Grasp scores come from the shipped model, once per object.
 
-`train(config, out_dir)` writes ``out_dir/checkpoint_<epoch>/`` every ``steps_per_epoch``
-steps and resumes from the latest one; it ends with ``out_dir/model/``
-(`GraspDiffusion.save_pretrained`) and ``out_dir/history.jsonl``.
+`train(config, out_dir)` keeps a `learned.run_directory.RunDirectory`: a checkpoint every
+``steps_per_epoch`` steps, resumed from the latest one, history.jsonl, and finally
+``out_dir/model/`` with the ids it was trained and validated on as provenance. ``--config`` is a
+YAML file of `DiffusionTrainConfig` fields, read strictly (an unknown key is an error naming it).
 """
 
 from __future__ import annotations
@@ -28,9 +29,12 @@ from tqdm import tqdm
 
 from hand_models import HandSpec, grasp_to_transform, transform_to_grasp
 from hand_models.palm_anchor import palm_anchor_H
-from learned.checkpoints import cosine_lr, latest_checkpoint, load_checkpoint, save_checkpoint
+from learned.checkpoints import cosine_lr, load_optimizer
+from learned.config_io import load_config_file
 from learned.grasp_dataset import GraspDataset
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+from learned.provenance import Provenance
+from learned.run_directory import RunDirectory
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
 
 # The force-closure half only: on 40 seen objects outside the corpus, palm-diffusion trained on
@@ -60,20 +64,6 @@ class DiffusionTrainConfig:
     seed: int = 0
     threads: int = 0  # torch threads (0: torch's default)
     device: str = "cpu"
-
-    def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
-        d["model"] = self.model.to_dict()
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict) -> DiffusionTrainConfig:
-        d = dict(d)
-        if "model" in d:
-            d["model"] = GraspDiffusionConfig.from_dict({"model": "grasp_diffusion", **d["model"]})
-        if "corpus" in d:
-            d["corpus"] = tuple(d["corpus"])
-        return cls(**d)
 
 
 @dataclass
@@ -177,21 +167,13 @@ def validation_loss(model: GraspDiffusion, objects: list[TrainingObject], config
 
 def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     """Runs (or resumes) a training run into ``out_dir``; returns the directory of the final model."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if config.threads:
-        torch.set_num_threads(config.threads)
     hand = HandSpec.load()
     if not config.model.joint_lower:
         config = dataclasses.replace(config, model=dataclasses.replace(
             config.model, joint_lower=tuple(map(float, hand.lower)), joint_upper=tuple(map(float, hand.upper))))
-    config_file = out_dir / "train_config.json"
-    wanted = json.loads(json.dumps(config.to_dict()))
-    if config_file.is_file() and latest_checkpoint(out_dir) is not None:
-        if json.loads(config_file.read_text()) != wanted:
-            raise ValueError(f"train diffusion: '{out_dir}' holds a run with a different config (see "
-                             f"{config_file}); use another out_dir")
-    config_file.write_text(json.dumps(wanted, indent=1))
+    run = RunDirectory(out_dir, config)
+    if config.threads:
+        torch.set_num_threads(config.threads)
     objects = training_objects(config, hand, library)
     if len(objects) < 2:
         raise ValueError(f"train diffusion: only {len(objects)} objects with successful grasps in {config.corpus}")
@@ -204,15 +186,13 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     rng = np.random.default_rng(config.seed)
     generator = torch.Generator(device=config.device).manual_seed(config.seed)
-    step, history = 0, []
-    checkpoint = latest_checkpoint(out_dir)
-    if checkpoint is not None:
-        tensors, state = load_checkpoint(checkpoint, opt)
-        model.load_state_dict(tensors)
-        step, history = state["step"], state["history"]
-        rng.bit_generator.state = state["np_rng"]
-        generator.set_state(torch.tensor(state["torch_rng"], dtype=torch.uint8))
-        print(f"resuming from {checkpoint.name}: step {step} of {config.steps}")
+    step = 0
+    resumed = run.resume(rng, generator)
+    if resumed is not None:
+        model.load_state_dict(resumed.tensors)
+        load_optimizer(opt, resumed.optimizer)
+        step = resumed.state["step"]
+        print(f"resuming from {resumed.checkpoint.name}: step {step} of {config.steps}")
     kind = "palm-anchored" if config.model.anchored else "unanchored"
     bar = tqdm(total=config.steps, initial=step, unit="step", desc=f"diffusion ({kind})")
     sums, t0 = {}, time.time()
@@ -233,16 +213,13 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
             count = 1 + (step - 1) % config.steps_per_epoch
             record = {"step": step, "seconds": round(time.time() - t0, 2),
                       **{k: v / count for k, v in sums.items()}, "val_loss": validation_loss(model, val, config)}
-            history.append(record)
+            run.log(record)
             bar.write(json.dumps(record))
-            state = {"step": step, "history": history, "np_rng": rng.bit_generator.state,
-                     "torch_rng": generator.get_state().tolist(), "objects": [o.id for o in objects],
-                     "validation": [o.id for o in val]}
-            save_checkpoint(out_dir, step, model.state_dict(), opt, state)
+            run.save_checkpoint(step, model.state_dict(), opt, rng, generator, step=step)
             sums, t0 = {}, time.time()
     bar.close()
-    (out_dir / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in history))
-    return model.eval().save_pretrained(out_dir / "model")
+    provenance = Provenance(trained_on=tuple(o.id for o in fit), selected_on=tuple(o.id for o in val))
+    return run.save_model(model.eval(), provenance)
 
 
 def main(argv=None) -> None:
@@ -253,13 +230,16 @@ def main(argv=None) -> None:
     parser.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
     parser.add_argument("--steps", type=int, default=None)
     parser.add_argument("--threads", type=int, default=None)
-    parser.add_argument("--config", type=Path, default=None, help="JSON overrides of DiffusionTrainConfig")
+    parser.add_argument("--config", type=Path, default=None, help="YAML of DiffusionTrainConfig fields, strict")
     args = parser.parse_args(argv)
-    config = DiffusionTrainConfig()
-    if args.config is not None:
-        config = DiffusionTrainConfig.from_dict({**config.to_dict(), **json.loads(args.config.read_text())})
-    overrides = {"corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps, "threads": args.threads}
-    config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
-    if args.unanchored:
-        config = dataclasses.replace(config, model=dataclasses.replace(config.model, anchored=False))
-    print(f"model written to {train(config, args.out)}")
+    try:
+        config = load_config_file(DiffusionTrainConfig, args.config) if args.config else DiffusionTrainConfig()
+        overrides = {"corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps,
+                     "threads": args.threads}
+        config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
+        if args.unanchored:
+            config = dataclasses.replace(config, model=dataclasses.replace(config.model, anchored=False))
+        directory = train(config, args.out)
+    except (ValueError, FileNotFoundError) as e:
+        raise SystemExit(f"train diffusion: error: {e}") from None
+    print(f"model written to {directory}")

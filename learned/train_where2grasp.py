@@ -1,10 +1,11 @@
 """Training Where2Grasp: Point-MAE pretraining on the seen objects, then supervised training
 on the analytic target (Eq. 1-2) with rigid, scaling and partial-view augmentation.
 
-`train(config, out_dir)` writes `out_dir/checkpoint_<epoch>/` (model.safetensors,
-optimizer.safetensors, state.json) after every epoch, resumes from the latest one, and
-finishes with `out_dir/model/` (`Where2Grasp.save_pretrained`) and `out_dir/history.jsonl`.
-Only `ObjectLibrary.training_ids()` (the seen split) is used; validation holds out a few of them.
+`train(config, out_dir)` keeps a `learned.run_directory.RunDirectory`: a checkpoint after every
+epoch, resumed from the latest one, history.jsonl, and finally `out_dir/model/` with the ids it
+was trained and validated on as provenance. Only `ObjectLibrary.training_ids()` (the seen split)
+is used; validation holds out a few of them. ``--config`` is a YAML file of `TrainConfig` fields,
+read strictly (an unknown key is an error naming it).
 """
 
 from __future__ import annotations
@@ -18,15 +19,17 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors.torch import load_file
 from scipy.stats import spearmanr
 from tqdm import tqdm
 
 from learned.anchor_target import AnchorTargetConfig, HandGeometry, analytic_target
 from learned.augment import augment
-from learned.checkpoints import cosine_lr, latest_checkpoint, load_optimizer, save_checkpoint
+from learned.checkpoints import cosine_lr, load_optimizer
+from learned.config_io import load_config_file
 from learned.losses import where2grasp_loss
 from learned.point_mae import MAEHeadConfig, PointMAEPretrainer
+from learned.provenance import Provenance
+from learned.run_directory import RunDirectory
 from learned.where2grasp import Where2Grasp, Where2GraspConfig
 
 log = logging.getLogger(__name__)
@@ -61,16 +64,6 @@ class TrainConfig:
     jitter: float = 0.0005  # m, Gaussian noise on the coordinates
     threads: int | None = None  # torch CPU threads (None: torch's default)
     device: str = "cpu"
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> TrainConfig:
-        d = dict(d)
-        model = Where2GraspConfig.from_dict(d.pop("model", {}))
-        mae = MAEHeadConfig(**d.pop("mae", {}))
-        return cls(model=model, mae=mae, **d)
 
 
 @dataclass
@@ -153,10 +146,10 @@ def _optimizer(config: TrainConfig, phase: str, model: Where2Grasp, mae: PointMA
     return torch.optim.AdamW(groups, weight_decay=config.weight_decay)
 
 
-def _save_checkpoint(out_dir: Path, epoch: int, model, mae, opt, state: dict) -> None:
+def _checkpoint_tensors(model: Where2Grasp, mae: PointMAEPretrainer) -> dict[str, torch.Tensor]:
     tensors = {f"model.{k}": v for k, v in model.state_dict().items()}
     tensors.update({f"mae.{k}": v for k, v in mae.state_dict().items() if not k.startswith("encoder.")})
-    save_checkpoint(out_dir, epoch, tensors, opt, state)
+    return tensors
 
 
 def validation_spearman(model: Where2Grasp, objects: list[ObjectTargets], scale_index: int) -> float:
@@ -174,21 +167,14 @@ def validation_spearman(model: Where2Grasp, objects: list[ObjectTargets], scale_
 
 def train(config: TrainConfig, out_dir, library=None) -> Path:
     """Runs (or resumes) a training run into `out_dir`; returns the directory of the final model."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    run = RunDirectory(out_dir, config)
     if config.threads:
         torch.set_num_threads(config.threads)
-    config_file = out_dir / "train_config.json"
-    if config_file.is_file() and latest_checkpoint(out_dir) is not None:
-        if json.loads(config_file.read_text()) != json.loads(json.dumps(config.to_dict())):
-            raise ValueError(f"train: '{out_dir}' holds a run with a different config (see {config_file}); "
-                             "use another out_dir")
-    config_file.write_text(json.dumps(config.to_dict(), indent=1))
     if library is None:
         from object_models import ObjectLibrary
         library = ObjectLibrary.default()
     ids = pick_objects(library, config)
-    objects = build_targets(ids, config.scales, out_dir / "targets.npz", library)
+    objects = build_targets(ids, config.scales, run.out_dir / "targets.npz", library)
     if len(objects) < 2:
         raise ValueError(f"train: only {len(objects)} usable objects")
     split_rng = np.random.default_rng(config.seed + 1)
@@ -204,24 +190,21 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
     rng = np.random.default_rng(config.seed)
     gen = torch.Generator(device=config.device).manual_seed(config.seed)
     total_epochs = config.pretrain_epochs + config.epochs
-    start, history = 0, []
-    checkpoint = latest_checkpoint(out_dir)
+    start = 0
     phase_of = lambda e: "pretrain" if e < config.pretrain_epochs else "supervised"
     opt_phase = phase_of(0)
     opt = _optimizer(config, opt_phase, model, mae)
-    if checkpoint is not None:
-        state = json.loads((checkpoint / "state.json").read_text())
-        tensors = load_file(str(checkpoint / "model.safetensors"))
+    resumed = run.resume(rng, gen)
+    if resumed is not None:
+        tensors, last = resumed.tensors, resumed.state["epoch"]
         model.load_state_dict({k[6:]: v for k, v in tensors.items() if k.startswith("model.")})
         mae.load_state_dict({k[4:]: v for k, v in tensors.items() if k.startswith("mae.")}, strict=False)
-        start, history = state["epoch"] + 1, state["history"]
-        rng.bit_generator.state = state["np_rng"]
-        gen.set_state(torch.tensor(state["torch_rng"], dtype=torch.uint8))
+        start = last + 1
         opt_phase = phase_of(min(start, total_epochs - 1))
         opt = _optimizer(config, opt_phase, model, mae)
-        if opt_phase == phase_of(state["epoch"]):
-            load_optimizer(opt, load_file(str(checkpoint / "optimizer.safetensors")))
-        print(f"resuming from {checkpoint.name}: epoch {start} of {total_epochs}")
+        if opt_phase == phase_of(last):
+            load_optimizer(opt, resumed.optimizer)
+        print(f"resuming from {resumed.checkpoint.name}: epoch {start} of {total_epochs}")
 
     for epoch in range(start, total_epochs):
         phase = phase_of(epoch)
@@ -259,31 +242,32 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
         if phase == "supervised":
             rho = validation_spearman(model, val, unit_scale)
             record["val_spearman"] = rho if np.isfinite(rho) else None
-        history.append(record)
+        run.log(record)
         print(json.dumps(record))
-        state = {"epoch": epoch, "history": history, "np_rng": rng.bit_generator.state,
-                 "torch_rng": gen.get_state().tolist(), "objects": [o.id for o in objects],
-                 "validation": [o.id for o in val]}
-        _save_checkpoint(out_dir, epoch, model, mae, opt, state)
-    (out_dir / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in history))
-    return model.save_pretrained(out_dir / "model")
+        run.save_checkpoint(epoch, _checkpoint_tensors(model, mae), opt, rng, gen, epoch=epoch)
+    return run.save_model(model, Provenance(trained_on=tuple(o.id for o in fit), selected_on=tuple(o.id for o in val)))
+
+
+INT_OPTIONS = ("pretrain_epochs", "epochs", "steps_per_epoch", "batch_size", "max_objects", "threads", "seed")
 
 
 def main(argv=None) -> None:
-    """python -m learned.train_where2grasp --out runs/where2grasp [--config overrides.json] [--epochs N ...]"""
+    """python -m learned.train_where2grasp --out runs/where2grasp [--config overrides.yaml] [--epochs N ...]"""
     import argparse
 
     parser = argparse.ArgumentParser(description="Train Where2Grasp (resumes from --out's latest checkpoint).")
     parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--config", type=Path, help="JSON of TrainConfig fields (nested model/mae allowed)")
-    for name in ("pretrain_epochs", "epochs", "steps_per_epoch", "batch_size", "max_objects", "threads", "seed"):
+    parser.add_argument("--config", type=Path, help="YAML of TrainConfig fields (nested model/mae allowed), strict")
+    for name in INT_OPTIONS:
         parser.add_argument("--" + name.replace("_", "-"), type=int)
     args = parser.parse_args(argv)
-    d = json.loads(args.config.read_text()) if args.config else {}
-    for name in ("pretrain_epochs", "epochs", "steps_per_epoch", "batch_size", "max_objects", "threads", "seed"):
-        if getattr(args, name) is not None:
-            d[name] = getattr(args, name)
-    print(f"model written to {train(TrainConfig.from_dict(d), args.out)}")
+    try:
+        config = load_config_file(TrainConfig, args.config) if args.config else TrainConfig()
+        config = dataclasses.replace(config, **{n: getattr(args, n) for n in INT_OPTIONS if getattr(args, n) is not None})
+        directory = train(config, args.out)
+    except (ValueError, FileNotFoundError) as e:
+        raise SystemExit(f"train where2grasp: error: {e}") from None
+    print(f"model written to {directory}")
 
 
 if __name__ == "__main__":

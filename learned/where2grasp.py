@@ -4,28 +4,25 @@ Point-MAE encoder -> feature propagation (3-NN inverse-distance interpolation fr
 centres to every point, concatenated with the pooled global feature and an embedding of the
 point's position and its offset from the nearest centre)
 -> MLP -> sigmoid. Anchors are drawn with Pr(i) proportional to exp(beta s_i).
-Weights: `save_pretrained` / `from_pretrained` (safetensors + config.json); the public
-Point-MAE ShapeNet checkpoint layout loads with `load_point_mae_checkpoint`.
+Weights: `save_pretrained` / `from_pretrained` (`learned.pretrained`); the public Point-MAE
+ShapeNet checkpoint layout loads with `load_point_mae_checkpoint`.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
 from torch import nn
 
-from learned.checkpoints import load_state_checked
 from learned.point_mae import PointMAEConfig, PointMAEEncoder
 from learned.point_ops import gather_points, interpolate, knn
+from learned.pretrained import PretrainedModel
+from learned.tensor_files import load_state_checked
 
 DEFAULT_WEIGHTS = Path(__file__).with_name("weights") / "where2grasp"
-WEIGHTS_FILE, CONFIG_FILE = "model.safetensors", "config.json"
 
 
 @dataclass
@@ -33,19 +30,6 @@ class Where2GraspConfig:
     encoder: PointMAEConfig = field(default_factory=PointMAEConfig)
     point_width: int = 64  # embedding of each point's (scaled) position and offset from its nearest centre
     head_hidden: tuple[int, ...] = (128, 64)
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> Where2GraspConfig:
-        d = dict(d)
-        enc = dict(d.pop("encoder", {}))
-        if "token_hidden" in enc:
-            enc["token_hidden"] = tuple(enc["token_hidden"])
-        if "head_hidden" in d:
-            d["head_hidden"] = tuple(d["head_hidden"])
-        return cls(encoder=PointMAEConfig(**enc), **d)
 
 
 def check_points(points, name: str = "points") -> torch.Tensor:
@@ -65,8 +49,10 @@ def check_points(points, name: str = "points") -> torch.Tensor:
     return t
 
 
-class Where2Grasp(nn.Module):
+class Where2Grasp(PretrainedModel):
     """Per-point palm-anchor scores: forward(points (B, N, 3) in O, metres) -> s (B, N) in [0, 1]."""
+
+    model_name, config_class, default_weights = "where2grasp", Where2GraspConfig, DEFAULT_WEIGHTS
 
     def __init__(self, config: Where2GraspConfig | None = None):
         super().__init__()
@@ -112,26 +98,6 @@ class Where2Grasp(nn.Module):
             self.train(was)
         return s[0] if np.ndim(points_O) == 2 else s
 
-    def save_pretrained(self, directory) -> Path:
-        """Writes model.safetensors and config.json into `directory` (created)."""
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        state = {k: v.detach().cpu().contiguous() for k, v in self.state_dict().items()}
-        save_file(state, str(directory / WEIGHTS_FILE))
-        (directory / CONFIG_FILE).write_text(json.dumps(self.config.to_dict(), indent=2) + "\n")
-        return directory
-
-    @classmethod
-    def from_pretrained(cls, directory=DEFAULT_WEIGHTS, device: str | torch.device = "cpu") -> Where2Grasp:
-        """The model saved by `save_pretrained` (default: the shipped weights), in eval mode."""
-        directory = Path(directory)
-        for name in (WEIGHTS_FILE, CONFIG_FILE):
-            if not (directory / name).is_file():
-                raise FileNotFoundError(f"Where2Grasp weights '{directory}': missing {name}")
-        model = cls(Where2GraspConfig.from_dict(json.loads((directory / CONFIG_FILE).read_text())))
-        load_state_checked(model, load_file(str(directory / WEIGHTS_FILE)), f"'{directory / WEIGHTS_FILE}'", strict=True)
-        return model.to(device).eval()
-
 
 def point_mae_state(checkpoint: dict, source: str = "checkpoint") -> dict[str, torch.Tensor]:
     """The encoder tensors of a Point-MAE checkpoint dict: `base_model` (or the dict itself),
@@ -169,7 +135,7 @@ def load_point_mae_checkpoint(model: Where2Grasp | PointMAEEncoder, path) -> Non
     except Exception as e:  # unpickling refused or a corrupt file
         raise ValueError(f"Point-MAE checkpoint '{path}': cannot be read with weights_only=True ({e})") from e
     state = point_mae_state(checkpoint, f"Point-MAE checkpoint '{path}'")
-    load_state_checked(encoder, state, f"'{path}'", strict=True)
+    load_state_checked(encoder, state, f"'{path}'", strict=True, allow_unexpected=True)
 
 
 def anchor_probabilities(s, beta: float = 10.0) -> torch.Tensor:

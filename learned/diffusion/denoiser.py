@@ -11,7 +11,6 @@ so every block starts as the identity. The null condition of classifier-free gui
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -34,13 +33,6 @@ class DenoiserConfig:
         if min(self.data_dim, self.width, self.blocks) < 1 or self.cond_dim < 0:
             raise ValueError(f"DenoiserConfig: data_dim {self.data_dim}, width {self.width} and blocks "
                              f"{self.blocks} must be >= 1 and cond_dim {self.cond_dim} >= 0")
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> DenoiserConfig:
-        return cls(**d)
 
 
 def sinusoidal_embedding(t: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:

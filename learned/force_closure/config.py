@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 
 
 @dataclasses.dataclass(frozen=True)
 class ForceClosureConfig:
     """Hyperparameters of `learned.force_closure.optimize_grasps`; lengths in m, angles in rad.
 
-    Serialise with `to_dict` / `to_json`, read back with `from_dict` / `from_json`.
+    Read and written with `learned.config_io` (unknown keys are a ValueError).
     """
 
     # Contacts and geometry samples.
@@ -72,23 +71,3 @@ class ForceClosureConfig:
                 raise ValueError(f"force-closure config: {name} must not be negative, got {getattr(self, name)}")
         if not self.temperature > 0:
             raise ValueError(f"force-closure config: temperature must be positive, got {self.temperature}")
-
-    def to_dict(self) -> dict:
-        return {f.name: (list(v) if isinstance(v, tuple) else v)
-                for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
-
-    @classmethod
-    def from_dict(cls, values: dict) -> ForceClosureConfig:
-        """From `to_dict`'s output (lists become tuples); unknown keys are a ValueError."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - names)
-        if unknown:
-            raise ValueError(f"force-closure config: unknown keys {unknown}")
-        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()})
-
-    def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2)
-
-    @classmethod
-    def from_json(cls, text: str) -> ForceClosureConfig:
-        return cls.from_dict(json.loads(text))

@@ -2,6 +2,7 @@
 term at poses whose answer is known, and the config's round trip."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ import torch
 import trimesh
 
 from hand_models import HandKinematics, HandSpec, transform_to_grasp
+from learned.config_io import config_from_dict, config_to_dict
 from learned.force_closure import ContactCandidates, ForceClosureConfig, GraspEnergy, HandGeometry
 from learned.force_closure.energies import force_closure_energy, joint_limit_energy, self_penetration_energy
 from learned.force_closure.hand_geometry import box_signed_distance, capsule_signed_distance
@@ -121,8 +123,9 @@ def test_self_penetration_is_zero_open_and_positive_for_crossed_fingers(spec):
 
 def test_config_round_trips_through_json_and_rejects_unknown_keys():
     config = dataclasses.replace(ForceClosureConfig(), num_contacts=5, init_distance=(0.0, 0.02))
-    assert ForceClosureConfig.from_json(config.to_json()) == config
-    with pytest.raises(ValueError, match=r"unknown keys \['nope'\]"):
-        ForceClosureConfig.from_dict({"nope": 1})
+    text = json.dumps(config_to_dict(config))
+    assert config_from_dict(ForceClosureConfig, json.loads(text), "fc", complete=True) == config
+    with pytest.raises(ValueError, match=r"fc: key 'nope' is not a field of ForceClosureConfig"):
+        config_from_dict(ForceClosureConfig, {"nope": 1}, "fc")
     with pytest.raises(ValueError, match="init_distance must be"):
         ForceClosureConfig(init_distance=(0.03, 0.01))

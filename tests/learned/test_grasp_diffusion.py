@@ -88,7 +88,7 @@ def test_bad_input_is_a_clear_error(hand, can, tmp_path):
     with pytest.raises(ValueError, match="scores must be 1024 finite values"):
         m.sample(can.points_O, can.normals_O, np.zeros(10), 2, 2, g)
     Where2Grasp().save_pretrained(tmp_path / "w2g")
-    with pytest.raises(ValueError, match="describes a 'unnamed' model, not grasp_diffusion"):
+    with pytest.raises(ValueError, match="describes a 'where2grasp' model, not grasp_diffusion"):
         GraspDiffusion.from_pretrained(tmp_path / "w2g")
     with pytest.raises(FileNotFoundError, match="missing model.safetensors"):
         GraspDiffusion.from_pretrained(tmp_path / "nothing")
@@ -105,6 +105,7 @@ def test_save_and_from_pretrained_round_trip(hand, can, tmp_path):
     unanchored = model(hand, anchored=False).float()
     unanchored.save_pretrained(tmp_path / "u")
     with pytest.raises(ValueError, match="misshaped|missing"):
-        from learned.checkpoints import load_state_checked
         from safetensors.torch import load_file
+
+        from learned.tensor_files import load_state_checked
         load_state_checked(m, load_file(str(tmp_path / "u" / "model.safetensors")), "u", strict=True)
