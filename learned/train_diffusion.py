@@ -243,3 +243,7 @@ def main(argv=None) -> None:
     except (ValueError, FileNotFoundError) as e:
         raise SystemExit(f"train diffusion: error: {e}") from None
     print(f"model written to {directory}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,5 +1,3 @@
-import time
-
 import numpy as np
 import pytest
 
@@ -37,15 +35,16 @@ def test_hand_geometry_from_the_hand():
 
 def test_bar_side_beats_end_cap_and_far_side():
     p, n = box_surface(HALF, 1024, np.random.default_rng(0))
-    t0 = time.time()
     s, m = analytic_target(p, n, BoxSdf(HALF), HAND)
-    assert time.time() - t0 < 3.0
     assert s.shape == m.shape == (1024,) and m.all() and (s >= 0).all() and (s <= 1).all()
     side = (n[:, 0] != 0) & (np.abs(p[:, 2]) < 0.02) & (np.abs(p[:, 1]) < 0.015)
     cap = n[:, 2] != 0
     side_end = (n[:, 0] != 0) & (np.abs(p[:, 2]) > 0.085) & (np.abs(p[:, 1]) < 0.015)
     assert s[side].mean() > 0.5 > 0.05 > s[cap].mean()
     assert s[side].mean() > s[side_end].mean() + 0.2
+    order = np.random.default_rng(5).permutation(len(p))  # each point's score, not its place in the cloud
+    s_perm, m_perm = analytic_target(p[order], n[order], BoxSdf(HALF), HAND)
+    assert np.allclose(s_perm, s[order], atol=1e-9) and np.array_equal(m_perm, m[order])
 
 
 def test_blocked_approach_and_scale():

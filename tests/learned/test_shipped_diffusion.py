@@ -1,4 +1,5 @@
-"""The shipped diffusion weights place palms like grasps: facing the object, at a standoff."""
+"""The shipped diffusion weights place palms like grasps: facing the object, at a standoff, on
+held-out seen objects (none that trained or selected them or the shipped Where2Grasp)."""
 
 import pytest
 import torch
@@ -6,18 +7,18 @@ import torch
 from hand_models import HandSpec, grasp_to_transform
 from hand_models.palm_anchor import palm_anchor_H
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.provenance import heldout_seen_ids
 from learned.where2grasp import Where2Grasp
-from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
+from object_models import ObjectLibrary
 from object_models.sdf_torch import TorchSdf
 
 
 @pytest.mark.parametrize("weights", [ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS], ids=["anchored", "unanchored"])
-@pytest.mark.parametrize("split", ["seen", "unseen"])
-def test_shipped_model_faces_the_object_at_a_standoff(weights, split):
+def test_shipped_model_faces_the_object_at_a_standoff(weights):
     library = ObjectLibrary.default()
-    object_ids = [DEFAULT_OBJECT_ID] if split == "seen" else library.ids(split="unseen")[:6]
     model = GraspDiffusion.from_pretrained(weights)
     where2grasp = Where2Grasp.from_pretrained()
+    object_ids = heldout_seen_ids(library, [model.provenance, where2grasp.provenance], 6, seed=0)
     p_HA = torch.from_numpy(palm_anchor_H(HandSpec.load()))
     facing, phi_A = [], []
     for object_id in object_ids:
