@@ -1,8 +1,12 @@
 """The physical check of Where2Grasp: heuristic grasps placed at the top-decile anchors of the
-predicted field versus at its bottom-decile anchors, on unseen-category objects, executed
-under settle-close-hold (the paper's best-versus-worst anchor gap, Fig. 2).
+predicted field versus at its bottom-decile anchors, on held-out objects, executed under
+settle-close-hold (the paper's best-versus-worst anchor gap, Fig. 2).
 
     python benchmarks/anchor_gap.py [--objects 50] [--grasps 8] [--weights DIR] [--workers N]
+        [--split heldout-seen|unseen]
+
+Objects (`learned.provenance.evaluation_ids`, seed 0): seen objects the weights' provenance never
+trained or selected on, or with --split unseen the final report of the shipped weights only.
 """
 
 import argparse
@@ -15,9 +19,10 @@ import numpy as np
 from diagrams.methods.interface import GraspRequest
 from diagrams.methods.registry import make_method
 from diagrams.runs.metrics import bootstrap_interval
-from diagrams.runs.objects import object_rng, select_objects
+from diagrams.runs.objects import object_rng
 from diagrams.runs.rollout import RolloutRunner
 from hand_models import HandSpec
+from learned.provenance import evaluation_ids
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
 from object_models import ObjectLibrary
 
@@ -47,8 +52,10 @@ def main():
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--weights", default=str(DEFAULT_WEIGHTS))
     parser.add_argument("--workers", type=int, default=os.cpu_count())
+    parser.add_argument("--split", choices=["heldout-seen", "unseen"], default="heldout-seen")
     args = parser.parse_args()
-    object_ids = select_objects(ObjectLibrary.default(), "unseen", args.objects, seed=0)
+    model = Where2Grasp.from_pretrained(args.weights)
+    object_ids = evaluation_ids(ObjectLibrary.default(), args.split, [model], [DEFAULT_WEIGHTS], args.objects, seed=0)
     tasks = [(object_id, args.grasps, args.weights) for object_id in object_ids]
     with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         results = dict(pool.map(_object_rates, tasks))
@@ -60,7 +67,7 @@ def main():
     gap = top - bottom
     low, high = bootstrap_interval(gap)
     print(f"top - bottom: {100 * gap.mean():+.1f} points (95% CI {100 * low:+.1f} to {100 * high:+.1f}), "
-          f"median per object {100 * np.median(gap):+.1f}, on {len(object_ids)} unseen objects x "
+          f"median per object {100 * np.median(gap):+.1f}, on {len(object_ids)} {args.split} objects x "
           f"{args.grasps} grasps per decile")
 
 

@@ -1,11 +1,13 @@
 """Prints the Spearman rank correlation between Where2Grasp's predicted scores and the analytic
-target s* on unseen-category objects, on full clouds and on partial clouds from random viewpoints.
+target s* on held-out objects, on full clouds and on partial clouds from random viewpoints.
 
     python benchmarks/where2grasp_rank.py [--weights learned/weights/where2grasp] [--objects 40]
-        [--views 3] [--seed 0] [--out runs/where2grasp_rank.json]
+        [--split heldout-seen|unseen] [--views 3] [--seed 0] [--out runs/where2grasp_rank.json]
 
-Objects: the first --objects of the seeded shuffle of the unseen ids (`diagrams.runs.objects.
-select_objects`, the physical check's order). Spearman is per object over the points in the
+Objects (`learned.provenance.evaluation_ids`): --objects of a seeded shuffle of the seen ids the
+weights' provenance never trained or selected on (for comparing weights), or with --split unseen
+of the unseen ids: the final report of the shipped weights, refused for any other --weights.
+Spearman is per object over the points in the
 target's mask M (a partial cloud: over its distinct visible points), then averaged. The
 baseline ranks points by their distance to the observed cloud's centroid (nearer = better).
 """
@@ -21,6 +23,7 @@ from tqdm import tqdm
 
 from learned.anchor_target import HandGeometry, asset_target
 from learned.augment import partial_view
+from learned.provenance import evaluation_ids
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
 from object_models import ObjectError, ObjectLibrary
 
@@ -33,14 +36,14 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS)
     parser.add_argument("--objects", type=int, default=40)
+    parser.add_argument("--split", choices=["heldout-seen", "unseen"], default="heldout-seen")
     parser.add_argument("--views", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     library = ObjectLibrary.default()
-    ids = library.ids(split="unseen")
-    ids = [ids[i] for i in np.random.default_rng(args.seed).permutation(len(ids))[: args.objects]]
     model = Where2Grasp.from_pretrained(args.weights)
+    ids = evaluation_ids(library, args.split, [model], [DEFAULT_WEIGHTS], args.objects, args.seed)
     hand = HandGeometry.from_hand()
     rows, errors, t0 = [], {}, time.time()
     for object_id in tqdm(ids, desc="objects", unit="obj"):
@@ -72,7 +75,7 @@ def main():
         v = np.array([x for x in values if np.isfinite(x)])
         return f"mean {v.mean():+.3f}  median {np.median(v):+.3f}  (n={len(v)})" if len(v) else "n/a"
 
-    print(f"Where2Grasp '{args.weights}' on {len(rows)} unseen objects ({len(errors)} failed to load), "
+    print(f"Where2Grasp '{args.weights}' on {len(rows)} {args.split} objects ({len(errors)} failed to load), "
           f"{args.views} partial views each, {seconds:.0f} s")
     print(f"  full clouds     Spearman {stats([r['full'] for r in rows])}")
     print(f"  partial clouds  Spearman {stats([x for r in rows for x in r['partial']])}  "

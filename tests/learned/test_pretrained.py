@@ -103,7 +103,7 @@ def test_extra_missing_and_misshaped_tensors(saved):
     rewrite_tensors(directory, {**state, "extra.weight": torch.zeros(2)})
     with pytest.raises(ValueError, match=r"1 unexpected keys: extra\.weight"):
         cls.from_pretrained(directory)
-    first = sorted(state)[0]
+    first = min(state)
     rewrite_tensors(directory, {k: v for k, v in state.items() if k != first})
     with pytest.raises(ValueError, match=f"1 missing keys: {first}"):
         cls.from_pretrained(directory)

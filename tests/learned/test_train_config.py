@@ -45,7 +45,7 @@ def test_cli_typo_is_one_line_and_writes_nothing(tmp_path, module):
     bad.write_text("lrr: 0.1\n")
     out = tmp_path / "out"
     result = subprocess.run([sys.executable, "-m", module, "--config", str(bad), "--out", str(out)],
-                            capture_output=True, text=True, timeout=120)
+                            capture_output=True, text=True, timeout=120, check=False)
     assert result.returncode != 0
     assert result.stderr.strip().splitlines() == [result.stderr.strip()] and "Traceback" not in result.stderr
     assert "key 'lrr' is not a field of" in result.stderr and str(bad) in result.stderr
