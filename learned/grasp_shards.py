@@ -2,14 +2,14 @@
 
 One shard holds one object's labelled grasps, in the order the generator ranked them.
 
-Schema (``SCHEMA_VERSION`` 1), N grasps, T taxels, 16 tactile links:
+Schema (``SCHEMA_VERSION`` 2), N grasps, T taxels, 16 tactile links:
 
 | dataset | shape, type | holds |
 | --- | --- | --- |
 | ``q`` | (N, 29) f8 | grasp q = (p_OH, first two columns of R_OH, 20 joint angles) |
 | ``grasp_index`` | (N,) i4 | the grasp's rank in the generator's list |
 | ``score`` | (N,) f8 | the generator's own score (higher is better) |
-| ``success`` | (N,) bool | protocol outcome of settle-close-hold |
+| ``success`` | (N,) bool | protocol outcome of settle-close-hold (true iff ``reason`` is `success`) |
 | ``reason`` | (N,) utf-8 str | outcome reason (`success`, `dropped`, `slipped`, `penetration`, ...) |
 | ``displacement`` | (N,) f8 | object displacement over the hold (m); NaN when not simulated |
 | ``penetration`` | (N,) f8 | deepest hand-object penetration at q (m); NaN when invalid |
@@ -22,12 +22,19 @@ Schema (``SCHEMA_VERSION`` 1), N grasps, T taxels, 16 tactile links:
 
 Attributes of the root group: ``schema``, ``schema_version``, ``build_id`` (hash of the build's
 settings), ``object_id``, ``category``, ``split``, ``generator``, ``seed``, ``object_seed`` (the
-generator's seed sequence for this object), ``code_version``, ``protocol_version``.
+generator's seed sequence for this object), ``code_version``, ``protocol_version``, and
+``checksum``: the sha256 (hex) of those attributes (from ``build_id`` on, as sorted-key JSON)
+and of every dataset's shape and bytes in the order of the table (a string as its length
+and UTF-8 bytes), written by `write_shard` and verified by `read_shard`.
+
+Version 2 added ``checksum``; version 1 shards are refused (rebuild them).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import os
 from pathlib import Path
 
@@ -37,7 +44,7 @@ import numpy as np
 from hand_models import NUM_TACTILE
 
 SCHEMA = "palmgrasp.grasp_shard"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 # name -> (trailing shape with T for the taxel count, dtype)
 FIELDS: dict[str, tuple[tuple, str]] = {
@@ -85,6 +92,8 @@ def write_shard(path: Path, shard: Shard) -> None:
     missing = [k for k in ATTRIBUTES if k not in shard.attrs]
     if missing:
         raise ValueError(f"shard for '{shard.attrs.get('object_id')}': missing attributes {missing}")
+    arrays = {name: np.asarray(shard.arrays[name], dtype=object if dtype == "str" else dtype)
+              for name, (_, dtype) in FIELDS.items()}
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(f".{path.name}.tmp")
     with h5py.File(temporary, "w") as f:
@@ -92,10 +101,10 @@ def write_shard(path: Path, shard: Shard) -> None:
         f.attrs["schema_version"] = SCHEMA_VERSION
         for key in ATTRIBUTES:
             f.attrs[key] = shard.attrs[key]
-        for name in FIELDS:
-            data = shard.arrays[name]
+        f.attrs["checksum"] = shard_checksum(shard.attrs, arrays)
+        for name, data in arrays.items():
             if FIELDS[name][1] == "str":
-                f.create_dataset(name, data=np.asarray(data, dtype=object), dtype=h5py.string_dtype())
+                f.create_dataset(name, data=data, dtype=h5py.string_dtype())
             else:
                 f.create_dataset(name, data=data, **({"compression": "gzip", "shuffle": True} if data.ndim > 1 else {}))
         f.flush()
@@ -105,15 +114,16 @@ def write_shard(path: Path, shard: Shard) -> None:
 
 
 def read_shard(path: Path) -> Shard:
-    """Reads and checks a shard; a file that is not a whole shard of this schema is a
-    ValueError naming it."""
+    """Reads and checks a shard; a file that is not a whole, unaltered shard of this schema
+    (checksum, shapes, success agreeing with reason) is a ValueError naming it."""
     path = Path(path)
     try:
         with h5py.File(path, "r") as f:
             attrs = {key: _plain(value) for key, value in f.attrs.items()}
             if attrs.get("schema") != SCHEMA or attrs.get("schema_version") != SCHEMA_VERSION:
                 raise ValueError(f"shard '{path}': not a {SCHEMA} v{SCHEMA_VERSION} file "
-                                 f"(schema {attrs.get('schema')!r} v{attrs.get('schema_version')!r})")
+                                 f"(schema {attrs.get('schema')!r} v{attrs.get('schema_version')!r}); "
+                                 f"rebuild it with this code")
             missing = [name for name in FIELDS if name not in f]
             if missing:
                 raise ValueError(f"shard '{path}': corrupt, missing datasets {missing}")
@@ -122,7 +132,27 @@ def read_shard(path: Path) -> Shard:
     except OSError as error:
         raise ValueError(f"shard '{path}': corrupt or not an HDF5 file ({error})") from None
     _check_fields(arrays, f"shard '{path}'")
+    missing = [key for key in ATTRIBUTES if key not in attrs]
+    if missing:
+        raise ValueError(f"shard '{path}': corrupt, missing attributes {missing}")
+    if attrs.get("checksum") != shard_checksum(attrs, arrays):
+        raise ValueError(f"shard '{path}': corrupt, its contents do not match its checksum")
     return Shard(attrs, arrays)
+
+
+def shard_checksum(attrs: dict, arrays: dict[str, np.ndarray]) -> str:
+    """The sha256 (hex) of a shard's ``ATTRIBUTES`` and ``FIELDS`` (see the module docstring)."""
+    digest = hashlib.sha256(json.dumps({key: _plain(attrs[key]) for key in ATTRIBUTES}, sort_keys=True).encode())
+    for name, (_, dtype) in FIELDS.items():
+        data = arrays[name]
+        digest.update(repr(np.shape(data)).encode())
+        if dtype == "str":
+            for text in data:
+                encoded = str(text).encode()
+                digest.update(len(encoded).to_bytes(8, "little") + encoded)
+        else:
+            digest.update(np.ascontiguousarray(data, dtype=dtype).tobytes())
+    return digest.hexdigest()
 
 
 def _plain(value):
@@ -141,3 +171,9 @@ def _check_fields(arrays: dict, what: str) -> None:
         expected = (n,) + tuple(taxels if d == "T" else d for d in trailing)
         if np.shape(arrays[name]) != expected:
             raise ValueError(f"{what}: field '{name}' has shape {np.shape(arrays[name])}, expected {expected}")
+    success, reason = np.asarray(arrays["success"], bool), np.asarray(arrays["reason"], dtype=object)
+    disagree = np.flatnonzero(success != (reason == "success"))
+    if len(disagree):
+        row = int(disagree[0])
+        raise ValueError(f"{what}: row {row}: success={bool(success[row])} contradicts reason '{reason[row]}' "
+                         f"({len(disagree)} such rows)")

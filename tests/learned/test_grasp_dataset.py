@@ -1,10 +1,11 @@
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
 from learned.grasp_dataset import GraspDataset, read_shards, shard_paths
-from learned.grasp_shards import FIELDS, SCHEMA_VERSION, read_shard
+from learned.grasp_shards import FIELDS, SCHEMA_VERSION, read_shard, shard_checksum, write_shard
 
 SAMPLE = Path(__file__).parents[1] / "data" / "grasp_sample"
 BUILDS = [SAMPLE / "heuristic", SAMPLE / "force-closure"]
@@ -38,3 +39,61 @@ def test_dataset_over_two_builds_filters_by_split_and_success():
 def test_a_directory_without_shards_is_an_error(tmp_path):
     with pytest.raises(ValueError, match="no shards under"):
         GraspDataset(tmp_path)
+
+
+def copy_of_sample_shard(tmp_path) -> Path:
+    path = tmp_path / "shard.h5"
+    path.write_bytes(shard_paths(BUILDS[0])[0].read_bytes())
+    return path
+
+
+def test_a_flipped_success_bit_is_caught_by_the_checksum(tmp_path):
+    path = copy_of_sample_shard(tmp_path)
+    with h5py.File(path, "r+") as f:
+        success, reason = f["success"][()], f["reason"].asstr()[()]
+        row = int(np.flatnonzero(~success)[0])
+        success[row] = True
+        f["success"][...] = success
+        del f["reason"]  # keep success and reason agreeing, so that only the checksum can tell
+        reason[row] = "success"
+        f.create_dataset("reason", data=reason.astype(object), dtype=h5py.string_dtype())
+    with pytest.raises(ValueError, match=f"shard '{path}': corrupt, its contents do not match its checksum"):
+        read_shard(path)
+
+
+def test_a_changed_attribute_is_caught_by_the_checksum(tmp_path):
+    path = copy_of_sample_shard(tmp_path)
+    with h5py.File(path, "r+") as f:
+        f.attrs["split"] = "unseen"
+    with pytest.raises(ValueError, match="do not match its checksum"):
+        read_shard(path)
+
+
+def test_success_disagreeing_with_reason_is_refused_naming_the_shard_and_row(tmp_path):
+    shard = read_shard(shard_paths(BUILDS[0])[0])
+    row = int(np.flatnonzero(shard.arrays["success"])[0])
+    shard.arrays["reason"][row] = "dropped"
+    with pytest.raises(ValueError, match=f"row {row}: success=True contradicts reason 'dropped'"):
+        write_shard(tmp_path / "bad.h5", shard)
+    assert not list(tmp_path.iterdir())
+    # A file written with a checksum over the contradiction is still refused on reading.
+    shard.arrays["reason"][row] = "success"
+    write_shard(tmp_path / "bad.h5", shard)
+    shard.arrays["reason"][row] = "dropped"
+    with h5py.File(tmp_path / "bad.h5", "r+") as f:
+        del f["reason"]
+        f.create_dataset("reason", data=shard.arrays["reason"].astype(object), dtype=h5py.string_dtype())
+        f.attrs["checksum"] = shard_checksum(shard.attrs, shard.arrays)
+    with pytest.raises(ValueError, match=f"shard '.*bad.h5': row {row}: success=True contradicts"):
+        read_shard(tmp_path / "bad.h5")
+
+
+def test_a_shard_round_trips_and_a_version_1_shard_is_refused(tmp_path):
+    shard = read_shard(shard_paths(BUILDS[0])[0])
+    write_shard(tmp_path / "copy.h5", shard)
+    again = read_shard(tmp_path / "copy.h5")
+    assert again.attrs["checksum"] == shard.attrs["checksum"] == shard_checksum(shard.attrs, shard.arrays)
+    with h5py.File(tmp_path / "copy.h5", "r+") as f:
+        f.attrs["schema_version"] = 1
+    with pytest.raises(ValueError, match=f"not a palmgrasp.grasp_shard v{SCHEMA_VERSION} file .* v1"):
+        read_shard(tmp_path / "copy.h5")
