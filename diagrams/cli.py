@@ -101,8 +101,6 @@ def _dataset(args) -> None:
     from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_info, format_info
     from diagrams.station.config import resolve_station_yaml
     if args.dataset_command == "info":
-        if not args.dir.is_dir():
-            raise FileNotFoundError(f"dataset directory '{args.dir}' does not exist")
         print(format_info(dataset_info(args.dir)))
         return
     settings = BuildSettings(args.generator, args.split, args.objects, args.grasps_per_object,

@@ -4,7 +4,7 @@ settled tactile signature, written as one HDF5 shard per object (`learned.grasp_
 
 Files in the output directory:
 - ``build.json``: the build's settings; a resumed build must match them, and a directory
-  holding another build is refused (nothing in it is touched).
+  holding another build or an eval run is refused (nothing in it is touched).
 - ``shards/<object>.h5``: one object's records, written atomically when the object is done.
 - ``errors.jsonl``: one record per object that could not be built, with its reason.
 
@@ -29,8 +29,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from diagrams.methods.registry import make_method
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
-from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
+from diagrams.runs.manifest import check_method_and_split, claim_manifest, directory_kind, resolve_station_config
 from diagrams.runs.objects import object_seed, select_objects, worker_context
 from diagrams.runs.parallel import run_tasks
 from diagrams.runs.propose import propose_grasps
@@ -98,14 +99,17 @@ class _ObjectTask:
 
 
 def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
-    """One object's shard, built in a worker: (id, shard or None, error reason or None)."""
+    """One object's shard, built in a worker: (id, shard or None, error reason or None). What
+    every object needs (library, hand, station config) is loaded outside the per-object
+    error record: its failure is the whole build's and stops it."""
     settings = task.settings
+    library, hand = worker_context()
+    config = station_config_from_yaml(settings.station_config, "build.json station_config")
     try:
-        library, hand = worker_context()
         asset = library.load(task.object_id)
         ranked = propose_grasps(settings.generator, asset, hand, settings.budget, settings.grasps_per_object,
                                 settings.seed)
-        runner = RolloutRunner(hand, asset, station_config_from_yaml(settings.station_config))
+        runner = RolloutRunner(hand, asset, config)
     except Exception as error:  # one bad object is recorded and the build goes on
         return task.object_id, None, f"{type(error).__name__}: {error}"
     taxels = TactileLayout.from_hand(hand).num_taxels
@@ -154,19 +158,26 @@ def _arrays(results: list[RolloutResult], scores: np.ndarray, taxels: int) -> di
     }
 
 
+def _check_run_wide(settings: BuildSettings, workers: int | None) -> None:
+    """ValueError, before anything is written, for what would fail every object: a worker
+    count below one, an object that is not in the library or not of the build's split, a
+    generator that cannot be made."""
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers}: must be at least 1")
+    library = ObjectLibrary.default()
+    wrong = [oid for oid in settings.object_ids if library.info(oid).split != settings.split]
+    if wrong:
+        raise ValueError(f"object ids not of the '{settings.split}' split: {wrong[:5]}")
+    make_method(settings.generator)
+
+
 def _open_build(settings: BuildSettings, out: Path) -> dict[str, Path]:
     """Claims ``out`` for the build (or checks it is this build's); returns its finished shards."""
-    manifest = out / "build.json"
     wanted = dataclasses.asdict(settings)
     wanted["object_ids"] = list(settings.object_ids)
-    existing = shard_paths(out)
-    if existing and not manifest.exists():
-        raise ValueError(f"output directory '{out}' holds {len(existing)} shards but no build.json; "
-                         f"refusing to add to it")
-    out.mkdir(parents=True, exist_ok=True)
-    claim_manifest(manifest, wanted, "a different build's shards")
+    claim_manifest(out / "build.json", wanted, "a different build's shards")
     done = {}
-    for path in existing:
+    for path in shard_paths(out):
         attrs = read_shard(path).attrs
         if attrs["build_id"] != settings.build_id():
             raise ValueError(f"shard '{path}' belongs to another build (build_id {attrs['build_id']}, "
@@ -184,6 +195,7 @@ def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None
     if settings.object_ids is None:
         ids = select_objects(ObjectLibrary.default(), settings.split, settings.objects, settings.seed)
         settings = dataclasses.replace(settings, object_ids=tuple(ids))
+    _check_run_wide(settings, workers)
     done = _open_build(settings, out)
     errors_path = out / "errors.jsonl"
     failed = {e["object_id"] for e in read_jsonl(errors_path)}
@@ -211,9 +223,15 @@ def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None
 
 
 def dataset_info(root: Path) -> dict:
-    """Counts of a built dataset: objects, grasps, successes and success ratio, in total and
-    per category; object errors; the build settings."""
+    """Counts of a built dataset: objects, grasps, successes and success ratio (None without
+    grasps), in total and per category; object errors; the build settings. A directory that
+    is not a dataset build is a ValueError naming it."""
     root = Path(root)
+    if not root.is_dir():
+        raise ValueError(f"dataset directory '{root}': does not exist")
+    kind = directory_kind(root)
+    if kind != "a dataset build":
+        raise ValueError(f"dataset directory '{root}': holds {kind or 'no build.json'}, not a dataset build")
     shards = [read_shard(path) for path in shard_paths(root)]
     per_category = defaultdict(lambda: {"objects": 0, "grasps": 0, "successes": 0})
     for shard in shards:
@@ -222,16 +240,15 @@ def dataset_info(root: Path) -> dict:
         row["grasps"] += shard.num_grasps
         row["successes"] += int(shard.arrays["success"].sum())
     for row in per_category.values():
-        row["success_ratio"] = row["successes"] / row["grasps"] if row["grasps"] else float("nan")
+        row["success_ratio"] = row["successes"] / row["grasps"] if row["grasps"] else None
     grasps = sum(r["grasps"] for r in per_category.values())
     successes = sum(r["successes"] for r in per_category.values())
-    manifest = root / "build.json"
     return {
-        "build": json.loads(manifest.read_text()) if manifest.exists() else None,
+        "build": json.loads((root / "build.json").read_text()),
         "objects": len(shards),
         "grasps": grasps,
         "successes": successes,
-        "success_ratio": successes / grasps if grasps else float("nan"),
+        "success_ratio": successes / grasps if grasps else None,
         "object_errors": len(read_jsonl(root / "errors.jsonl")),
         "categories": dict(sorted(per_category.items())),
     }
@@ -240,10 +257,8 @@ def dataset_info(root: Path) -> dict:
 def format_info(info: dict) -> str:
     """`dataset_info` as a table a person reads."""
     lines = [f"{'category':<24}{'objects':>8}{'grasps':>8}{'success':>9}{'ratio':>8}"]
-    for name, row in info["categories"].items():
-        lines.append(f"{name:<24}{row['objects']:>8}{row['grasps']:>8}{row['successes']:>9}"
-                     f"{row['success_ratio']:>8.3f}")
-    lines.append(f"{'total':<24}{info['objects']:>8}{info['grasps']:>8}{info['successes']:>9}"
-                 f"{info['success_ratio']:>8.3f}")
+    for name, row in [*info["categories"].items(), ("total", info)]:
+        ratio = "-" if row["success_ratio"] is None else f"{row['success_ratio']:.3f}"
+        lines.append(f"{name:<24}{row['objects']:>8}{row['grasps']:>8}{row['successes']:>9}{ratio:>8}")
     lines.append(f"object errors: {info['object_errors']}")
     return "\n".join(lines)

@@ -1,6 +1,7 @@
 import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 
 from diagrams.cli import main
+from diagrams.runs import dataset_build
 from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_info
 from learned.grasp_dataset import GraspDataset, shard_paths
 from learned.grasp_shards import FIELDS, TIMING_FIELDS, read_shard
@@ -28,12 +30,14 @@ def settings():
 
 
 def records(out):
-    """Every shard's attributes and arrays, without timings, keyed by object id."""
+    """Every shard's attributes and arrays, without timings (nor the checksum, which covers
+    them), keyed by object id."""
     found = {}
     for path in shard_paths(out):
         shard = read_shard(path)
         arrays = {k: v.tolist() for k, v in shard.arrays.items() if k not in TIMING_FIELDS}
-        found[shard.attrs["object_id"]] = (shard.attrs, json.dumps(arrays, sort_keys=True))
+        attrs = {k: v for k, v in shard.attrs.items() if k != "checksum"}
+        found[shard.attrs["object_id"]] = (attrs, json.dumps(arrays, sort_keys=True))
     return found
 
 
@@ -62,14 +66,23 @@ def test_build_writes_one_shard_per_object_with_the_schema(complete_build, setti
 
 
 def test_info_and_torch_dataset_agree_with_the_shards(complete_build):
+    shards = [read_shard(path) for path in shard_paths(complete_build)]
+    successes = sum(int(s.arrays["success"].sum()) for s in shards)
+    assert 0 < successes < OBJECTS * GRASPS, "the sample needs grasps that held and grasps that failed"
     info = dataset_info(complete_build)
-    assert info["objects"] == OBJECTS and info["grasps"] == OBJECTS * GRASPS
+    assert info["objects"] == OBJECTS and info["grasps"] == OBJECTS * GRASPS and info["successes"] == successes
+    assert info["success_ratio"] == successes / (OBJECTS * GRASPS)
+    for shard in shards:
+        row = info["categories"][shard.attrs["category"]]
+        assert row["successes"] >= int(shard.arrays["success"].sum()) and row["grasps"] >= shard.num_grasps
     assert sum(row["grasps"] for row in info["categories"].values()) == info["grasps"]
     dataset = GraspDataset(complete_build)
     assert len(dataset) == OBJECTS * GRASPS and dataset[0]["q"].shape == (29,)
-    assert int(dataset.column("success").sum()) == info["successes"]
+    assert int(dataset.column("success").sum()) == successes
     held = GraspDataset(complete_build, success_only=True)
-    assert len(held) == info["successes"] and bool(held.column("success").all()) if len(held) else True
+    held_q = np.concatenate([s.arrays["q"][s.arrays["success"]] for s in sorted(shards, key=lambda s: s.attrs["object_id"])])
+    assert len(held) == successes and bool(held.column("success").all())
+    np.testing.assert_allclose(held.column("q").numpy(), held_q, rtol=1e-6)
     assert len(GraspDataset(complete_build, splits=("unseen",))) == 0
 
 
@@ -139,3 +152,77 @@ def test_cli_info_prints_counts_per_category(complete_build, capsys):
     assert main(["dataset", "info", str(complete_build)]) == 0
     printed = capsys.readouterr().out
     assert f"{OBJECTS * GRASPS}" in printed.splitlines()[-2] and "total" in printed
+
+
+def cli_build(out, *extra):
+    return main(["dataset", "build", "--generator", "heuristic", "--split", "seen", "--objects", "1",
+                 "--grasps-per-object", "1", "--out", str(out), *extra])
+
+
+def error_line(capsys):
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def typo_config(tmp_path_factory):
+    from diagrams.station.config import DEFAULT_STATION_YAML
+    folder = tmp_path_factory.mktemp("configs")
+    text = DEFAULT_STATION_YAML.read_text()
+    (folder / "typo.yaml").write_text(text.replace("time_step:", "time_stp:", 1))
+    (folder / "v9.yaml").write_text(text.replace("version: v1", "version: v9", 1))
+    return folder
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--workers", "-4"], "--workers -4: must be at least 1"),
+    (["--workers", "0"], "--workers 0: must be at least 1"),
+    (["--config", "typo.yaml"], "typo.yaml: The fields \\['time_stp'\\] were unknown"),
+    (["--config", "v9.yaml"], "protocol version 'v9' is not the one this code implements"),
+])
+def test_run_wide_settings_are_checked_before_anything_is_written(tmp_path, typo_config, capsys, extra, message):
+    extra = [str(typo_config / e) if e.endswith(".yaml") else e for e in extra]
+    out = tmp_path / "out"
+    assert cli_build(out, *extra) == 2
+    assert re.search(message, error_line(capsys)) and not out.exists()
+
+
+def test_build_refuses_an_eval_directory_and_a_file_untouched(tmp_path, capsys):
+    (tmp_path / "run.json").write_text('{"method": "heuristic"}')
+    (tmp_path / "grasps.jsonl").write_text("")
+    assert cli_build(tmp_path) == 2
+    assert "holds an eval run (run.json, grasps.jsonl), not a dataset build" in error_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grasps.jsonl", "run.json"]
+    (tmp_path / "notes.txt").write_text("mine")
+    assert cli_build(tmp_path / "notes.txt") == 2
+    assert "--out '" in error_line(capsys) and (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_objects_of_another_split_are_refused(settings, tmp_path):
+    unseen = ObjectLibrary.default().ids(split="unseen")[0]
+    wrong = dataclasses.replace(settings, object_ids=(settings.object_ids[0], unseen))
+    with pytest.raises(ValueError, match=f"not of the 'seen' split: \\['{unseen}'\\]"):
+        build_dataset(wrong, tmp_path / "out", workers=1, progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_run_wide_failure_in_a_worker_stops_the_build_and_is_not_an_object_error(settings, tmp_path, monkeypatch):
+    def no_hand():
+        raise FileNotFoundError("hand model 'hand.sdf': no such file")
+
+    monkeypatch.setattr(dataset_build, "worker_context", no_hand)
+    with pytest.raises(FileNotFoundError, match="hand model"):
+        build_dataset(settings, tmp_path, workers=1, progress=False)
+    assert not (tmp_path / "errors.jsonl").exists() and not shard_paths(tmp_path)
+
+
+@pytest.mark.parametrize("content", ["eval", "empty"])
+def test_info_on_a_directory_that_is_not_a_build_is_an_error(tmp_path, capsys, content):
+    if content == "eval":
+        (tmp_path / "run.json").write_text("{}")
+    assert main(["dataset", "info", str(tmp_path)]) == 2
+    expected = "holds an eval run, not a dataset build" if content == "eval" else "holds no build.json"
+    assert expected in error_line(capsys) and capsys.readouterr().out == ""
+    assert main(["dataset", "info", str(tmp_path / "missing")]) == 2
+    assert "does not exist" in error_line(capsys)
