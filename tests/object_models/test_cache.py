@@ -2,6 +2,7 @@ import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
+import numpy as np
 import pytest
 
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary, procedural
@@ -23,12 +24,17 @@ def test_cache_layout_and_manifest(library, tmp_path):
 
 def test_corrupt_entry_is_detected_and_rebuilt(library):
     asset = library.load(DEFAULT_OBJECT_ID)
-    sdf_path = asset.mesh_path.parent / SDF_FILE
-    sdf_path.write_bytes(b"garbage")
+    entry = asset.mesh_path.parent
+    contents = {name: (entry / name).read_bytes() for name in json.loads((entry / MANIFEST_FILE).read_text())["files"]}
+    sdf_values, points = np.array(asset.sdf.values), np.array(asset.points_O)
+    (entry / SDF_FILE).write_bytes(b"garbage")
     assert "corrupt" in library.cache.problem(DEFAULT_OBJECT_ID, HASH)
     rebuilt = library.load(DEFAULT_OBJECT_ID)
     assert library.cache.problem(DEFAULT_OBJECT_ID, HASH) is None
-    assert rebuilt.sdf.values.shape == asset.sdf.values.shape
+    # The rebuilt entry is the same object, file for file, not just arrays of the same shape.
+    assert {name: (entry / name).read_bytes() for name in contents} == contents
+    np.testing.assert_array_equal(rebuilt.sdf.values, sdf_values)
+    np.testing.assert_array_equal(rebuilt.points_O, points)
 
 
 def test_unreadable_manifest_and_stale_source_are_rebuilt(library):

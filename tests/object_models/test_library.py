@@ -1,8 +1,11 @@
 import json
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
+from learned.grasp_dataset import GraspDataset
+from learned.train_where2grasp import TrainConfig, pick_objects
 from object_models import DEFAULT_OBJECT_ID, ObjectError, ObjectLibrary
 from object_models import split as split_module
 
@@ -20,12 +23,43 @@ def test_totals_match_the_split_sizes(lib):
     assert Counter(lib.info(i).source for i in lib.ids()).keys() == {"procedural", "random_urdfs", "ycb"}
 
 
-def test_no_unseen_category_in_training_and_no_category_in_both_splits(lib):
-    unseen_categories = {lib.info(i).category for i in lib.ids("unseen")}
+@pytest.fixture(scope="module")
+def split_file():
+    """The frozen split file as written, read without the library."""
+    return json.loads(split_module.SPLIT_FILE.read_text())
+
+
+def test_the_split_file_puts_every_category_in_one_split(split_file):
+    objects = split_file["objects"]
+    splits_of = {}
+    for o in objects:
+        splits_of.setdefault(o["category"], set()).add(o["split"])
+    assert set().union(*splits_of.values()) == {"seen", "unseen"}
+    assert sorted(c for c, s in splits_of.items() if len(s) > 1) == []
+    unseen = {c for c, s in splits_of.items() if s == {"unseen"}}
+    assert unseen == set(split_file["unseen_categories"])
+    assert {o["source"] for o in objects if o["split"] == "unseen"} == {"procedural", "random_urdfs", "ycb"}
+    assert dict(Counter(f"{o['source']}/{o['split']}" for o in objects)) == split_file["counts"]
+    assert len({o["id"] for o in objects}) == len(objects) and not {o["id"] for o in objects} & set(split_file["excluded"])
+
+
+def test_no_training_list_holds_an_unseen_category(lib, split_file):
+    category = {o["id"]: o["category"] for o in split_file["objects"]}
+    unseen_categories = set(split_file["unseen_categories"])
     training = lib.training_ids()
-    assert training == lib.ids("seen")
-    assert not {lib.info(i).category for i in training} & unseen_categories
-    assert {lib.info(i).source for i in lib.ids("unseen")} == {"procedural", "random_urdfs", "ycb"}
+    assert set(training) == {o["id"] for o in split_file["objects"] if o["split"] == "seen"}
+    assert not {category[i] for i in training} & unseen_categories
+    for o in split_file["objects"]:  # the library reports the file's category and split
+        info = lib.info(o["id"])
+        assert (info.category, info.split) == (o["category"], o["split"])
+    # The lists the trainers and the committed training sample use.
+    picked = pick_objects(lib, TrainConfig(max_objects=len(training)))
+    assert len(picked) == len(training) and not {category[i] for i in picked} & unseen_categories
+    unseen_id = lib.ids("unseen")[0]
+    with pytest.raises(ValueError, match="not training ids"):
+        pick_objects(lib, TrainConfig(object_ids=[training[0], unseen_id]))
+    sample = GraspDataset(sorted((Path(__file__).parents[1] / "data" / "grasp_sample").iterdir()))
+    assert sample.object_ids and not {category[i] for i in sample.object_ids} & unseen_categories
 
 
 def test_default_object_is_a_seen_can(lib):

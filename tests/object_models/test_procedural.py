@@ -1,3 +1,9 @@
+import json
+import os
+import subprocess
+import sys
+import zlib
+
 import numpy as np
 import pytest
 
@@ -25,12 +31,35 @@ def test_family_builds_a_watertight_hand_sized_union_of_convex_pieces(family):
         assert union(raw.convex_pieces).volume == pytest.approx(raw.mesh.volume, rel=1e-6)
 
 
+@pytest.fixture(scope="module")
+def hashes_in_another_process():
+    """Every instance-03 and -04 source hash, computed in a fresh interpreter with another hash seed."""
+    script = ("import json; from object_models import procedural; print(json.dumps({n: procedural.source_hash(n) "
+              f"for f in {FAMILIES!r} for n in (f + '_03', f + '_04')}}))")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
+                            env={**os.environ, "PYTHONHASHSEED": "12345"})
+    return json.loads(result.stdout)
+
+
 @pytest.mark.parametrize("family", FAMILIES)
-def test_family_is_deterministic_per_seed(family):
-    a, b = procedural.build(f"{family}_03"), procedural.build(f"{family}_03")
+def test_family_is_deterministic_per_seed(family, hashes_in_another_process):
+    name = f"{family}_03"
+    # The parameters follow the documented rule: uniform in each range from default_rng([crc32(family), k]).
+    rng = np.random.default_rng([zlib.crc32(family.encode()), 3])
+    for key, (low, high) in procedural.FAMILIES[family][1].items():
+        value = rng.uniform(low, high)
+        assert procedural.parameters(name)[key] == (round(value) if isinstance(low, int) else value)
+    a = procedural.build(name)
+    np.random.seed(7)  # library code must not depend on numpy's global generator
+    np.random.uniform(size=100)
+    b = procedural.build(name)
     np.testing.assert_array_equal(a.mesh.vertices, b.mesh.vertices)
-    assert procedural.parameters(f"{family}_03") != procedural.parameters(f"{family}_04")
-    assert procedural.source_hash(f"{family}_03") == procedural.source_hash(f"{family}_03")
+    np.testing.assert_array_equal(a.mesh.faces, b.mesh.faces)
+    assert procedural.parameters(name) != procedural.parameters(f"{family}_04")
+    # The cache key is stable across processes and tells instances apart.
+    assert procedural.source_hash(name) == hashes_in_another_process[name]
+    assert procedural.source_hash(name) != procedural.source_hash(f"{family}_04")
+    assert hashes_in_another_process[f"{family}_04"] == procedural.source_hash(f"{family}_04")
 
 
 def test_instance_zero_is_nominal():
