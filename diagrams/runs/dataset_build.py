@@ -228,7 +228,7 @@ def dataset_info(root: Path) -> dict:
     is not a dataset build is a ValueError naming it."""
     root = Path(root)
     if not root.is_dir():
-        raise ValueError(f"dataset directory '{root}': does not exist")
+        raise ValueError(f"dataset directory '{root}': {'not a directory' if root.exists() else 'does not exist'}")
     kind = directory_kind(root)
     if kind != "a dataset build":
         raise ValueError(f"dataset directory '{root}': holds {kind or 'no build.json'}, not a dataset build")
