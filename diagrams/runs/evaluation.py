@@ -14,7 +14,9 @@ Files in the output directory:
   the verifier's counts for the object, the protocol label and the config's sha256).
 - ``errors.jsonl``: one record per object that could not be loaded or simulated at all,
   with its reason (a method's failure is not one of them: it is G records).
-- ``summary.json``: the metrics of ``diagrams.runs.metrics.summarize``, the protocol label
+- ``summary.json`` (strict JSON): the metrics of ``diagrams.runs.metrics.summarize`` (SR
+  overall and per source in ``by_source``; a value that cannot be computed is null, with its
+  reason in ``null_reasons``), the protocol label
   (``v1``, or ``v1-modified`` with ``protocol_differences``) and the verifier's totals.
 - with ``store_tactile``: ``tactile/<object>/grasp_<k>.npz`` per simulated grasp, the settled
   tactile signature (pressure (T,), n_O (T, 3), contact_wrenches (16, 6)) and, with
@@ -25,7 +27,6 @@ Files in the output directory:
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from pathlib import Path
@@ -36,7 +37,7 @@ from tqdm import tqdm
 
 from diagrams.methods.interface import GraspMethod
 from diagrams.methods.registry import method_class
-from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.jsonl import append_jsonl, read_jsonl, write_json
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.metrics import summarize
 from diagrams.runs.objects import select_objects, worker_context
@@ -207,7 +208,6 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     wanted = dataclasses.asdict(settings)
     wanted.update(object_ids=list(object_ids), config_sha256=settings.config_sha256, protocol_version=label)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     claim_manifest(out / "run.json", wanted, "a different run")
     grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
     records = read_jsonl(grasps_path)
@@ -238,7 +238,7 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     summary.update(protocol_version=label, protocol_differences=differences, config_sha256=settings.config_sha256,
                    method=settings.method, split=settings.split, object_errors=len(errors),
                    verifier=_verifier_totals(records))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    write_json(out / "summary.json", summary)
     return summary
 
 
