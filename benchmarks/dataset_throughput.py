@@ -40,8 +40,9 @@ def main():
         core0, wall0 = _core_seconds(), time.perf_counter()
         info = build_dataset(settings, out, workers=args.workers, progress=False)
         core, wall = _core_seconds() - core0, time.perf_counter() - wall0
+        ratio = "-" if info["success_ratio"] is None else f"{info['success_ratio']:.3f}"
         print(f"{generator}: {info['grasps']} labelled grasps ({info['objects']} objects, success ratio "
-              f"{info['success_ratio']:.3f}) in {core:.0f} core-s ({wall:.0f} s wall, {args.workers} workers): "
+              f"{ratio}) in {core:.0f} core-s ({wall:.0f} s wall, {args.workers} workers): "
               f"{info['grasps'] / (core / 3600):.0f} labelled grasps per core-hour")
 
 

@@ -59,7 +59,7 @@ def _parser() -> argparse.ArgumentParser:
     train = commands.add_parser("train", help="train a learned model on the seen split (resumable)")
     train.add_argument("model", choices=["where2grasp", "diffusion"])
     train.add_argument("options", nargs=argparse.REMAINDER,
-                       help="the trainer's options, e.g. --out runs/where2grasp [--epochs N] [--config F.json]")
+                       help="the trainer's options, e.g. --out runs/where2grasp [--epochs N] [--config F.yaml]")
     return parser
 
 

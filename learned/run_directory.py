@@ -12,6 +12,7 @@ history and random generators; `save_checkpoint` writes one atomically with them
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -64,8 +65,11 @@ class RunDirectory:
         return Resumed(checkpoint, tensors, optimizer, state)
 
     def log(self, record: dict) -> None:
-        """Appends one record to the history and rewrites history.jsonl."""
-        self.history.append(record)
+        """Appends one record to the history and rewrites history.jsonl (strict JSON: a NaN or
+        infinite value, such as a diverged loss or a validation metric without objects, is
+        written as null and its key listed under ``non_finite``)."""
+        bad = [key for key, value in record.items() if isinstance(value, float) and not math.isfinite(value)]
+        self.history.append({**record, **dict.fromkeys(bad), **({"non_finite": bad} if bad else {})})
         self._write_history()
 
     def save_checkpoint(self, index: int, tensors: dict[str, torch.Tensor], opt: torch.optim.Optimizer,
@@ -81,7 +85,7 @@ class RunDirectory:
         return model.save_pretrained(self.out_dir / MODEL_DIR, provenance)
 
     def _write_history(self) -> None:
-        (self.out_dir / HISTORY_FILE).write_text("".join(json.dumps(r) + "\n" for r in self.history))
+        (self.out_dir / HISTORY_FILE).write_text("".join(json.dumps(r, allow_nan=False) + "\n" for r in self.history))
 
 
 def _stored_config(path: Path, cls) -> dict:

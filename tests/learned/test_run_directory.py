@@ -78,3 +78,15 @@ def test_an_incomplete_checkpoint_is_not_resumed(tmp_path):
     run.save_checkpoint(1, module.state_dict(), opt, rng, gen, epoch=1)
     (tmp_path / "checkpoint_0002").mkdir()  # a crash before state.json
     assert run.resume(rng, gen).checkpoint.name == "checkpoint_0001"
+
+
+def test_history_is_strict_json_with_non_finite_values_named(tmp_path):
+    run = RunDirectory(tmp_path / "run", Config())
+    run.log({"step": 1, "loss": 0.5, "val_loss": float("nan")})
+    run.log({"step": 2, "loss": float("inf"), "val_loss": 0.25})
+
+    def refuse(constant):
+        raise ValueError(constant)
+    lines = [json.loads(line, parse_constant=refuse) for line in (tmp_path / "run" / "history.jsonl").read_text().splitlines()]
+    assert lines == [{"step": 1, "loss": 0.5, "val_loss": None, "non_finite": ["val_loss"]},
+                     {"step": 2, "loss": None, "val_loss": 0.25, "non_finite": ["loss"]}]

@@ -3,9 +3,9 @@ import pytest
 import torch
 
 from diagrams.methods.diffusion import DiffusionMethod
+from diagrams.methods.registry import method_names
 from diagrams.runs.propose import grasp_request
 from diagrams.station.config import load_station_config
-from diagrams.methods.registry import method_names
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 
 

@@ -58,12 +58,13 @@ class FailsOnTheSecondObject(GraspMethod):
 class VerifiesOne(GraspMethod):
     """The heuristic, after settle-closing its best grasp once (phases 1-3, as it may)."""
 
-    verified: list = []
-
     def propose(self, request):
         ranked = make_method("heuristic").propose(request)
-        VerifiesOne.verified.append(request.verifier.settle_close(ranked.q[0]))
+        VERIFIED.append(request.verifier.settle_close(ranked.q[0]))
         return ranked
+
+
+VERIFIED: list[VerifiedGrasp] = []
 
 
 @pytest.fixture(scope="module")
@@ -99,9 +100,9 @@ def test_a_method_gets_no_object_model_so_cannot_read_outcomes(objects, tmp_path
 
 
 def test_the_verifier_runs_phases_1_to_3_and_reports_no_outcome(objects, tmp_path):
-    VerifiesOne.verified.clear()
+    VERIFIED.clear()
     summary = run("test-verifies-one", objects[:1], tmp_path)
-    settled, = VerifiesOne.verified
+    settled, = VERIFIED
     assert isinstance(settled, VerifiedGrasp)
     assert {f.name for f in dataclasses.fields(settled)} == {"q", "penetration", "precheck_failure", "theta",
                                                               "pressure", "closed_at"}
@@ -130,7 +131,7 @@ def test_exactly_g_grasps_are_executed(method, objects, tmp_path):
 def test_a_method_that_raises_fails_all_g_grasps_of_the_object(objects, heuristic_run, tmp_path):
     FailsOnTheSecondObject.hard_point = ObjectLibrary.default().load(objects[1]).points_O[0]
     summary = run("test-fails-on-the-second-object", objects, tmp_path)
-    heuristic_summary, heuristic_records = heuristic_run
+    _, heuristic_records = heuristic_run
     first = np.mean([r["success"] for r in heuristic_records if r["object_id"] == objects[0]])
     assert summary["objects"] == 2 and summary["grasps"] == 2 * G
     assert summary["sr"] == pytest.approx(first / 2)  # the hard object counts, with SR 0
