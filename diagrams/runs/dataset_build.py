@@ -196,7 +196,7 @@ def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None
                   ray_address: str | None = None, progress: bool = True) -> dict:
     """Builds (or resumes) a dataset into ``out`` and returns `dataset_info` of it plus this
     invocation's throughput. Objects run in ``workers`` processes here or on the Ray cluster
-    at ``ray_address`` (see `diagrams.parallel.run_tasks`); shards are written here."""
+    at ``ray_address`` (see `diagrams.runs.parallel.run_tasks`); shards are written here."""
     out = Path(out)
     if settings.object_ids is None:
         ids = select_objects(ObjectLibrary.default(), settings.split, settings.objects, settings.seed)
