@@ -3,7 +3,7 @@
 The two Ray tests (``-k ray``) start Ray each (about 10 s)."""
 
 import math
-import time
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -17,13 +17,15 @@ def test_results_come_back_in_process_and_from_a_pool():
     assert sorted(run_tasks(math.sqrt, [4.0, 9.0, 16.0], workers=2)) == [2.0, 3.0, 4.0]
 
 
-def test_a_task_that_raises_in_the_pool_ends_the_run_without_running_the_rest():
-    # Pool functions must be importable by the spawned workers (tests are not): time.sleep
-    # raises for a negative length. Twenty 1 s tasks behind it would take 10 s on 2 workers.
-    start = time.monotonic()
-    with pytest.raises(ValueError, match="non-negative"):
-        list(run_tasks(time.sleep, [-1.0] + [1.0] * 20, workers=2))
-    assert time.monotonic() - start < 8.0
+def test_a_task_that_raises_in_the_pool_ends_the_run_without_running_the_rest(tmp_path):
+    # Pool functions must be importable by the spawned workers (tests are not): each task is a
+    # shell command for subprocess.check_call; the first fails, twenty slow ones behind it
+    # each leave a file. Without cancelling, the pool runs all twenty before the error returns.
+    tasks = [["sh", "-c", "exit 3"]] + [["sh", "-c", f"sleep 0.5; touch {tmp_path}/{i}"] for i in range(20)]
+    with pytest.raises(subprocess.CalledProcessError):
+        list(run_tasks(subprocess.check_call, tasks, workers=2))
+    ran = len(list(tmp_path.iterdir()))
+    assert ran <= 6, f"{ran} of the 20 tasks behind the failed one ran"
 
 
 def _ray_probe():
