@@ -82,7 +82,10 @@ def compare(args) -> None:
         raise SystemExit(f"{args.a} has {len(a)} grasps, {args.b} has {len(b)}")
     differing = [(x, y) for x, y in zip(a, b) if x["reason"] != y["reason"]]
     closing = [(x, y) for x, y in zip(a, b) if x["closed_at"] != y["closed_at"]]
-    print(f"grasps: {len(a)}; outcomes that differ: {len(differing)}; closing times that differ: {len(closing)}")
+    same = [abs(x["displacement"] - y["displacement"]) for x, y in zip(a, b)
+            if x["reason"] == y["reason"] and x["displacement"] is not None and y["displacement"] is not None]
+    print(f"grasps: {len(a)}; outcomes that differ: {len(differing)}; closing times that differ: {len(closing)}; "
+          f"largest displacement difference where the outcomes agree: {max(same, default=0.0):.3g} m")
     for x, y in differing:
         print(f"  #{x['index']:>3} {x['object_id']:<30} {x['method']:<15} {x['reason']:>8} -> {y['reason']:<8} "
               f"displacement {_mm(x['displacement'])} -> {_mm(y['displacement'])} mm, "

@@ -6,6 +6,11 @@ grasps on it, so a worker process builds one diagram per object, not per grasp. 
 started through the diagram's ports and the plant's initial state only: the hand at theta
 and the object at X_WO = X_OH^-1 in the plant, ``hand.preshape`` fixed to theta and
 ``hold.direction_W`` to the hold's direction.
+
+The protocol diagram runs until the hand has closed (one plant step into the hold); the
+hold itself runs on the station alone with the closer's frozen targets and the load as fixed
+inputs (`diagrams.runs.hold.StationHold`: the same plant steps on the same inputs, without
+Python per step, and a proved drop ends early), and the judge's rule gives the outcome.
 """
 
 from __future__ import annotations
@@ -15,10 +20,11 @@ import time
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.systems.analysis import InitializeParams, Simulator
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from diagrams.protocol import MakeProtocolDiagram
+from diagrams.runs.hold import StationHold
 from diagrams.station.config import StationConfig, load_station_config
 from diagrams.station.station import HAND_INSTANCE, OBJECT_INSTANCE, DeepestPenetration, SetGraspInitialState
 from diagrams.systems.hand_closer import Phase
@@ -149,19 +155,19 @@ class RolloutRunner:
         self.plant = self.station.GetSubsystemByName("plant")
         self.closer = self.diagram.GetSubsystemByName("closer")
         self.judge = None if verification else self.diagram.GetSubsystemByName("judge")
+        self.load = None if verification else self.diagram.GetSubsystemByName("hold_load")
+        self._hold = None if verification else StationHold(self.station, asset, self.config.protocol)
         self._hand_instance = self.plant.GetModelInstanceByName(HAND_INSTANCE)
         self._object_body = self.plant.GetBodyByName(OBJECT_INSTANCE)
         self.simulator = Simulator(self.diagram)
         self.simulator.set_monitor(self._monitor)
-        # The simulator keeps one context: its subsystem contexts, read after every step, are cached.
+        # The simulator keeps one context: the closer's, read after every step, is cached.
         self._closer_context = self.closer.GetMyContextFromRoot(self.simulator.get_context())
-        self._judge_context = None if self.judge is None else self.judge.GetMyContextFromRoot(self.simulator.get_context())
         self._default_context = self.diagram.CreateDefaultContext()
         self._settled = None
         self._samples: list | None = None
         protocol = self.config.protocol
-        self._max_time = (protocol.settle_duration + protocol.close_max_duration
-                          + protocol.hold_duration + 2 * protocol.control_period)
+        self._max_time = protocol.settle_duration + protocol.close_max_duration + 2 * protocol.control_period
 
     @property
     def context(self):
@@ -198,13 +204,7 @@ class RolloutRunner:
         if self.closer.phase(self._closer_context) != _CLOSED:
             self._record(root_context)
             return EventStatus.Succeeded()
-        if self.verification:
-            return EventStatus.ReachedTermination(self.closer, "the hand has closed")
-        if self._settled is None:
-            self._settled = root_context.Clone()
-        if self.judge.holding(self._judge_context):
-            return EventStatus.Succeeded()
-        return EventStatus.ReachedTermination(self.judge, "the hold is judged")
+        return EventStatus.ReachedTermination(self.closer, "the hand has closed")
 
     def _reset(self, X_OH: RigidTransform, theta: np.ndarray, hold_direction_O) -> None:
         context = self.simulator.get_mutable_context()
@@ -246,10 +246,11 @@ class RolloutRunner:
                                  cpu_s=time.process_time() - cpu0)
         try:
             self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
-            outcome = self._simulate()
+            self._close()
             closed_at = self.closer.progress(self._closer_context).closed_at
-            signature = None if self._settled is None else self.signature(self._settled)
+            signature = self.signature(self._settled)
             series = self._series()
+            outcome = self._hold_along(DISTURBANCE_DIRECTIONS_O["-z"])
             robust, by_direction = self._disturbance_test(outcome) if disturbance else (None, None)
         except (RuntimeError, ValueError) as error:
             outcome = GraspOutcome(False, SIM_ERROR, detail=str(error))
@@ -268,8 +269,7 @@ class RolloutRunner:
             return SettledGrasp(q, penetration, None, None, float("nan"), failed.reason)
         X_OH, theta = grasp_to_rigid_transform(q)
         self._reset(X_OH, theta, DISTURBANCE_DIRECTIONS_O["-z"])
-        self.simulator.Initialize()
-        self.simulator.AdvanceTo(self._max_time)
+        self._close()
         plant_context = self.plant.GetMyContextFromRoot(self.context)
         return SettledGrasp(q, penetration, self.plant.GetPositions(plant_context, self._hand_instance),
                             self.plant.GetFreeBodyPose(plant_context, self._object_body),
@@ -279,18 +279,32 @@ class RolloutRunner:
     def _fix_hold_direction(self, context, hold_direction_O) -> None:
         self.diagram.GetInputPort("hold.direction_W").FixValue(context, self._R_WO0 @ np.asarray(hold_direction_O))
 
-    def _simulate(self, resume: bool = False) -> GraspOutcome:
-        """Simulates to the end of the protocol from a reset (or, with ``resume``, from a
-        restored settled context, without re-initialising the closer)."""
-        self.simulator.Initialize(InitializeParams(suppress_initialization_events=resume))
+    def _close(self) -> None:
+        """Phases 2-3 from a reset: simulates until the hand has closed (the monitor stops one
+        plant step later, which with the hold load is the hold's first step) and keeps that
+        context as ``settled_context``."""
+        self.simulator.Initialize()
         self.simulator.AdvanceTo(self._max_time)
-        state = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(self.context))
+        if self.closer.phase(self._closer_context) != _CLOSED:
+            raise RuntimeError("the protocol did not finish within its time")
+        self._settled = self.context.Clone()
+
+    def _hold_along(self, hold_direction_O) -> GraspOutcome:
+        """Phases 4-5 from the settled context with the load along ``hold_direction_O`` (O at
+        the start of the grasp), on the station alone (`StationHold`)."""
+        settled = self._settled
+        closer_context = self.closer.GetMyContextFromRoot(settled)
+        progress = self.closer.progress(closer_context)
+        state = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(settled))
         if not np.all(np.isfinite(state)):
             return GraspOutcome(False, SIM_ERROR, detail="the simulation diverged (non-finite state)")
-        outcome = self.judge.outcome(self._judge_context)
-        if outcome is None:
-            return GraspOutcome(False, SIM_ERROR, detail="the protocol did not finish within its time")
-        return outcome
+        result = self._hold.hold(
+            self.station.GetMyContextFromRoot(settled),
+            self.closer.GetOutputPort("hand.desired_state").Eval(closer_context),
+            self._R_WO0 @ np.asarray(hold_direction_O), self.load.weight,
+            self.judge.hold_start(self.judge.GetMyContextFromRoot(settled)),
+            progress.start + progress.closed_at + self.config.protocol.hold_duration)
+        return result.outcome
 
     def _disturbance_test(self, main: GraspOutcome):
         """Repeats the hold from the settled state along the other five directions of O (all
@@ -298,13 +312,7 @@ class RolloutRunner:
         by_direction = {"-z": main.reason}
         if not main.success:
             return False, by_direction
-        settled = self._settled
         for name, d_O in DISTURBANCE_DIRECTIONS_O.items():
-            if name == "-z":
-                continue
-            context = self.simulator.get_mutable_context()
-            context.SetTimeStateAndParametersFrom(settled)
-            self._fix_hold_direction(context, d_O)
-            self._settled = settled
-            by_direction[name] = self._simulate(resume=True).reason
+            if name != "-z":
+                by_direction[name] = self._hold_along(d_O).reason
         return all(reason == SUCCESS for reason in by_direction.values()), by_direction

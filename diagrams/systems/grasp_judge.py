@@ -66,10 +66,6 @@ class GraspJudge(LeafSystem):
         reason = VERDICTS[int(x[VERDICT])]
         return GraspOutcome(reason == SUCCESS, reason, float(x[DISPLACEMENT]))
 
-    def holding(self, context) -> bool:
-        """Whether the verdict is still pending, cheaply."""
-        return context.get_discrete_state(self._state_index).get_value()[VERDICT] < 0
-
     def _update(self, context, state):
         x = context.get_discrete_state(self._state_index).get_value()
         if x[VERDICT] >= 0:
@@ -85,22 +81,36 @@ class GraspJudge(LeafSystem):
         elif not x[STARTED]:
             x[HOLD_START], x[STARTED], x[CLOSED_AT] = x[SAMPLE], 1.0, closed_at
         if hold_over:
-            displacement = float(np.linalg.norm(p_WO - x[HOLD_START]))
-            if displacement <= self._protocol.success_displacement:
-                reason = SUCCESS
-            else:
-                reason = SLIPPED if self._touching(context) else DROPPED
-            x[VERDICT], x[DISPLACEMENT] = VERDICTS.index(reason), displacement
+            outcome = hold_verdict(p_WO, x[HOLD_START], self._protocol, lambda: object_in_contact(
+                self.GetInputPort("contact_results").Eval(context), self._object_body_index))
+            x[VERDICT], x[DISPLACEMENT] = VERDICTS.index(outcome.reason), outcome.displacement
         state.get_mutable_discrete_state(self._state_index).SetFromVector(x)
 
-    def _touching(self, context) -> bool:
-        contacts = self.GetInputPort("contact_results").Eval(context)
-        for i in range(contacts.num_point_pair_contacts()):
-            info = contacts.point_pair_contact_info(i)
-            if self._object_body_index in (info.bodyA_index(), info.bodyB_index()):
-                return True
-        return False
+    def hold_start(self, context) -> np.ndarray:
+        """p_WO where the hold starts (3): the object's position at the update at which the
+        closer closed, once the hand has closed (before that, the latest sample)."""
+        x = context.get_discrete_state(self._state_index).get_value()
+        return np.array(x[HOLD_START] if x[STARTED] else x[SAMPLE])
 
     def _calc_outcome(self, context, output):
         outcome = self.outcome(context)
         output.set_value(outcome if outcome is not None else GraspOutcome(False, PENDING))
+
+
+def hold_verdict(p_WO: np.ndarray, p_WO_start: np.ndarray, protocol: ProtocolConfig, touching) -> GraspOutcome:
+    """Phase 5: success iff the object moved at most ``success_displacement`` from
+    ``p_WO_start`` to ``p_WO``; else ``slipped`` when ``touching()`` (the hand still touches
+    the object, asked only then) and ``dropped`` when not."""
+    displacement = float(np.linalg.norm(np.asarray(p_WO) - np.asarray(p_WO_start)))
+    if displacement <= protocol.success_displacement:
+        return GraspOutcome(True, SUCCESS, displacement)
+    return GraspOutcome(False, SLIPPED if touching() else DROPPED, displacement)
+
+
+def object_in_contact(contacts: ContactResults, object_body_index) -> bool:
+    """Whether any point contact of ``contacts`` involves the object's body."""
+    for i in range(contacts.num_point_pair_contacts()):
+        info = contacts.point_pair_contact_info(i)
+        if object_body_index in (info.bodyA_index(), info.bodyB_index()):
+            return True
+    return False

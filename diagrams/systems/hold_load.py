@@ -35,7 +35,7 @@ class HoldLoad(LeafSystem):
 
     def __init__(self, object_body_index, weight: float):
         super().__init__()
-        self._body_index, self._weight = object_body_index, float(weight)
+        self._body_index, self.weight = object_body_index, float(weight)
         self.DeclareVectorInputPort("closer.status", 2)
         self.DeclareVectorInputPort("hold.direction_W", 3)
         self.DeclareAbstractOutputPort("object.applied_force",
@@ -46,9 +46,14 @@ class HoldLoad(LeafSystem):
         if self.GetInputPort("closer.status").Eval(context)[0] != _CLOSED:
             output.set_value([])
             return
-        force = ExternallyAppliedSpatialForce_[float]()
-        force.body_index = self._body_index
-        force.p_BoBq_B = np.zeros(3)
-        direction_W = np.asarray(self.GetInputPort("hold.direction_W").Eval(context), dtype=float)
-        force.F_Bq_W = SpatialForce(tau=np.zeros(3), f=self._weight * direction_W)
-        output.set_value([force])
+        output.set_value(hold_force(self._body_index, self.weight, self.GetInputPort("hold.direction_W").Eval(context)))
+
+
+def hold_force(object_body_index, weight: float, direction_W) -> list:
+    """The hold load as the plant's ``applied_spatial_force`` input: ``weight`` (N) along the
+    unit ``direction_W`` at the object's centre of mass (its body origin)."""
+    force = ExternallyAppliedSpatialForce_[float]()
+    force.body_index = object_body_index
+    force.p_BoBq_B = np.zeros(3)
+    force.F_Bq_W = SpatialForce(tau=np.zeros(3), f=float(weight) * np.asarray(direction_W, dtype=float))
+    return [force]
