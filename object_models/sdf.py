@@ -20,6 +20,7 @@ SDF_MARGIN = 0.02  # m, added to the mesh AABB on every side
 SDF_SPACING = 0.00125  # m, the finest spacing
 SDF_MAX_POINTS = 128  # grid points per axis at most; coarser spacing for large objects
 SDF_EXACT_BAND = 0.01  # m: every node that a query within this distance of the surface reads is exact
+_CORNER_OFFSETS = np.array([(dx, dy, dz) for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)])  # a cell's 8 corners
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,29 +61,28 @@ class SdfGrid:
         return cls(lo, spacing, values.astype(np.float32))
 
     def query(self, p_OQ: np.ndarray) -> np.ndarray:
-        """Trilinear signed distance at points (N,3) in O.
+        """Trilinear signed distance at points (..., 3) in O, shape (...).
 
         A point outside the grid gets sqrt(d^2 + s^2) with d its distance to the grid box
         and s the (positive) value at its projection onto the box: a lower bound on its
-        true distance, since the box contains the object.
+        true distance, since the box contains the object. The eight corners of every point's
+        cell come from one gather of the flattened values.
         """
-        p_OQ = np.asarray(p_OQ, dtype=float).reshape(-1, 3)
+        p_OQ = np.asarray(p_OQ, dtype=float)
+        points = p_OQ.reshape(-1, 3)
         shape = np.array(self.values.shape)
-        u = (p_OQ - self.p_OGo) / self.spacing
+        u = (points - self.p_OGo) / self.spacing
         u_in = np.clip(u, 0.0, shape - 1)
-        i0 = np.minimum(np.floor(u_in).astype(int), shape - 2)
+        i0 = np.minimum(np.floor(u_in).astype(np.int64), shape - 2)
         t = u_in - i0
-        v = self.values
-        value = np.zeros(len(p_OQ))
-        for dx in (0, 1):
-            wx = t[:, 0] if dx else 1.0 - t[:, 0]
-            for dy in (0, 1):
-                wy = t[:, 1] if dy else 1.0 - t[:, 1]
-                for dz in (0, 1):
-                    wz = t[:, 2] if dz else 1.0 - t[:, 2]
-                    value += wx * wy * wz * v[i0[:, 0] + dx, i0[:, 1] + dy, i0[:, 2] + dz]
+        strides = np.array([shape[1] * shape[2], shape[2], 1])
+        corners = self.values.reshape(-1)[(i0 @ strides)[:, None] + _CORNER_OFFSETS @ strides]  # (N, 8)
+        w = np.stack([1.0 - t, t], axis=1)  # (N, 2, 3): the weights of the low and high corner per axis
+        weights = w[:, _CORNER_OFFSETS[:, 0], 0] * w[:, _CORNER_OFFSETS[:, 1], 1] * w[:, _CORNER_OFFSETS[:, 2], 2]
+        value = np.einsum("nc,nc->n", weights, corners)
         outside = np.linalg.norm(u - u_in, axis=1) * self.spacing
-        return np.where(outside > 0.0, np.hypot(outside, np.maximum(value, 0.0)), value)
+        value = np.where(outside > 0.0, np.hypot(outside, np.maximum(value, 0.0)), value)
+        return value.reshape(p_OQ.shape[:-1])
 
     def save(self, path: Path) -> None:
         with open(path, "wb") as f:

@@ -51,11 +51,12 @@ class StationHold:
 
     ``hold(station_context, desired_state, direction_W, weight, p_WO_start, t_end)`` copies
     the settled station context, fixes ``hand.desired_state`` and the load, and simulates to
-    ``t_end`` (or proves a drop first); see the module doc.
+    ``t_end`` (or proves a drop first, unless ``prove_drops`` is False); see the module doc.
     """
 
-    def __init__(self, station, asset: ObjectAsset, protocol: ProtocolConfig):
+    def __init__(self, station, asset: ObjectAsset, protocol: ProtocolConfig, prove_drops: bool = True):
         self._station, self._protocol = station, protocol
+        self.prove_drops = prove_drops
         self._plant = station.GetSubsystemByName("plant")
         self._object_body = self._plant.GetBodyByName(OBJECT_INSTANCE)
         self._mass = float(asset.mass)
@@ -89,7 +90,7 @@ class StationHold:
                 raise RuntimeError("the simulation diverged (non-finite state)")
             p, v = self._object_state()
             remaining = steps - done
-            if remaining > 0 and self._drop_proved(p, v, a, np.asarray(p_WO_start)):
+            if remaining > 0 and self.prove_drops and self._drop_proved(p, v, a, np.asarray(p_WO_start)):
                 p_end = p + remaining * h * v + h * h * a * remaining * (remaining + 1) / 2
                 displacement = float(np.linalg.norm(p_end - p_WO_start))
                 return HoldResult(GraspOutcome(False, DROPPED, displacement), remaining)

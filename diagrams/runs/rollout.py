@@ -156,7 +156,7 @@ class RolloutRunner:
         self.closer = self.diagram.GetSubsystemByName("closer")
         self.judge = None if verification else self.diagram.GetSubsystemByName("judge")
         self.load = None if verification else self.diagram.GetSubsystemByName("hold_load")
-        self._hold = None if verification else StationHold(self.station, asset, self.config.protocol)
+        self.hold = None if verification else StationHold(self.station, asset, self.config.protocol)
         self._hand_instance = self.plant.GetModelInstanceByName(HAND_INSTANCE)
         self._object_body = self.plant.GetBodyByName(OBJECT_INSTANCE)
         self.simulator = Simulator(self.diagram)
@@ -298,7 +298,7 @@ class RolloutRunner:
         state = self.plant.GetPositionsAndVelocities(self.plant.GetMyContextFromRoot(settled))
         if not np.all(np.isfinite(state)):
             return GraspOutcome(False, SIM_ERROR, detail="the simulation diverged (non-finite state)")
-        result = self._hold.hold(
+        result = self.hold.hold(
             self.station.GetMyContextFromRoot(settled),
             self.closer.GetOutputPort("hand.desired_state").Eval(closer_context),
             self._R_WO0 @ np.asarray(hold_direction_O), self.load.weight,

@@ -37,8 +37,9 @@ class TactileSensor(LeafSystem):
     through one SDF query of the object's grid (``tactile_from_poses``), with the skin model
     of ``config``; ``hand.tactile_pressure`` is the same reading's pressures as a vector (T,),
     for logging and publishing (computed on its own, from one SDF sample per taxel, so reading
-    the pressures does not pay for the normals). The sensor reads geometry only; nothing it outputs acts on
-    the plant.
+    the pressures does not pay for the normals, and with numpy on the grid itself: the
+    cheapest path for one environment, the closer's read at every update until first contact).
+    The sensor reads geometry only; nothing it outputs acts on the plant.
     """
 
     def __init__(self, hand_spec: HandSpec, layout: TactileLayout, sdf_grid: SdfGrid | None,
@@ -55,6 +56,7 @@ class TactileSensor(LeafSystem):
         self._layout, self._config = layout, config
         self._body_indices = [int(i) for i in body_indices]
         self._sdf = TorchSdf.from_grid(sdf_grid, device=config.device, dtype=torch.float64, name=object_id)
+        self._grid = sdf_grid
         self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self.DeclareAbstractInputPort("object.pose", AbstractValue.Make(RigidTransform()))
         T = layout.num_taxels
@@ -63,18 +65,17 @@ class TactileSensor(LeafSystem):
                                        {self.all_input_ports_ticket()})
         self.DeclareVectorOutputPort("hand.tactile_pressure", T, self._calc_pressure, {self.all_input_ports_ticket()})
 
-    def _X_OL(self, context) -> torch.Tensor:
+    def _X_OL(self, context) -> np.ndarray:
         """(1, 16, 4, 4): each tactile link's pose in the object frame O."""
         X_WB = self.GetInputPort("body_poses").Eval(context)
-        X_OW = self.GetInputPort("object.pose").Eval(context).inverse()
-        X_OL = np.stack([(X_OW @ X_WB[i]).GetAsMatrix4() for i in self._body_indices])
-        return torch.from_numpy(X_OL)[None].to(self._config.device)
+        X_OW = self.GetInputPort("object.pose").Eval(context).inverse().GetAsMatrix4()
+        return (X_OW @ np.stack([X_WB[i].GetAsMatrix4() for i in self._body_indices]))[None]
 
     def _calc_pressure(self, context, output):
         # The same values as the reading's pressures, without the normals' extra SDF samples.
-        pressure = pressure_from_poses(self._layout, self._sdf, self._X_OL(context), self._config)
-        output.SetFromVector(pressure[0].cpu().numpy())
+        output.SetFromVector(pressure_from_poses(self._layout, self._grid, self._X_OL(context), self._config)[0])
 
     def _calc(self, context, output):
-        pressure, n_O = tactile_from_poses(self._layout, self._sdf, self._X_OL(context), self._config)
+        X_OL = torch.from_numpy(self._X_OL(context)).to(self._config.device)
+        pressure, n_O = tactile_from_poses(self._layout, self._sdf, X_OL, self._config)
         output.set_value(TactileReading.from_taxels(self._layout, pressure[0].cpu().numpy(), n_O[0].cpu().numpy()))

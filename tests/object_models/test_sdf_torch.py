@@ -100,3 +100,13 @@ def test_cuda_equals_cpu(sphere):
     for a, b in zip(cpu, cuda):
         assert b.is_cuda
         np.testing.assert_allclose(b.cpu().numpy(), a.numpy(), atol=1e-5)
+
+
+def test_grid_query_keeps_the_shape_of_its_points(asset_cache):
+    from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
+    grid = ObjectLibrary.default().load(DEFAULT_OBJECT_ID).sdf
+    p_OQ = np.random.default_rng(0).uniform(-0.1, 0.1, size=(2, 5, 3))
+    phi = grid.query(p_OQ)
+    assert phi.shape == (2, 5)
+    np.testing.assert_array_equal(phi.reshape(-1), grid.query(p_OQ.reshape(-1, 3)))
+    assert grid.query(np.zeros(3)).shape == ()

@@ -164,3 +164,19 @@ def test_pressure_alone_equals_the_readings_pressure(layout, sphere_grid):
     pressure, _ = tactile_from_poses(layout, sdf, X_OL)
     alone = pressure_from_poses(layout, sdf, X_OL)
     assert pressure.max() > 0 and torch.equal(alone, pressure)
+    # The station's path: numpy poses on the grid itself, the same values to rounding.
+    on_grid = pressure_from_poses(layout, sphere_grid, X_OL.numpy())
+    assert isinstance(on_grid, np.ndarray) and on_grid.shape == (5, len(layout.p_LT))
+    np.testing.assert_allclose(on_grid, pressure.numpy(), rtol=0, atol=1e-12)
+
+
+def test_the_pressure_port_equals_the_readings_pressure(station):
+    diagram, plant, _, sensor, sphere, _, _ = station
+    context = diagram.CreateDefaultContext()
+    plant.SetFreeBodyPose(plant.GetMyMutableContextFromRoot(context), sphere,
+                          RigidTransform([0.0, 0.0, 0.0125 + RADIUS - 0.002]))
+    sensor_context = sensor.GetMyContextFromRoot(context)
+    reading = sensor.GetOutputPort("hand.tactile").Eval(sensor_context)
+    pressure = sensor.GetOutputPort("hand.tactile_pressure").Eval(sensor_context)
+    assert pressure.max() > 2.0
+    np.testing.assert_allclose(pressure, reading.pressure, rtol=0, atol=1e-12)
