@@ -111,7 +111,7 @@ def _profile(object_ids: list[str], grasps: int) -> None:
             runner.run(q)
     profile.disable()
     stats = pstats.Stats(profile).stats
-    total = sum(tt for (_, _, _, tt, _) in stats.values())
+    total = sum(tt for (_, _, tt, _, _) in stats.values())
     groups: dict[str, float] = {}
     for (filename, _, name), (_, _, tt, _, _) in stats.items():
         if "AdvanceTo" in name or "Initialize" in name:
