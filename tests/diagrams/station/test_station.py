@@ -38,7 +38,8 @@ def test_pressure_vector_is_the_reading(hand, can_runner, power_grasp):
     context = can_runner.settled_context
     reading = can_runner.diagram.GetOutputPort("hand.tactile").Eval(context)
     pressure = can_runner.diagram.GetOutputPort("hand.tactile_pressure").Eval(context)
-    assert pressure.max() > 0 and np.array_equal(pressure, reading.pressure)
+    assert pressure.max() > 0  # the same values, from the grid in numpy rather than torch: equal to rounding
+    np.testing.assert_allclose(pressure, reading.pressure, rtol=0, atol=1e-12)
 
 
 def test_a_port_connected_with_the_wrong_size_is_named(station):
