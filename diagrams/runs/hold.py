@@ -81,7 +81,7 @@ class StationHold:
         # The judge reads the state at its update at t_end, before the plant steps there: the
         # result of the steps at t0, t0 + h, ..., t_end - h. Targets half a step past the last
         # step wanted keep the count exact whatever the rounding of the times.
-        steps = int(round((t_end - t0) / h))
+        steps = round((t_end - t0) / h)
         done = 0
         while done < steps:
             done = min(steps, done + CHECK_EVERY)

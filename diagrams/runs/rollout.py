@@ -136,7 +136,8 @@ class RolloutRunner:
     simulation stops once the hand has closed and ``verify`` returns the settled state.
     ``tactile=False`` builds the station without tactile sensors (the closer then detects
     contact by tracking error alone); ``record_period`` (s) records a ``TimeSeries`` of each
-    grasp until the end of closing.
+    grasp until the end of closing. ``hold`` is the `StationHold` that runs phase 4 (None in
+    verification mode).
     """
 
     def __init__(self, hand: HandSpec, asset: ObjectAsset, config: StationConfig | None = None,
