@@ -27,11 +27,11 @@ import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 
 from hand_models import GRASP_DIM, HandSpec, matrix_to_rotation_6d, rotation_6d_to_matrix
+from learned.cloud_checks import check_cloud
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleConfig, sample, x0_loss
 from learned.point_ops import farthest_point_sample
 from learned.pointnet2 import PointNet2Config, PointNet2Encoder
@@ -210,11 +210,9 @@ class GraspDiffusion(PretrainedModel):
             raise ValueError(f"GraspDiffusion.sample: num_anchors K = {K} and grasps_per_anchor M = {M} "
                              f"must both be positive")
         param = next(self.parameters())
-        points = _cloud(points_O, "points_O", param)
-        normals = _cloud(normals_O, "normals_O", param)
-        if normals.shape != points.shape:
-            raise ValueError(f"GraspDiffusion.sample: normals_O {tuple(normals.shape)} do not match "
-                             f"points_O {tuple(points.shape)}")
+        points_O, normals_O = check_cloud(points_O, normals_O, "GraspDiffusion.sample")
+        points = torch.as_tensor(points_O).to(param.device, param.dtype)
+        normals = torch.as_tensor(normals_O).to(param.device, param.dtype)
         c = self.config
         if not c.anchored:
             q = self.sample_hand(self._subsample(points), None, None, K * M, generator, w_cfg)
@@ -244,11 +242,3 @@ class GraspDiffusion(PretrainedModel):
     def _subsample(self, points: torch.Tensor) -> torch.Tensor:
         return points[self._subsample_index(points)]
 
-
-def _cloud(points, name: str, like: torch.Tensor) -> torch.Tensor:
-    t = torch.as_tensor(np.asarray(points) if not isinstance(points, torch.Tensor) else points)
-    if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] == 0:
-        raise ValueError(f"GraspDiffusion.sample: {name} must have shape (N, 3) with N > 0, got {tuple(t.shape)}")
-    if not torch.isfinite(t).all():
-        raise ValueError(f"GraspDiffusion.sample: {name} holds non-finite values")
-    return t.to(like.device, like.dtype)

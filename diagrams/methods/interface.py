@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hand_models import GRASP_DIM, HandSpec
+from learned.cloud_checks import check_cloud
 from object_models.sdf import SdfGrid
 
 if TYPE_CHECKING:
@@ -51,15 +52,7 @@ class GraspRequest:
     geometry: ObjectGeometry | None = None
 
     def __post_init__(self):
-        for name in ("points_O", "normals_O"):
-            cloud = np.asarray(getattr(self, name))
-            if cloud.ndim != 2 or cloud.shape[1] != 3 or len(cloud) == 0:
-                raise ValueError(f"grasp request: {name} must have shape (N, 3) with N > 0, got {cloud.shape}")
-            if not np.all(np.isfinite(cloud)):
-                raise ValueError(f"grasp request: {name} holds {int(np.sum(~np.isfinite(cloud)))} NaN or "
-                                 f"infinite values")
-        if len(self.points_O) != len(self.normals_O):
-            raise ValueError(f"grasp request: {len(self.points_O)} points but {len(self.normals_O)} normals")
+        check_cloud(self.points_O, self.normals_O, "grasp request")
         if not 0 < self.num_grasps <= self.num_candidates:
             raise ValueError(f"grasp request: need 0 < num_grasps <= num_candidates, got {self.num_grasps} "
                              f"and {self.num_candidates}")

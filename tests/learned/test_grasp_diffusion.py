@@ -79,8 +79,10 @@ def test_sampling_shapes_determinism_and_anchors(hand, can, anchored):
 def test_bad_input_is_a_clear_error(hand, can, tmp_path):
     m = model(hand)
     g = torch.Generator().manual_seed(0)
-    with pytest.raises(ValueError, match=r"points_O must have shape \(N, 3\)"):
+    with pytest.raises(ValueError, match=r"GraspDiffusion.sample: points must have shape \(N, 3\)"):
         m.sample(can.points_O[:, :2], can.normals_O, np.zeros(1024), 2, 2, g)
+    with pytest.raises(ValueError, match="1024 of 1024 normals have zero length"):
+        m.sample(can.points_O, np.zeros_like(can.normals_O), np.zeros(1024), 2, 2, g)
     with pytest.raises(ValueError, match="K = 0 and grasps_per_anchor M = 2"):
         m.sample(can.points_O, can.normals_O, np.zeros(1024), 0, 2, g)
     with pytest.raises(ValueError, match="M = 0"):

@@ -47,5 +47,5 @@ def test_bad_input_is_a_clear_error(model, can):
     with pytest.raises(ValueError, match="anchor_scores must be connected"):
         diagram.GetOutputPort("grasp.candidates").Eval(diagram.CreateDefaultContext())
     _, sampler = build(model, can)
-    with pytest.raises(ValueError, match=r"points_O must have shape \(N, 3\)"):
+    with pytest.raises(ValueError, match=r"points must have shape \(N, 3\)"):
         sampler.candidates(can.points_O[:, :2], can.normals_O, np.zeros(1024))
