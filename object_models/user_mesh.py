@@ -1,0 +1,103 @@
+"""A user's own mesh file (STL, OBJ or PLY) as an `ObjectAsset`, processed as library objects are.
+
+The mesh is scaled (metres = file units * scale), repaired with the YCB scans' repair, checked
+with `processing.validate_mesh`, cut into convex pieces by the same coacd settings, and written
+by `processing.process` into the asset cache. The entry is keyed by the file's sha256 and the
+scale (`user/<name>-<digest>`), so a second call with the same file and scale only reads it.
+The asset has id `user/<name>`, source, category and split `user`: never 'seen' or 'unseen'.
+"""
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from object_models import processing, ycb
+from object_models.asset import ObjectAsset
+from object_models.cache import AssetCache, default_cache_root
+from object_models.errors import ObjectError
+
+SOURCE = "user"
+SPLIT = "user"  # not a split of the library: user objects never touch training or tuning
+SUFFIXES = (".stl", ".obj", ".ply")
+MIN_EXTENT, MAX_EXTENT = 0.01, 0.5  # m: the largest extent of a hand-held object
+TYPICAL_EXTENT = 0.1  # m: of the units that give a plausible extent, the hint names the one nearest this
+UNITS = ((1e-3, "millimetres"), (1e-2, "centimetres"))
+
+
+def mesh_digest(path: Path, scale: float) -> str:
+    """sha256 of the file's bytes, the scale and the processing parameters."""
+    digest = hashlib.sha256(Path(path).read_bytes())
+    digest.update(json.dumps({"scale": scale, "coacd": ycb.COACD_PARAMS}, sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def read_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
+    """The file's triangles in metres; ObjectError naming the file for an unreadable, empty or
+    implausibly sized mesh (with a hint at the scale that looks right)."""
+    path = Path(path)
+    if path.suffix.lower() not in SUFFIXES:
+        raise ObjectError(f"mesh file '{path}': suffix '{path.suffix}' is not one of {', '.join(SUFFIXES)}")
+    if not scale > 0 or not np.isfinite(scale):
+        raise ObjectError(f"mesh file '{path}': --scale {scale:g} must be a positive number")
+    try:
+        mesh = trimesh.load_mesh(path, file_type=path.suffix[1:].lower())
+    except FileNotFoundError:
+        raise ObjectError(f"mesh file '{path}': no such file") from None
+    except Exception as error:  # noqa: BLE001 - trimesh's loaders raise many kinds on a malformed file
+        raise ObjectError(f"mesh file '{path}': not a readable mesh ({type(error).__name__}: {error})") from None
+    if isinstance(mesh, trimesh.Scene):
+        mesh = mesh.to_mesh()
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise ObjectError(f"mesh file '{path}': holds no triangles")
+    mesh.apply_scale(scale)
+    check_extent(path, mesh, scale)
+    return mesh
+
+
+def check_extent(path: Path, mesh: trimesh.Trimesh, scale: float) -> None:
+    """ObjectError unless the largest extent is that of a hand-held object (1 cm to 0.5 m)."""
+    extent = float(np.max(mesh.extents))
+    if MIN_EXTENT <= extent <= MAX_EXTENT:
+        return
+    problem = f"mesh file '{path}': largest extent {extent:.4g} m at --scale {scale:g} is not that of a hand-held " \
+              f"object ({MIN_EXTENT:g} to {MAX_EXTENT:g} m)"
+    plausible = [(abs(np.log(extent * factor / TYPICAL_EXTENT)), factor, unit) for factor, unit in UNITS
+                 if MIN_EXTENT <= extent * factor <= MAX_EXTENT]
+    if plausible:
+        _, factor, unit = min(plausible)
+        raise ObjectError(f"{problem}; looks like {unit}, pass --scale {scale * factor:g}")
+    raise ObjectError(problem)
+
+
+def user_object_id(path: Path) -> str:
+    """`user/<file stem>`."""
+    return f"{SOURCE}/{Path(path).stem}"
+
+
+def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None, category: str = SOURCE,
+                   cache: AssetCache | None = None) -> ObjectAsset:
+    """The processed asset of a mesh file (id `object_id`, default `user/<stem>`), from the cache
+    when the same file and scale were processed before; ObjectError naming the file otherwise."""
+    path = Path(path)
+    object_id = object_id or user_object_id(path)
+    cache = cache or AssetCache(default_cache_root())
+    if not path.is_file():
+        raise ObjectError(f"mesh file '{path}': no such file")
+    digest = mesh_digest(path, scale)
+    key = f"{object_id}-{digest[:16]}"
+
+    def build(folder: Path) -> None:
+        mesh = ycb.repair(read_mesh(path, scale))
+        try:
+            processing.validate_mesh(object_id, mesh)
+            raw = processing.RawObject(mesh, ycb.decompose(mesh, preprocess=False),
+                                       {"file": str(path), "sha256": digest, "scale": scale})
+            processing.process(object_id, raw, folder)
+        except (ObjectError, RuntimeError, ValueError) as error:
+            raise ObjectError(f"mesh file '{path}': {error}") from error
+
+    entry = cache.get_or_build(key, digest, build)
+    return ObjectAsset.read(entry, object_id, category, SPLIT)
