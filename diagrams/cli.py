@@ -1,4 +1,4 @@
-"""The ``palmgrasp`` command: ``demo``, ``eval``, ``dataset``, ``train`` and ``hand-sim``."""
+"""The ``palmgrasp`` command: ``demo``, ``grasp``, ``eval``, ``dataset``, ``train`` and ``hand-sim``."""
 
 from __future__ import annotations
 
@@ -16,6 +16,15 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--object", default=None, help="object id (default: the bundled procedural can)")
     demo.add_argument("--grasps", type=int, default=8)
     demo.add_argument("--method", default=None, help="grasp method (default: palm-diffusion)")
+    grasp = commands.add_parser("grasp", help="a method's grasps on your own mesh file (STL, OBJ or PLY)")
+    grasp.add_argument("--mesh", type=Path, required=True, help="the object's mesh file, z up")
+    grasp.add_argument("--scale", type=float, default=1.0, help="metres per file unit (0.001 for millimetres)")
+    grasp.add_argument("--method", default=None, help="grasp method (default: palm-diffusion)")
+    grasp.add_argument("--grasps", type=int, default=8)
+    grasp.add_argument("--candidates", type=int, default=64, help="candidate budget")
+    grasp.add_argument("--seed", type=int, default=0)
+    grasp.add_argument("--out", type=Path, default=Path("grasp_out"))
+    grasp.add_argument("--no-sim", action="store_true", help="propose only: no settle-close-hold, no replays")
     evaluate = commands.add_parser("eval", help="evaluate a grasp method under protocol v1")
     evaluate.add_argument("--method", required=True)
     evaluate.add_argument("--split", required=True, choices=["seen", "unseen"])
@@ -71,6 +80,11 @@ def main(argv: list[str] | None = None) -> int:
             from object_models import DEFAULT_OBJECT_ID
             run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
                      method=args.method or DEFAULT_METHOD)
+        elif args.command == "grasp":
+            from diagrams.demo import DEFAULT_METHOD
+            from diagrams.runs.own_object import grasp_own_object
+            grasp_own_object(args.mesh, args.scale, args.method or DEFAULT_METHOD, grasps=args.grasps,
+                             candidates=args.candidates, seed=args.seed, out=args.out, sim=not args.no_sim)
         elif args.command == "hand-sim":
             from diagrams.station.hand_sim import run_hand_sim
             run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config)
