@@ -27,8 +27,10 @@ def _parser() -> argparse.ArgumentParser:
     grasp.add_argument("--no-sim", action="store_true", help="propose only: no settle-close-hold, no replays")
     evaluate = commands.add_parser("eval", help="evaluate a grasp method under protocol v1")
     evaluate.add_argument("--method", required=True)
-    evaluate.add_argument("--split", required=True, choices=["seen", "unseen"])
-    evaluate.add_argument("--objects", type=int, required=True, help="number of objects of the split")
+    evaluate.add_argument("--split", choices=["seen", "unseen"], help="the library's split (or --objects-dir)")
+    evaluate.add_argument("--objects", type=int, default=None, help="number of objects of the split")
+    evaluate.add_argument("--objects-dir", type=Path, default=None,
+                          help="instead of --split and --objects: every STL/OBJ/PLY file in this folder (metres)")
     evaluate.add_argument("--grasps", type=int, default=8, help="G, grasps executed per object")
     evaluate.add_argument("--candidates", type=int, default=64, help="candidate budget per object")
     evaluate.add_argument("--out", type=Path, required=True)
@@ -99,10 +101,12 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from diagrams.runs.evaluation import EvalSettings, run_evaluation
             from diagrams.station.config import resolve_station_yaml
-            settings = EvalSettings(args.method, args.split, args.objects, args.grasps, args.candidates,
+            split, objects = _eval_objects(args)
+            settings = EvalSettings(args.method, split, objects, args.grasps, args.candidates,
                                     seed=args.seed, disturbance=not args.no_disturbance,
                                     station_config=resolve_station_yaml(args.config, args.time_step),
-                                    store_tactile=args.store_tactile, tactile_period=args.tactile_period)
+                                    store_tactile=args.store_tactile, tactile_period=args.tactile_period,
+                                    objects_dir=None if args.objects_dir is None else str(args.objects_dir))
             summary = run_evaluation(settings, args.out, workers=args.workers, ray_address=args.ray_address)
             print(json.dumps(summary, indent=2))
             if summary["grasps"] == 0:
@@ -113,6 +117,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"palmgrasp {args.command}: error: {error}", file=sys.stderr)
         return 2
     return 0
+
+
+def _eval_objects(args) -> tuple[str, int]:
+    """(split, objects) of ``eval``: --split with --objects, or --objects-dir alone (split 'user',
+    every file in it)."""
+    if args.objects_dir is None:
+        if args.split is None or args.objects is None:
+            raise ValueError("--split and --objects are required (or --objects-dir DIR instead of both)")
+        return args.split, args.objects
+    if args.split is not None or args.objects is not None:
+        raise ValueError(f"--objects-dir '{args.objects_dir}': evaluates every mesh in it; not with --split or "
+                         f"--objects")
+    from object_models.user_mesh import SPLIT
+    return SPLIT, 0
 
 
 def _dataset(args) -> None:

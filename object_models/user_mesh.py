@@ -101,3 +101,40 @@ def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None,
 
     entry = cache.get_or_build(key, digest, build)
     return ObjectAsset.read(entry, object_id, category, SPLIT)
+
+
+class UserMeshes:
+    """The mesh files under one folder (recursively) as objects `user/<relative path without
+    suffix>`, category the file's folder name (its stem at the top level), files in metres.
+    `files` maps each relative path to its sha256, so a run can record and recheck them."""
+
+    def __init__(self, directory: Path):
+        self.directory = Path(directory).resolve()
+        if not self.directory.is_dir():
+            raise ObjectError(f"--objects-dir '{directory}': not a directory")
+        paths = sorted(p for p in self.directory.rglob("*") if p.is_file() and p.suffix.lower() in SUFFIXES)
+        if not paths:
+            raise ObjectError(f"--objects-dir '{directory}': no {', '.join(SUFFIXES)} file in it")
+        self._paths: dict[str, Path] = {}
+        for path in paths:
+            relative = path.relative_to(self.directory)
+            object_id = f"{SOURCE}/{relative.with_suffix('').as_posix()}"
+            if object_id in self._paths:
+                raise ObjectError(f"--objects-dir '{directory}': '{self._paths[object_id].relative_to(self.directory)}'"
+                                  f" and '{relative}' are both object '{object_id}'")
+            self._paths[object_id] = path
+        self.files = {p.relative_to(self.directory).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+                      for p in self._paths.values()}
+
+    def ids(self) -> list[str]:
+        return sorted(self._paths)
+
+    def category(self, object_id: str) -> str:
+        path = self._paths[object_id]
+        return path.stem if path.parent == self.directory else path.parent.name
+
+    def load(self, object_id: str) -> ObjectAsset:
+        """The processed asset of one of the folder's objects (cached as `load_user_mesh` does)."""
+        if object_id not in self._paths:
+            raise ObjectError(f"object '{object_id}': not a mesh file of --objects-dir '{self.directory}'")
+        return load_user_mesh(self._paths[object_id], object_id=object_id, category=self.category(object_id))

@@ -1,5 +1,6 @@
-"""``palmgrasp eval``: grasps of one method on a split, executed under protocol v1 in worker
-processes, written as per-grasp JSONL and a summary; an interrupted run resumes.
+"""``palmgrasp eval``: grasps of one method on a split (or, with ``objects_dir``, on every mesh
+file in a folder: split 'user', `object_models.user_mesh.UserMeshes`), executed under protocol
+v1 in worker processes, written as per-grasp JSONL and a summary; an interrupted run resumes.
 
 The fair-comparison rule holds by construction (``docs/protocol.md``): a method gets only its
 `GraspRequest` (cloud, budget, G, seed, a phase 1-3 verifier; the SDF when it declares
@@ -8,7 +9,8 @@ or returns another number counts as G failed grasps with reason ``method_error``
 
 Files in the output directory:
 - ``run.json``: the run's settings, with the station config's full text, its sha256 and the
-  protocol label; a resumed run must match them.
+  protocol label (with ``objects_dir``: ``objects_dir_files``, each file's sha256); a resumed
+  run must match them.
 - ``grasps.jsonl``: one record per executed grasp (object id, category, split, source, grasp
   index, q, success, reason, displacement, penetration, closing time, disturbance, timings,
   the verifier's counts for the object, the protocol label and the config's sha256).
@@ -47,6 +49,8 @@ from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import protocol_label, station_config_digest, station_config_from_yaml
 from diagrams.systems.outcome import INVALID, METHOD_ERROR, GraspOutcome
 from object_models import ObjectLibrary
+from object_models.user_mesh import SPLIT as USER_SPLIT
+from object_models.user_mesh import UserMeshes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,13 +68,19 @@ class EvalSettings:
     store_tactile: bool = False
     tactile_period: float | None = None
     object_ids: tuple[str, ...] | None = None
+    objects_dir: str | None = None  # every mesh file in it, split USER_SPLIT; ``objects``: their count (0: not yet)
 
     def __post_init__(self):
-        check_method_and_split(self.method, self.split, "--method")
+        if self.objects_dir is None:
+            check_method_and_split(self.method, self.split, "--method")
+        else:
+            check_method_and_split(self.method, self.split, "--method", splits=(USER_SPLIT,))
+            object.__setattr__(self, "objects_dir", str(Path(self.objects_dir).resolve()))
         resolve_station_config(self)
         if self.tactile_period is not None and not (self.store_tactile and self.tactile_period > 0):
             raise ValueError(f"--tactile-period {self.tactile_period}: needs --store-tactile and a positive period")
-        if self.objects <= 0 or self.grasps <= 0 or self.candidates < self.grasps:
+        uncounted = self.objects_dir is not None and self.objects == 0  # run_evaluation counts the files
+        if (self.objects <= 0 and not uncounted) or self.grasps <= 0 or self.candidates < self.grasps:
             raise ValueError(f"need --objects > 0, --grasps > 0 and --candidates >= --grasps; got "
                              f"{self.objects}, {self.grasps}, {self.candidates}")
 
@@ -111,15 +121,15 @@ def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
     """Runs one object's G grasps in a worker."""
     settings = task.settings
     try:
-        library, hand = worker_context()
-        asset = library.load(task.object_id)
+        objects, hand = worker_context(settings.objects_dir)
+        asset = objects.load(task.object_id)
         config = station_config_from_yaml(settings.station_config)
         runner = RolloutRunner(hand, asset, config, record_period=settings.tactile_period)
     except Exception as error:  # one bad object is recorded and the run goes on
         return _ObjectResult(task.object_id, [], {}, f"{type(error).__name__}: {error}")
     label, _ = protocol_label(config)
     common = {"object_id": asset.id, "category": asset.category, "split": asset.split,
-              "source": library.info(asset.id).source, "protocol_version": label,
+              "source": asset.source, "protocol_version": label,
               "config_sha256": settings.config_sha256}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
@@ -200,13 +210,19 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     check_workers(workers)
     method = method_class(settings.method)
     method()  # a method that cannot even be built fails the run here, not per object
-    library = ObjectLibrary.default()
-    object_ids = list(settings.object_ids) if settings.object_ids else select_objects(
-        library, settings.split, settings.objects, settings.seed)
-    settings = dataclasses.replace(settings, object_ids=tuple(object_ids))
+    user_meshes = UserMeshes(Path(settings.objects_dir)) if settings.objects_dir is not None else None
+    if user_meshes is not None:
+        object_ids = user_meshes.ids()
+    elif settings.object_ids:
+        object_ids = list(settings.object_ids)
+    else:
+        object_ids = select_objects(ObjectLibrary.default(), settings.split, settings.objects, settings.seed)
+    settings = dataclasses.replace(settings, object_ids=tuple(object_ids), objects=len(object_ids))
     label, differences = settings.protocol
     wanted = dataclasses.asdict(settings)
     wanted.update(object_ids=list(object_ids), config_sha256=settings.config_sha256, protocol_version=label)
+    if user_meshes is not None:  # a resume refuses a folder whose files changed
+        wanted["objects_dir_files"] = user_meshes.files
     out = Path(out)
     claim_manifest(out / "run.json", wanted, "a different run")
     grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"

@@ -11,13 +11,13 @@ from diagrams.runs.jsonl import write_json
 from diagrams.station.config import resolve_station_yaml, station_config_from_yaml, station_config_yaml
 
 
-def check_method_and_split(method: str, split: str, flag: str) -> None:
+def check_method_and_split(method: str, split: str, flag: str, splits: tuple[str, ...] = ("seen", "unseen")) -> None:
     """ValueError unless ``method`` is a registered method (given as ``flag``) and ``split``
-    is 'seen' or 'unseen'."""
+    is one of ``splits``."""
     if method not in method_names():
         raise ValueError(f"{flag} '{method}': unknown (known: {', '.join(method_names())})")
-    if split not in ("seen", "unseen"):
-        raise ValueError(f"--split '{split}': must be 'seen' or 'unseen'")
+    if split not in splits:
+        raise ValueError(f"--split '{split}': must be {' or '.join(repr(s) for s in splits)}")
 
 
 # The manifest of each kind of run, and the other files only that kind writes; ``errors.jsonl``

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import zlib
+from pathlib import Path
 
 import numpy as np
 
 from hand_models import HandSpec
 from object_models import ObjectLibrary
+from object_models.user_mesh import UserMeshes
 
 
 def select_objects(library: ObjectLibrary, split: str, count: int, seed: int) -> list[str]:
@@ -32,8 +34,12 @@ def object_rng(seed: int, object_id: str) -> np.random.Generator:
 _WORKER_CACHE: dict = {}
 
 
-def worker_context() -> tuple[ObjectLibrary, HandSpec]:
-    """The object library and the hand, loaded once per worker process."""
-    if "library" not in _WORKER_CACHE:
-        _WORKER_CACHE.update(library=ObjectLibrary.default(), hand=HandSpec.load())
-    return _WORKER_CACHE["library"], _WORKER_CACHE["hand"]
+def worker_context(objects_dir: str | None = None) -> tuple[ObjectLibrary | UserMeshes, HandSpec]:
+    """The objects (the library, or with ``objects_dir`` the mesh files in it) and the hand,
+    loaded once per worker process; either one's ``load(object_id)`` gives the asset."""
+    if "hand" not in _WORKER_CACHE:
+        _WORKER_CACHE["hand"] = HandSpec.load()
+    key = ("objects", objects_dir)
+    if key not in _WORKER_CACHE:
+        _WORKER_CACHE[key] = ObjectLibrary.default() if objects_dir is None else UserMeshes(Path(objects_dir))
+    return _WORKER_CACHE[key], _WORKER_CACHE["hand"]
