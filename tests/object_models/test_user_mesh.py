@@ -6,7 +6,7 @@ import trimesh
 
 from object_models import ObjectError
 from object_models.cache import AssetCache
-from object_models.user_mesh import SPLIT, load_user_mesh, read_mesh
+from object_models.user_mesh import SPLIT, UserMeshes, load_user_mesh, read_mesh
 
 
 @pytest.fixture
@@ -86,3 +86,19 @@ def test_an_open_box_is_repaired_as_library_scans_are(tmp_path):
     assert not read_mesh(tmp_path / "open.stl").is_watertight
     asset = load_user_mesh(tmp_path / "open.stl", cache=AssetCache(tmp_path / "cache"))
     assert np.isclose(asset.trimesh().volume, 0.05 ** 3, rtol=1e-6)
+
+
+def test_a_folder_names_its_meshes_by_path_and_refuses_two_files_of_one_id(tmp_path):
+    (tmp_path / "cups" / "deep").mkdir(parents=True)
+    can_mesh().export(tmp_path / "cups" / "deep" / "blue.stl")
+    can_mesh().export(tmp_path / "ball.PLY")
+    meshes = UserMeshes(tmp_path)
+    assert meshes.ids() == ["user/ball", "user/cups/deep/blue"]
+    assert [meshes.category(i) for i in meshes.ids()] == ["ball", "deep"]
+    assert set(meshes.files) == {"ball.PLY", "cups/deep/blue.stl"}
+    with pytest.raises(ObjectError, match="not a mesh file of --objects-dir"):
+        meshes.load("user/cups/blue")
+    can_mesh().export(tmp_path / "cups" / "deep" / "blue.obj")
+    with pytest.raises(ObjectError, match=r"'cups/deep/blue.obj' and 'cups/deep/blue.stl' are both object "
+                                          r"'user/cups/deep/blue'"):
+        UserMeshes(tmp_path)
