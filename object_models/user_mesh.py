@@ -68,7 +68,8 @@ def check_extent(path: Path, mesh: trimesh.Trimesh, scale: float) -> None:
                  if MIN_EXTENT <= extent * factor <= MAX_EXTENT]
     if plausible:
         _, factor, unit = min(plausible)
-        raise ObjectError(f"{problem}; looks like {unit}, pass --scale {scale * factor:g}")
+        hint = f"looks like {unit}, pass" if scale == 1.0 else "try"
+        raise ObjectError(f"{problem}; {hint} --scale {scale * factor:g} ({extent * factor:.3g} m)")
     raise ObjectError(problem)
 
 

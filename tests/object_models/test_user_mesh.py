@@ -63,9 +63,10 @@ def sheet() -> trimesh.Trimesh:
      r"largest extent 146 m at --scale 1 .*; looks like millimetres, pass --scale 0.001"),
     ("can_cm.stl", lambda: can_mesh().apply_scale(100), 1.0, "looks like centimetres, pass --scale 0.01"),
     ("crumb.stl", lambda: can_mesh().apply_scale(0.01), 1.0, r"largest extent 0.00146 m .* \(0.01 to 0.5 m\)$"),
+    ("can_scaled.stl", can_mesh, 1000.0, r"at --scale 1000 .*; try --scale 1 \(0.146 m\)"),
     ("can.stl", can_mesh, -1.0, "--scale -1 must be a positive number"),
 ], ids=["missing", "suffix", "unreadable", "empty", "no-faces", "not-watertight", "millimetres", "centimetres",
-        "too-small", "bad-scale"])
+        "too-small", "scaled-too-far", "bad-scale"])
 def test_a_bad_mesh_file_is_an_error_naming_the_file_and_the_defect(tmp_path, cache, name, content, scale, message):
     path = tmp_path / name
     if callable(content):
