@@ -1,4 +1,5 @@
-"""The ``palmgrasp`` command: ``demo``, ``grasp``, ``eval``, ``dataset``, ``train`` and ``hand-sim``."""
+"""The ``palmgrasp`` command: ``demo``, ``grasp``, ``eval``, ``dataset``, ``train``, ``hand-sim`` and
+``list`` (the registered methods, or the library's object ids with their categories and splits)."""
 
 from __future__ import annotations
 
@@ -13,20 +14,21 @@ def _parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     demo = commands.add_parser("demo", help="a method's grasps on the bundled object, with replays and PNGs")
     demo.add_argument("--out", type=Path, default=Path("demo_out"))
-    demo.add_argument("--object", default=None, help="object id (default: the bundled procedural can)")
+    demo.add_argument("--object", default=None,
+                      help="object id (palmgrasp list objects; default: the bundled procedural can)")
     demo.add_argument("--grasps", type=int, default=8)
-    demo.add_argument("--method", default=None, help="grasp method (default: palm-diffusion)")
+    demo.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: palm-diffusion)")
     grasp = commands.add_parser("grasp", help="a method's grasps on your own mesh file (STL, OBJ or PLY)")
     grasp.add_argument("--mesh", type=Path, required=True, help="the object's mesh file, z up")
     grasp.add_argument("--scale", type=float, default=1.0, help="metres per file unit (0.001 for millimetres)")
-    grasp.add_argument("--method", default=None, help="grasp method (default: palm-diffusion)")
+    grasp.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: palm-diffusion)")
     grasp.add_argument("--grasps", type=int, default=8)
     grasp.add_argument("--candidates", type=int, default=64, help="candidate budget")
     grasp.add_argument("--seed", type=int, default=0)
     grasp.add_argument("--out", type=Path, default=Path("grasp_out"))
     grasp.add_argument("--no-sim", action="store_true", help="propose only: no settle-close-hold, no replays")
     evaluate = commands.add_parser("eval", help="evaluate a grasp method under protocol v1")
-    evaluate.add_argument("--method", required=True)
+    evaluate.add_argument("--method", required=True, help="a registered grasp method (palmgrasp list methods)")
     evaluate.add_argument("--split", choices=["seen", "unseen"], help="the library's split (or --objects-dir)")
     evaluate.add_argument("--objects", type=int, default=None, help="number of objects of the split")
     evaluate.add_argument("--objects-dir", type=Path, default=None,
@@ -67,6 +69,9 @@ def _parser() -> argparse.ArgumentParser:
     hand_sim.add_argument("--lcm", default=None, help="LCM URL (default: the config's hand_driver bus)")
     hand_sim.add_argument("--duration", type=float, default=None, help="simulated s (default: until Ctrl-C)")
     hand_sim.add_argument("--config", default=None, help="station YAML (default: protocol v1, LcmHandDriver)")
+    listing = commands.add_parser("list", help="the grasp methods, or the object ids (with category and split)")
+    listing.add_argument("what", choices=["methods", "objects"])
+    listing.add_argument("--split", choices=["seen", "unseen"], default=None, help="objects of one split only")
     train = commands.add_parser("train", help="train a learned model on the seen split (resumable)")
     train.add_argument("model", choices=["where2grasp", "diffusion"])
     train.add_argument("options", nargs=argparse.REMAINDER,
@@ -92,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
             run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config)
         elif args.command == "dataset":
             _dataset(args)
+        elif args.command == "list":
+            _list(args)
         elif args.command == "train" and args.model == "diffusion":
             from learned.train_diffusion import main as train_diffusion
             train_diffusion(args.options)
@@ -131,6 +138,18 @@ def _eval_objects(args) -> tuple[str, int]:
                          f"--objects")
     from object_models.user_mesh import SPLIT
     return SPLIT, 0
+
+
+def _list(args) -> None:
+    if args.what == "methods":
+        from diagrams.methods.registry import method_names
+        print("\n".join(method_names()))
+        return
+    from object_models import ObjectLibrary
+    library = ObjectLibrary.default()
+    for object_id in library.ids(split=args.split):
+        info = library.info(object_id)
+        print(f"{object_id:<36}{info.category:<28}{info.split}")
 
 
 def _dataset(args) -> None:

@@ -50,3 +50,14 @@ def test_an_out_that_is_a_file_is_named(tmp_path, capsys):
     assert main(EVAL + ["--out", str(tmp_path / "taken")]) == 2
     assert "taken" in capsys.readouterr().err
     assert (tmp_path / "taken").read_text() == "not a directory"
+
+
+def test_list_names_the_methods_and_the_objects(capsys):
+    from diagrams.methods.registry import method_names
+    assert main(["list", "methods"]) == 0
+    assert capsys.readouterr().out.split() == method_names()
+    assert main(["list", "objects", "--split", "unseen"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines()]
+    assert len(rows) == 200 and {row[-1] for row in rows} == {"unseen"}
+    assert main(["list", "objects"]) == 0
+    assert "procedural/can_00" in capsys.readouterr().out
