@@ -35,7 +35,7 @@ from diagrams.methods.registry import method_class
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, directory_kind, resolve_station_config
 from diagrams.runs.objects import object_seed, select_objects, worker_context
-from diagrams.runs.parallel import run_tasks
+from diagrams.runs.parallel import check_workers, run_tasks
 from diagrams.runs.propose import propose_grasps
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import protocol_label, station_config_from_yaml
@@ -168,8 +168,7 @@ def _check_run_wide(settings: BuildSettings, workers: int | None) -> None:
     """ValueError, before anything is written, for what would fail every object: a worker
     count below one, an object that is not in the library or not of the build's split, a
     generator that cannot be made."""
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers {workers}: must be at least 1")
+    check_workers(workers)
     library = ObjectLibrary.default()
     wrong = [oid for oid in settings.object_ids if library.info(oid).split != settings.split]
     if wrong:

@@ -43,7 +43,7 @@ from diagrams.runs.jsonl import append_jsonl, read_jsonl, write_json
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.metrics import summarize
 from diagrams.runs.objects import select_objects, worker_context
-from diagrams.runs.parallel import run_tasks
+from diagrams.runs.parallel import check_workers, run_tasks
 from diagrams.runs.propose import propose_grasps
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import protocol_label, station_config_digest, station_config_from_yaml
@@ -183,12 +183,6 @@ def _write_tactile(out: Path, relative: str, arrays: dict[str, np.ndarray]) -> N
     with open(temporary, "wb") as f:
         np.savez_compressed(f, **arrays)
     os.replace(temporary, path)
-
-
-def check_workers(workers: int | None) -> None:
-    """``--workers`` must be a positive number of processes (None: all cores)."""
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers {workers}: must be at least 1")
 
 
 def _check_records(records: list[dict], path: Path, settings: EvalSettings) -> None:

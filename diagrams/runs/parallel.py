@@ -59,6 +59,13 @@ def run_tasks(function: Callable[[Task], Result], tasks: Iterable[Task], workers
                     future.cancel()
 
 
+def check_workers(workers: int | None) -> None:
+    """``--workers`` must be a positive number of processes (None: all cores); runs check it
+    before they write anything."""
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers}: must be at least 1")
+
+
 def ray_runtime_env(empty_dir: str) -> dict:
     """The Ray runtime environment of our tasks: this process's copy of our packages
     (``PACKAGES``, with the model weights in ``learned/weights``) shipped as ``py_modules``,
