@@ -165,9 +165,9 @@ def _finite(value) -> float | None:
 
 def _method_error_record(detail: str, disturbance: bool, wall_s: float, cpu_s: float) -> dict:
     """The record of a grasp the method never produced: failed, reason ``method_error``."""
-    return {"score": None, "verifier": None, "q": None, "success": False, "reason": METHOD_ERROR,
-            "detail": detail, "displacement": None, "penetration": None, "closed_at": None,
-            "robust": False if disturbance else None, "disturbance": None, "wall_s": wall_s, "cpu_s": cpu_s}
+    result = RolloutResult(None, GraspOutcome(False, METHOD_ERROR, detail=detail), float("nan"),
+                           robust=False if disturbance else None, wall_s=wall_s, cpu_s=cpu_s)
+    return {"score": None, "verifier": None, **result.to_record()}
 
 
 def _tactile_path(object_id: str, index: int) -> Path:

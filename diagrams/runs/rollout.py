@@ -77,13 +77,14 @@ class TimeSeries:
 
 @dataclasses.dataclass
 class RolloutResult:
-    """One executed grasp. ``penetration`` is the deepest hand-object overlap at q (m);
-    ``closed_at`` the simulated time at which closing ended (s); ``disturbance`` maps each
-    hold direction of O to its reason when the disturbance test ran (``robust`` then says
-    whether all six succeeded); ``signature`` is the settled tactile signature at the end of
-    closing and ``series`` the optional time series up to then (arrays, not in the record)."""
+    """One executed grasp (``q`` None: the method failed before producing it).
+    ``penetration`` is the deepest hand-object overlap at q (m); ``closed_at`` the simulated
+    time at which closing ended (s); ``disturbance`` maps each hold direction of O to its
+    reason when the disturbance test ran (``robust`` then says whether all six succeeded);
+    ``signature`` is the settled tactile signature at the end of closing and ``series`` the
+    optional time series up to then (arrays, not in the record)."""
 
-    q: np.ndarray
+    q: np.ndarray | None
     outcome: GraspOutcome
     penetration: float
     closed_at: float = float("nan")
@@ -95,11 +96,12 @@ class RolloutResult:
     series: TimeSeries | None = None
 
     def to_record(self) -> dict:
-        """A JSON-serialisable record (NaN written as null)."""
+        """A JSON-serialisable record (NaN written as null; ``q`` None for a grasp the method
+        never produced)."""
         def number(x):
             return None if x is None or not np.isfinite(x) else float(x)
         return {
-            "q": [float(v) for v in self.q],
+            "q": None if self.q is None else [float(v) for v in self.q],
             "success": self.outcome.success,
             "reason": self.outcome.reason,
             "detail": self.outcome.detail,
