@@ -12,12 +12,12 @@ directory; G = 8 of a budget of 64, without the disturbance test. Resumable.
 import argparse
 from pathlib import Path
 
-import numpy as np
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
 from diagrams.runs.metrics import format_rates
 from learned.grasp_dataset import read_shards
 from object_models import ObjectLibrary
+from object_models.library import seeded_pick
 
 
 def main():
@@ -33,7 +33,7 @@ def main():
     heldout = [i for i in ObjectLibrary.default().ids(split="seen") if i not in trained]
     if len(heldout) < args.objects:
         raise ValueError(f"--objects {args.objects}: only {len(heldout)} seen objects lie outside {args.corpus}")
-    chosen = tuple(heldout[i] for i in np.random.default_rng(args.seed).permutation(len(heldout))[: args.objects])
+    chosen = tuple(seeded_pick(heldout, args.objects, args.seed))
     for method in args.methods:
         settings = EvalSettings(method, "seen", len(chosen), 8, 64, disturbance=False, object_ids=chosen)
         s = run_evaluation(settings, args.out / method)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
+from object_models.library import seeded_pick
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ def heldout_seen_ids(library, provenances, count: int, seed: int) -> list[str]:
     heldout = [i for i in library.ids(split="seen") if i not in used]
     if count > len(heldout):
         raise ValueError(f"held-out seen objects: {count} asked, only {len(heldout)} seen objects are unused")
-    return [heldout[i] for i in np.random.default_rng(seed).permutation(len(heldout))[:count]]
+    return seeded_pick(heldout, count, seed)
 
 
 def evaluation_ids(library, split: str, models, shipped, count: int, seed: int) -> list[str]:
@@ -64,4 +64,4 @@ def evaluation_ids(library, split: str, models, shipped, count: int, seed: int) 
     ids = library.ids(split="unseen")
     if count > len(ids):
         raise ValueError(f"--objects {count}: the unseen split has only {len(ids)} objects")
-    return [ids[i] for i in np.random.default_rng(seed).permutation(len(ids))[:count]]
+    return seeded_pick(ids, count, seed)

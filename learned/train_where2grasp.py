@@ -31,6 +31,7 @@ from learned.point_mae import MAEHeadConfig, PointMAEPretrainer
 from learned.provenance import Provenance
 from learned.run_directory import RunDirectory
 from learned.where2grasp import Where2Grasp, Where2GraspConfig
+from object_models.library import seeded_pick
 
 log = logging.getLogger(__name__)
 
@@ -84,8 +85,7 @@ def pick_objects(library, config: TrainConfig) -> list[str]:
         if foreign:
             raise ValueError(f"TrainConfig.object_ids: {len(foreign)} ids are not training ids: {foreign[:5]}")
         return list(config.object_ids)
-    order = np.random.default_rng(config.seed).permutation(len(seen))[: config.max_objects]
-    return [seen[i] for i in order]
+    return seeded_pick(seen, config.max_objects, config.seed)
 
 
 def build_targets(ids: list[str], scales: list[float], cache_file: Path, library=None) -> list[ObjectTargets]:

@@ -4,6 +4,7 @@ import difflib
 import logging
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from object_models import processing, split as split_file
@@ -15,6 +16,12 @@ from object_models.split import ObjectInfo
 
 log = logging.getLogger(__name__)
 SPLITS = ("seen", "unseen")
+
+
+def seeded_pick(ids: list[str], count: int, seed: int) -> list[str]:
+    """The first ``count`` of a shuffle of ``ids`` seeded with ``seed``: every seeded choice of
+    objects (runs, benchmarks, training) is this one, so the same seed picks the same objects."""
+    return [ids[i] for i in np.random.default_rng(seed).permutation(len(ids))[:count]]
 
 
 class ObjectLibrary:

@@ -9,6 +9,7 @@ import numpy as np
 
 from hand_models import HandSpec
 from object_models import ObjectLibrary
+from object_models.library import seeded_pick
 from object_models.user_mesh import UserMeshes
 
 
@@ -17,8 +18,7 @@ def select_objects(library: ObjectLibrary, split: str, count: int, seed: int) ->
     ids = library.ids(split=split)
     if count > len(ids):
         raise ValueError(f"--objects {count}: the '{split}' split has only {len(ids)} objects")
-    order = np.random.default_rng(seed).permutation(len(ids))[:count]
-    return [ids[i] for i in order]
+    return seeded_pick(ids, count, seed)
 
 
 def object_seed(seed: int, object_id: str) -> list[int]:
