@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install corpus clean
+.PHONY: demo test install corpus training-data clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,16 @@ CORPUS_ARGS := --split seen --objects 300 --grasps-per-object 32 --candidates 64
 corpus: $(STAMP)
 	$(BIN)/palmgrasp dataset build --generator heuristic $(CORPUS_ARGS) --out runs/corpus/heuristic
 	$(BIN)/palmgrasp dataset build --generator force-closure $(CORPUS_ARGS) --out runs/corpus/force-closure
+
+# The diffusion models' training data (not in git): force-closure grasps on every seen object
+# outside the frozen holdout (object_models/holdout.py), household sources (procedural, ycb)
+# at 32 grasps per object and random_urdfs shapes at 12, so neither dominates. Resumable.
+TRAINING_ARGS := --generator force-closure --split seen --training-pool --candidates 64
+training-data: $(STAMP)
+	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources procedural ycb --grasps-per-object 32 \
+		--out runs/training/household
+	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources random_urdfs --grasps-per-object 12 \
+		--out runs/training/shapes
 
 clean:
 	rm -rf $(VENV) demo_out

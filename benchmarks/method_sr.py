@@ -1,14 +1,16 @@
 """Prints SR (95% CI), robust SR, the fraction of executed grasps that held, penetration at q,
-the reasons and the diversity of the executed grasps, for several methods on the same seen and unseen objects, and each method's
-paired SR difference to the first one; each with a row per object source (procedural,
-random_urdfs, ycb, a user's), since the sources differ in difficulty and size.
+the reasons, the diversity of the executed grasps and the share of pre-checked candidates that
+passed, for several methods on the same held-out seen and unseen objects, each method's
+paired SR difference to the first one and its seen-unseen gap; each with a row per object
+source (procedural, random_urdfs, ycb), since the sources differ in difficulty and size.
 
-    python benchmarks/method_sr.py --methods heuristic force-closure [--objects 50] [--grasps 8]
+    python benchmarks/method_sr.py --methods heuristic force-closure [--objects 100] [--grasps 8]
         [--candidates 64] [--no-disturbance] [--out runs/method_sr]
 
-Every method gets the same candidate budget and G grasps per object (protocol v1). The
-objects of a split are the same for every method (a seeded choice). Resumable: the same
-command continues an interrupted run.
+Every method gets the same candidate budget and G grasps per object (protocol v1). The seen
+objects are the first ``--objects`` of the frozen report holdout (`object_models.holdout`),
+refused if any shipped weights trained or were selected on one; the unseen ones a seeded
+choice of the unseen split. Resumable: the same command continues an interrupted run.
 """
 
 import argparse
@@ -17,10 +19,32 @@ from pathlib import Path
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference
+from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.provenance import check_held_out
+from learned.where2grasp import Where2Grasp
+from object_models.holdout import seen_holdout
 
 
 def _number(value, scale: float, digits: int) -> str:
     return "n/a" if value is None else f"{scale * value:.{digits}f}"
+
+
+def _report_ids(count: int) -> tuple[str, ...]:
+    """The first ``count`` report holdout ids, checked against every shipped model's provenance."""
+    ids = seen_holdout("report")
+    if count > len(ids):
+        raise ValueError(f"--objects {count}: the report holdout has {len(ids)} objects")
+    models = [GraspDiffusion.from_pretrained(ANCHORED_WEIGHTS), GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS),
+              Where2Grasp.from_pretrained()]
+    check_held_out(ids[:count], [m.provenance for m in models], "the report holdout")
+    return ids[:count]
+
+
+def _passed(summary: dict) -> str:
+    counts = summary.get("verifier") or {}
+    if not counts.get("precheck"):
+        return "n/a"
+    return f"{100 * counts['precheck_passed'] / counts['precheck']:.1f}% of {counts['precheck']}"
 
 
 def _summary_rows(split: str, method: str, summary: dict, held: float) -> list[str]:
@@ -31,27 +55,30 @@ def _summary_rows(split: str, method: str, summary: dict, held: float) -> list[s
             f"max {_number(pen.get('max'), 1e3, 2)} mm; reasons {summary['reasons']}; "
             f"object errors {summary['object_errors']}; diversity: palm spread "
             f"{_number(summary['palm_spread_m'], 1e3, 1)} mm, joint spread {_number(summary['joint_spread_rad'], 1, 3)} "
-            f"rad; {_number(summary['core_seconds_per_rollout'], 1, 2)} core-s per rollout")
+            f"rad; candidates passing the pre-check {_passed(summary)}; "
+            f"{_number(summary['core_seconds_per_rollout'], 1, 2)} core-s per rollout")
     return [line] + [f"{'':<9}{source:<20} {format_rates(rates)}" for source, rates in summary["by_source"].items()]
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--methods", nargs="+", default=["heuristic", "force-closure"])
-    parser.add_argument("--objects", type=int, default=50)
+    parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
     parser.add_argument("--no-disturbance", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs/method_sr"))
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args()
-    rows, records = [], {}
+    rows, records, summaries = [], {}, {}
+    seen_ids = _report_ids(args.objects)
     for split in ("seen", "unseen"):
         for method in args.methods:
             out = args.out / split / method
             settings = EvalSettings(method, split, args.objects, args.grasps, args.candidates,
-                                    disturbance=not args.no_disturbance)
-            summary = run_evaluation(settings, out, workers=args.workers)
+                                    disturbance=not args.no_disturbance,
+                                    object_ids=seen_ids if split == "seen" else None)
+            summary = summaries[split, method] = run_evaluation(settings, out, workers=args.workers)
             records[split, method] = [json.loads(line) for line in (out / "grasps.jsonl").read_text().splitlines()]
             held = sum(r["success"] for r in records[split, method]) / max(1, len(records[split, method]))
             rows += _summary_rows(split, method, summary, held)
@@ -60,7 +87,20 @@ def main():
                 rows.append(f"{'':<7}{method} - {args.methods[0]}: {format_difference(paired)}")
                 rows += [f"{'':<9}{source:<20} {format_difference(by_source)}"
                          for source, by_source in paired["by_source"].items()]
+    rows.append("seen-unseen gap (SR on held-out seen objects minus SR on unseen ones):")
+    for method in args.methods:
+        seen, unseen = summaries["seen", method], summaries["unseen", method]
+        sources = sorted(set(seen["by_source"]) & set(unseen["by_source"]))
+        per_source = ", ".join(f"{source} {_gap(seen['by_source'][source], unseen['by_source'][source])}"
+                               for source in sources)
+        rows.append(f"{'':<7}{method:<22} {_gap(seen, unseen)} ({per_source})")
     print("\n".join(rows))
+
+
+def _gap(seen: dict, unseen: dict) -> str:
+    if seen["sr"] is None or unseen["sr"] is None:
+        return "n/a"
+    return f"{100 * (seen['sr'] - unseen['sr']):+.1f} pts"
 
 
 if __name__ == "__main__":

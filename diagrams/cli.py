@@ -52,7 +52,11 @@ def _parser() -> argparse.ArgumentParser:
     build = dataset_commands.add_parser("build", help="label a generator's grasps with settle-close-hold (resumable)")
     build.add_argument("--generator", required=True, help="a registered grasp method")
     build.add_argument("--split", required=True, choices=["seen", "unseen"])
-    build.add_argument("--objects", type=int, required=True, help="number of objects of the split")
+    build.add_argument("--objects", type=int, default=None, help="number of objects of the split (a seeded pick)")
+    build.add_argument("--training-pool", action="store_true",
+                       help="instead of --objects: every seen object outside the frozen holdout (object_models/holdout.py)")
+    build.add_argument("--sources", nargs="+", default=None,
+                       help="with --training-pool: only objects of these sources (e.g. procedural ycb)")
     build.add_argument("--grasps-per-object", type=int, required=True)
     build.add_argument("--candidates", type=int, default=None,
                        help="the generator's candidate budget (default: --grasps-per-object)")
@@ -152,15 +156,31 @@ def _list(args) -> None:
         print(f"{object_id:<36}{info.category:<28}{info.split}")
 
 
+def _build_objects(args) -> tuple[int, tuple[str, ...] | None]:
+    """(objects, object_ids) of ``dataset build``: --objects (a seeded pick of the split), or
+    --training-pool [--sources ...] (every seen object training may use)."""
+    if not args.training_pool:
+        if args.objects is None or args.sources is not None:
+            raise ValueError("--objects is required (or --training-pool [--sources ...] instead)")
+        return args.objects, None
+    if args.objects is not None or args.split != "seen":
+        raise ValueError("--training-pool: every seen object outside the holdout; needs --split seen, not --objects")
+    from object_models import ObjectLibrary
+    from object_models.holdout import training_pool
+    ids = tuple(training_pool(ObjectLibrary.default(), None if args.sources is None else tuple(args.sources)))
+    return len(ids), ids
+
+
 def _dataset(args) -> None:
     from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_info, format_info
     from diagrams.station.config import resolve_station_yaml
     if args.dataset_command == "info":
         print(format_info(dataset_info(args.dir)))
         return
-    settings = BuildSettings(args.generator, args.split, args.objects, args.grasps_per_object,
+    objects, object_ids = _build_objects(args)
+    settings = BuildSettings(args.generator, args.split, objects, args.grasps_per_object,
                              candidates=args.candidates, seed=args.seed,
-                             station_config=resolve_station_yaml(args.config))
+                             station_config=resolve_station_yaml(args.config), object_ids=object_ids)
     info = build_dataset(settings, args.out, workers=args.workers, ray_address=args.ray_address)
     print(format_info(info))
     run = info["this_run"]

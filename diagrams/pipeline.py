@@ -67,7 +67,7 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset,
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", MakeGraspStation(
         config, hand, None if hardware else asset, meshcat=meshcat, hardware=hardware, lcm=lcm))
-    sampler = builder.AddNamedSystem("sampler", GraspSampler(shipped_model(anchored), num_candidates, seed))
+    sampler = builder.AddNamedSystem("sampler", GraspSampler(shipped_model(anchored), hand, num_candidates, seed))
     ranker = builder.AddNamedSystem("ranker", GraspRanker(PenetrationProbe(hand, asset, config), num_grasps))
     selector = builder.AddNamedSystem("selector", GraspSelector(rank, len(hand.joint_names)))
     builder.ExportInput(sampler.GetInputPort("object.cloud"), "object.cloud")

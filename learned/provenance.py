@@ -65,3 +65,14 @@ def evaluation_ids(library, split: str, models, shipped, count: int, seed: int) 
     if count > len(ids):
         raise ValueError(f"--objects {count}: the unseen split has only {len(ids)} objects")
     return seeded_pick(ids, count, seed)
+
+
+def check_held_out(ids, provenances, what: str) -> None:
+    """ValueError naming the objects of ``ids`` that any of ``provenances`` trained or selected
+    on (or a model without provenance): ``what`` (e.g. "the report holdout") must be clean."""
+    if any(p is None for p in provenances):
+        raise ValueError(f"{what}: weights without provenance (which objects did they see?)")
+    used = set().union(*(p.object_ids for p in provenances))
+    seen = sorted(set(ids) & used)
+    if seen:
+        raise ValueError(f"{what}: {len(seen)} objects the weights trained or were selected on, e.g. {seen[:3]}")

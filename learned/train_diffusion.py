@@ -1,12 +1,21 @@
 """Training the grasp diffusion model (`learned.grasp_diffusion`) on the successful grasps of
-seen-split objects in built grasp datasets (the corpus of ``make corpus``).
+the training pool's objects in built grasp datasets (``make training-data``).
 
-Each step draws ``objects_per_batch`` objects and ``grasps_per_object`` of each one's
-successful grasps, rotates object and grasps together about z of O by a random angle (the
-hold's gravity stays along -z), keeps a random subset of the cloud's points, and takes the
-x0 loss of every stage. A grasp's anchor is the cloud point nearest its palm anchor point A
-(`hand_models.palm_anchor`); the hand stage is re-centred at p_OH plus Gaussian jitter.
-Where2Grasp scores come from the shipped model, once per object.
+Each step draws ``objects_per_batch`` objects, balanced (``balance``): every source has the
+same share of the draws, and within a source every category, so random_urdfs shapes do not
+outweigh the household families. Of each object it takes ``grasps_per_object`` successful
+grasps and augments object and grasps together:
+- a rotation about z of O by a random angle, then a tilt of at most ``tilt_max`` about a
+  random horizontal axis (the hold's gravity stays within ``tilt_max`` of -z of O, which the
+  six-direction test covers; eval clouds are upright, so larger tilts would spend the model on
+  poses it is never shown);
+- a uniform scaling about O by s, log-uniform in ``scale_range``: the cloud and every grasp's
+  palm position p_OH scale by s, its rotation and joint angles do not (a hand grasps a
+  slightly larger or smaller object with the same shape of hand);
+then keeps a random subset of the cloud's points and takes the x0 loss of every stage. A
+grasp's anchor is the cloud point nearest its palm anchor point A (`hand_models.palm_anchor`);
+the hand stage is re-centred at p_OH plus Gaussian jitter. Where2Grasp scores come from the
+shipped model, once per object (on the unscaled cloud).
 
 `train(config, out_dir)` keeps a `learned.run_directory.RunDirectory`: a checkpoint every
 ``steps_per_epoch`` steps, resumed from the latest one, history.jsonl, and finally
@@ -20,6 +29,7 @@ import argparse
 import dataclasses
 import json
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,11 +46,11 @@ from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 from learned.provenance import Provenance
 from learned.run_directory import RunDirectory
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
+from object_models.holdout import training_pool
 
-# The force-closure half only: on 40 seen objects outside the corpus, palm-diffusion trained on
-# it held 81.6% of grasps, against 70.6% when trained on both halves (the heuristic's open-hand
-# grasps teach the joint angles nothing).
-DEFAULT_CORPUS = ("runs/corpus/force-closure",)
+# Force-closure grasps only (on 40 held-out seen objects, palm-diffusion trained on force-closure
+# grasps held 81.6%, against 70.6% with the heuristic's open-hand grasps added).
+DEFAULT_CORPUS = ("runs/training/household", "runs/training/shapes")
 
 
 @dataclass
@@ -59,6 +69,9 @@ class DiffusionTrainConfig:
     grad_clip: float = 1.0
     palm_jitter: float = 0.005  # m, std of the noise on the hand stage's re-centring point
     rotate_about_z: bool = True
+    tilt_max: float = 0.26  # rad (15 degrees)
+    scale_range: tuple[float, float] = (0.85, 1.15)
+    balance: bool = True  # draw objects with equal shares per source, then per category
     val_fraction: float = 0.05  # of the objects, held out for the validation loss
     where2grasp: str = str(DEFAULT_WEIGHTS)
     seed: int = 0
@@ -68,10 +81,12 @@ class DiffusionTrainConfig:
 
 @dataclass
 class TrainingObject:
-    """One object's cloud (N, 3), normals, Where2Grasp scores (N,) and successful grasps q (G, 29)
+    """One object's id, source and category, cloud (N, 3), normals, Where2Grasp scores (N,) and successful grasps q (G, 29)
     with their anchor point indices (G,)."""
 
     id: str
+    source: str
+    category: str
     points_O: np.ndarray
     normals_O: np.ndarray
     scores: np.ndarray
@@ -87,16 +102,17 @@ def anchor_indices(points_O: np.ndarray, q: np.ndarray, p_HA: np.ndarray) -> np.
 
 
 def training_objects(config: DiffusionTrainConfig, hand: HandSpec, library=None) -> list[TrainingObject]:
-    """The corpus's seen-split objects with at least one successful grasp; an object outside
-    the training split is a ValueError (unseen categories never enter training)."""
+    """The corpus's objects with at least one successful grasp; an object outside the training
+    pool (an unseen one, or one of the seen holdout) is a ValueError."""
     if library is None:
         from object_models import ObjectLibrary
         library = ObjectLibrary.default()
-    dataset = GraspDataset([Path(p) for p in config.corpus], splits=("seen",), success_only=True)
-    allowed = set(library.training_ids())
+    dataset = GraspDataset([Path(p) for p in config.corpus], success_only=True)
+    allowed = set(training_pool(library))
     outside = [oid for oid in dataset.object_ids if oid not in allowed]
     if outside:
-        raise ValueError(f"train diffusion: corpus objects outside the training split: {outside[:5]}")
+        raise ValueError(f"train diffusion: corpus objects outside the training pool (unseen or seen holdout): "
+                         f"{outside[:5]}")
     where2grasp = Where2Grasp.from_pretrained(config.where2grasp)
     q_all, index = dataset.column("q").double().numpy(), dataset.column("object_index").numpy()
     p_HA = palm_anchor_H(hand)
@@ -105,35 +121,60 @@ def training_objects(config: DiffusionTrainConfig, hand: HandSpec, library=None)
         q = q_all[index == i]
         if not len(q):
             continue
-        asset = library.load(oid)
-        objects.append(TrainingObject(oid, asset.points_O, asset.normals_O, where2grasp.predict(asset.points_O),
+        asset, info = library.load(oid), library.info(oid)
+        objects.append(TrainingObject(oid, info.source, info.category, asset.points_O, asset.normals_O, where2grasp.predict(asset.points_O),
                                       q, anchor_indices(asset.points_O, q, p_HA)))
     return objects
 
 
-def _rotation_z(angle: float) -> np.ndarray:
+def draw_weights(objects: list[TrainingObject], balance: bool) -> np.ndarray:
+    """Pr of drawing each object: uniform, or (``balance``) an equal share per source, split
+    equally among the source's categories, then among the category's objects."""
+    if not balance:
+        return np.full(len(objects), 1.0 / len(objects))
+    sources = Counter(o.source for o in objects)
+    categories = Counter((o.source, o.category) for o in objects)
+    per_source_categories = Counter(source for source, _ in categories)
+    weights = np.array([1.0 / (len(sources) * per_source_categories[o.source] * categories[o.source, o.category])
+                        for o in objects])
+    return weights / weights.sum()
+
+
+def augmentation(config: DiffusionTrainConfig, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+    """(R (3, 3), s): the rotation (about z, then a tilt) and the scale of one object's draw."""
+    angle = rng.uniform(-np.pi, np.pi) if config.rotate_about_z else 0.0
     c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    if config.tilt_max > 0:
+        axis_angle = rng.uniform(-np.pi, np.pi)
+        axis = np.array([np.cos(axis_angle), np.sin(axis_angle), 0.0])
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        tilt = rng.uniform(0.0, config.tilt_max)
+        R = (np.eye(3) + np.sin(tilt) * K + (1 - np.cos(tilt)) * K @ K) @ R
+    low, high = config.scale_range
+    return R, float(np.exp(rng.uniform(np.log(low), np.log(high))))
 
 
 def make_batch(objects: list[TrainingObject], config: DiffusionTrainConfig, rng: np.random.Generator,
-               device) -> dict[str, torch.Tensor]:
-    """One training batch (see the module doc) as tensors for `GraspDiffusion.loss`."""
+               device, weights: np.ndarray | None = None) -> dict[str, torch.Tensor]:
+    """One training batch (see the module doc) as tensors for `GraspDiffusion.loss`; objects
+    drawn with Pr ``weights`` (default `draw_weights`)."""
     c = config
-    chosen = rng.choice(len(objects), size=c.objects_per_batch, replace=len(objects) < c.objects_per_batch)
+    weights = draw_weights(objects, c.balance) if weights is None else weights
+    chosen = rng.choice(len(objects), size=c.objects_per_batch, replace=True, p=weights)
     points, scores, q, anchor_p, anchor_n, object_index = [], [], [], [], [], []
     for slot, k in enumerate(chosen):
         o = objects[k]
-        R = _rotation_z(rng.uniform(-np.pi, np.pi)) if c.rotate_about_z else np.eye(3)
+        R, scale = augmentation(c, rng)
         keep = rng.choice(len(o.points_O), size=c.model.num_points, replace=False)
-        points.append(o.points_O[keep] @ R.T)
+        points.append(scale * o.points_O[keep] @ R.T)
         scores.append(o.scores[keep])
         pick = rng.integers(0, len(o.q), size=c.grasps_per_object)
         X_OH, theta = grasp_to_transform(torch.from_numpy(o.q[pick]))
         X_OH[:, :3, :3] = torch.from_numpy(R) @ X_OH[:, :3, :3]
-        X_OH[:, :3, 3] = X_OH[:, :3, 3] @ torch.from_numpy(R).T
+        X_OH[:, :3, 3] = scale * X_OH[:, :3, 3] @ torch.from_numpy(R).T
         q.append(transform_to_grasp(X_OH, theta).numpy())
-        anchor_p.append(o.points_O[o.anchors[pick]] @ R.T)
+        anchor_p.append(scale * o.points_O[o.anchors[pick]] @ R.T)
         anchor_n.append(o.normals_O[o.anchors[pick]] @ R.T)
         object_index.append(np.full(c.grasps_per_object, slot))
     q = np.concatenate(q)
@@ -180,6 +221,7 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     order = np.random.default_rng(config.seed + 1).permutation(len(objects))
     n_val = int(round(config.val_fraction * len(objects)))
     val, fit = [objects[i] for i in order[:n_val]], [objects[i] for i in order[n_val:]]
+    weights = draw_weights(fit, config.balance)
 
     torch.manual_seed(config.seed)  # the run's entry point: module initialisation
     model = GraspDiffusion(config.model).to(config.device).train()
@@ -199,7 +241,7 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     while step < config.steps:
         for g in opt.param_groups:
             g["lr"] = cosine_lr(config.lr, step, config.steps, config.warmup_steps)
-        loss, terms = _loss(model, make_batch(fit, config, rng, config.device), generator)
+        loss, terms = _loss(model, make_batch(fit, config, rng, config.device, weights), generator)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)

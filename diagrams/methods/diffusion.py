@@ -6,6 +6,11 @@
 - ``diffusion-unanchored``: the same denoiser with neither anchor conditioning nor hierarchy
   (DexDiffuser-like); score = -w_pen depth - [depth > 5 mm].
 
+Both project every sampled grasp out of the object before ranking it
+(`learned.grasp_projection`, `PROJECTION`): a few gradient steps on the penetration of the
+hand into the object, whose signed distance they take from the cloud alone (`CloudDistance`),
+as a real camera's cloud allows.
+
 depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
 which a method may run); a grasp
 the pre-check would reject ranks below every other.
@@ -22,12 +27,15 @@ import numpy as np
 import torch
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
+from hand_models import HandSpec
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.grasp_projection import CloudDistance, GraspProjection, ProjectionConfig
 from learned.where2grasp import Where2Grasp
 
 GRASPS_PER_ANCHOR = 8  # M
 PENETRATION_WEIGHT = 10.0  # per metre
 MAX_PENETRATION = 0.005  # m, the protocol's pre-check bound
+PROJECTION = ProjectionConfig()
 
 
 @functools.lru_cache(maxsize=4)
@@ -49,13 +57,21 @@ class GraspCandidates:
     anchor_index: np.ndarray
 
 
-def sample_candidates(model: GraspDiffusion, points_O, normals_O, scores, num_candidates: int,
-                      generator: torch.Generator) -> GraspCandidates:
-    """``num_candidates`` grasps of ``model`` for one cloud: K = ceil(n / M) anchors, M each."""
+def sample_candidates(model: GraspDiffusion, hand: HandSpec, points_O, normals_O, scores, num_candidates: int,
+                      generator: torch.Generator, projection: ProjectionConfig = PROJECTION,
+                      distance=None) -> GraspCandidates:
+    """``num_candidates`` grasps of ``model`` for one cloud: K = ceil(n / M) anchors, M each,
+    each projected out of the object (`GraspProjection` with ``projection``; ``distance`` its
+    signed distance, default `CloudDistance` of the cloud, or e.g. a `TorchSdf`)."""
     samples = model.sample(points_O, normals_O, scores, math.ceil(num_candidates / GRASPS_PER_ANCHOR),
                            GRASPS_PER_ANCHOR, generator)
-    return GraspCandidates(samples.q[:num_candidates].double().cpu().numpy(),
-                           samples.anchor_index[:num_candidates].cpu().numpy())
+    q = samples.q[:num_candidates]
+    if projection.steps:
+        points = torch.as_tensor(np.asarray(points_O)).to(q)
+        distance = distance if distance is not None else CloudDistance(points, torch.as_tensor(
+            np.asarray(normals_O)).to(q))
+        q = GraspProjection(hand, points, distance, projection)(q)
+    return GraspCandidates(q.double().cpu().numpy(), samples.anchor_index[:num_candidates].cpu().numpy())
 
 
 def rank_candidates(candidates: GraspCandidates, scores, depth: np.ndarray, num_grasps: int) -> RankedGrasps:
@@ -82,8 +98,8 @@ class DiffusionMethod(GraspMethod):
         model = _model(self.weights)
         scores = _where2grasp().predict(request.points_O) if model.config.anchored else None
         generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
-        candidates = sample_candidates(model, request.points_O, request.normals_O, scores, request.num_candidates,
-                                       generator)
+        candidates = sample_candidates(model, request.hand, request.points_O, request.normals_O, scores,
+                                       request.num_candidates, generator)
         return rank_candidates(candidates, scores, request.verifier.penetration(candidates.q), request.num_grasps)
 
 

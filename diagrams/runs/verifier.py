@@ -40,14 +40,15 @@ class GraspVerifier:
 
     ``penetration(q)``: the pre-check penetration (m) at each grasp q (B, 29), NaN where the
     joints are outside their limits. ``settle_close(q)``: one grasp through phases 1-3.
-    ``counts``: how many grasps each has been asked for.
+    ``counts``: how many grasps each has been asked for, and how many of the pre-checked ones
+    passed (``precheck_passed``: within the protocol's penetration bound and joint limits).
     """
 
     def __init__(self, hand: HandSpec, asset: ObjectAsset, config: StationConfig):
         self.__hand, self.__asset, self.__config = hand, asset, config
         self.__probe: PenetrationProbe | None = None
         self.__runner: RolloutRunner | None = None
-        self.__counts = {"precheck": 0, "settle_close": 0}
+        self.__counts = {"precheck": 0, "precheck_passed": 0, "settle_close": 0}
 
     @property
     def counts(self) -> dict[str, int]:
@@ -57,8 +58,10 @@ class GraspVerifier:
         q = np.atleast_2d(np.asarray(q, dtype=float))
         if self.__probe is None:
             self.__probe = PenetrationProbe(self.__hand, self.__asset, self.__config)
+        depths = self.__probe.depths(q)
         self.__counts["precheck"] += len(q)
-        return self.__probe.depths(q)
+        self.__counts["precheck_passed"] += int(np.sum(depths <= self.__config.protocol.max_penetration))
+        return depths
 
     def settle_close(self, q: np.ndarray) -> VerifiedGrasp:
         if self.__runner is None:

@@ -11,12 +11,14 @@ from pydrake.systems.framework import LeafSystem
 
 from diagrams.methods.diffusion import GraspCandidates, sample_candidates
 from diagrams.systems.point_cloud import cloud_arrays
+from hand_models import HandSpec
 from learned.grasp_diffusion import GraspDiffusion
 
 
 class GraspSampler(LeafSystem):
     """``num_candidates`` candidate grasps of an object from a `GraspDiffusion` model (paper II-C),
-    sampled as the ``palm-diffusion`` method samples them (`sample_candidates`).
+    sampled and projected out of the object as the ``palm-diffusion`` method does it
+    (`sample_candidates`, for ``hand``).
 
     .. pydrake_system::
 
@@ -36,8 +38,9 @@ class GraspSampler(LeafSystem):
     (a cloud without normals, a budget of zero) raises ValueError naming it.
     """
 
-    def __init__(self, model: GraspDiffusion, num_candidates: int, seed: int = 0):
+    def __init__(self, model: GraspDiffusion, hand: HandSpec, num_candidates: int, seed: int = 0):
         super().__init__()
+        self._hand = hand
         if num_candidates <= 0:
             raise ValueError(f"GraspSampler: num_candidates must be positive, got {num_candidates}")
         self._model = model.eval()
@@ -55,7 +58,7 @@ class GraspSampler(LeafSystem):
     def candidates(self, points_O, normals_O, scores=None) -> GraspCandidates:
         """The candidates of one cloud, as the output port computes them."""
         generator = torch.Generator().manual_seed(self._seed)
-        return sample_candidates(self._model, points_O, normals_O, scores, self._num_candidates, generator)
+        return sample_candidates(self._model, self._hand, points_O, normals_O, scores, self._num_candidates, generator)
 
     def _calc_candidates(self, context, output):
         scores_port = self.GetInputPort("object.anchor_scores")

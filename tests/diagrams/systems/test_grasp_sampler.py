@@ -8,6 +8,7 @@ from pydrake.systems.primitives import ConstantValueSource
 from diagrams.systems.anchor_field import AnchorField
 from diagrams.systems.grasp_sampler import GraspSampler
 from diagrams.systems.point_cloud import make_point_cloud
+from hand_models import HandSpec
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 
 
@@ -20,7 +21,7 @@ def model(hand):
 def build(model, can, num_candidates=6, connect_scores=True):
     builder = DiagramBuilder()
     cloud = builder.AddSystem(ConstantValueSource(AbstractValue.Make(make_point_cloud(can.points_O, can.normals_O))))
-    sampler = builder.AddSystem(GraspSampler(model, num_candidates, seed=7))
+    sampler = builder.AddSystem(GraspSampler(model, HandSpec.load(), num_candidates, seed=7))
     builder.Connect(cloud.get_output_port(), sampler.GetInputPort("object.cloud"))
     if connect_scores:
         field = builder.AddSystem(AnchorField())
@@ -42,7 +43,7 @@ def test_cloud_and_scores_in_candidate_grasps_out(model, can, hand):
 
 def test_bad_input_is_a_clear_error(model, can):
     with pytest.raises(ValueError, match="num_candidates must be positive"):
-        GraspSampler(model, 0)
+        GraspSampler(model, HandSpec.load(), 0)
     diagram, _ = build(model, can, connect_scores=False)
     with pytest.raises(ValueError, match="anchor_scores must be connected"):
         diagram.GetOutputPort("grasp.candidates").Eval(diagram.CreateDefaultContext())
