@@ -28,15 +28,16 @@ corpus: $(STAMP)
 	$(BIN)/palmgrasp dataset build --generator heuristic $(CORPUS_ARGS) --out runs/corpus/heuristic
 	$(BIN)/palmgrasp dataset build --generator force-closure $(CORPUS_ARGS) --out runs/corpus/force-closure
 
-# The diffusion models' training data (not in git): force-closure grasps on every seen object
-# outside the frozen holdout (object_models/holdout.py), household sources (procedural, ycb)
-# at 32 grasps per object and random_urdfs shapes at 12, so neither dominates. Resumable.
-TRAINING_ARGS := --generator force-closure --split seen --training-pool --candidates 64
+# The diffusion models' training data (not in git): force-closure grasps on the seen objects
+# outside the frozen holdout (object_models/holdout.py). Every household object (procedural,
+# ycb: 162) at 32 of 64 candidates; 300 of the 499 random_urdfs shapes at 8 of 32 (the
+# budget of one session on 2 cores: about 40 + 25 min). Resumable.
+TRAINING_ARGS := --generator force-closure --split seen --training-pool
 training-data: $(STAMP)
 	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources procedural ycb --grasps-per-object 32 \
-		--out runs/training/household
-	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources random_urdfs --grasps-per-object 12 \
-		--out runs/training/shapes
+		--candidates 64 --out runs/training/household
+	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources random_urdfs --objects 300 --grasps-per-object 8 \
+		--candidates 32 --out runs/training/shapes
 
 clean:
 	rm -rf $(VENV) demo_out

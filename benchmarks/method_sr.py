@@ -18,10 +18,9 @@ import json
 from pathlib import Path
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
-from diagrams.runs.metrics import format_difference, format_rates, paired_difference
-from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from diagrams.runs.metrics import format_difference, format_precheck, format_rates, paired_difference
 from learned.provenance import check_held_out
-from learned.where2grasp import Where2Grasp
+from learned.shipped import shipped_provenances
 from object_models.holdout import seen_holdout
 
 
@@ -34,17 +33,8 @@ def _report_ids(count: int) -> tuple[str, ...]:
     ids = seen_holdout("report")
     if count > len(ids):
         raise ValueError(f"--objects {count}: the report holdout has {len(ids)} objects")
-    models = [GraspDiffusion.from_pretrained(ANCHORED_WEIGHTS), GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS),
-              Where2Grasp.from_pretrained()]
-    check_held_out(ids[:count], [m.provenance for m in models], "the report holdout")
+    check_held_out(ids[:count], shipped_provenances(), "the report holdout")
     return ids[:count]
-
-
-def _passed(summary: dict) -> str:
-    counts = summary.get("verifier") or {}
-    if not counts.get("precheck"):
-        return "n/a"
-    return f"{100 * counts['precheck_passed'] / counts['precheck']:.1f}% of {counts['precheck']}"
 
 
 def _summary_rows(split: str, method: str, summary: dict, held: float) -> list[str]:
@@ -55,7 +45,7 @@ def _summary_rows(split: str, method: str, summary: dict, held: float) -> list[s
             f"max {_number(pen.get('max'), 1e3, 2)} mm; reasons {summary['reasons']}; "
             f"object errors {summary['object_errors']}; diversity: palm spread "
             f"{_number(summary['palm_spread_m'], 1e3, 1)} mm, joint spread {_number(summary['joint_spread_rad'], 1, 3)} "
-            f"rad; candidates passing the pre-check {_passed(summary)}; "
+            f"rad; candidates passing the pre-check {format_precheck(summary)}; "
             f"{_number(summary['core_seconds_per_rollout'], 1, 2)} core-s per rollout")
     return [line] + [f"{'':<9}{source:<20} {format_rates(rates)}" for source, rates in summary["by_source"].items()]
 

@@ -54,7 +54,8 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--split", required=True, choices=["seen", "unseen"])
     build.add_argument("--objects", type=int, default=None, help="number of objects of the split (a seeded pick)")
     build.add_argument("--training-pool", action="store_true",
-                       help="instead of --objects: every seen object outside the frozen holdout (object_models/holdout.py)")
+                       help="every seen object outside the frozen holdout (object_models/holdout.py); "
+                            "with --objects N a seeded pick of N of them")
     build.add_argument("--sources", nargs="+", default=None,
                        help="with --training-pool: only objects of these sources (e.g. procedural ycb)")
     build.add_argument("--grasps-per-object", type=int, required=True)
@@ -157,18 +158,26 @@ def _list(args) -> None:
 
 
 def _build_objects(args) -> tuple[int, tuple[str, ...] | None]:
-    """(objects, object_ids) of ``dataset build``: --objects (a seeded pick of the split), or
-    --training-pool [--sources ...] (every seen object training may use)."""
+    """(objects, object_ids) of ``dataset build``: --objects N (a seeded pick of the split), or
+    --training-pool [--sources ...] (every seen object training may use, or with --objects N a
+    seeded pick of N of them)."""
     if not args.training_pool:
-        if args.objects is None or args.sources is not None:
+        if args.sources is not None:
+            raise ValueError("--sources: only with --training-pool")
+        if args.objects is None:
             raise ValueError("--objects is required (or --training-pool [--sources ...] instead)")
         return args.objects, None
-    if args.objects is not None or args.split != "seen":
-        raise ValueError("--training-pool: every seen object outside the holdout; needs --split seen, not --objects")
+    if args.split != "seen":
+        raise ValueError(f"--training-pool: seen objects outside the holdout; needs --split seen, not {args.split}")
     from object_models import ObjectLibrary
     from object_models.holdout import training_pool
-    ids = tuple(training_pool(ObjectLibrary.default(), None if args.sources is None else tuple(args.sources)))
-    return len(ids), ids
+    from object_models.library import seeded_pick
+    ids = training_pool(ObjectLibrary.default(), None if args.sources is None else tuple(args.sources))
+    if args.objects is not None:
+        if args.objects > len(ids):
+            raise ValueError(f"--objects {args.objects}: the training pool has {len(ids)} such objects")
+        ids = sorted(seeded_pick(ids, args.objects, args.seed))
+    return len(ids), tuple(ids)
 
 
 def _dataset(args) -> None:

@@ -166,3 +166,11 @@ def format_difference(paired: dict) -> str:
     low, high = paired["ci95"]
     return (f"{100 * paired['difference']:+.1f} points (95% CI {100 * low:+.1f} to {100 * high:+.1f}) "
             f"on {paired['objects']} shared objects")
+
+
+def format_precheck(summary: dict) -> str:
+    """The share of the candidates a method pre-checked that passed (from the verifier's counts)."""
+    counts = summary.get("verifier") or {}
+    if not counts.get("precheck"):
+        return "n/a"
+    return f"{100 * counts['precheck_passed'] / counts['precheck']:.1f}% of {counts['precheck']}"

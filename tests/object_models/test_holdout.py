@@ -2,9 +2,8 @@ from collections import Counter
 
 import pytest
 
-from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import check_held_out
-from learned.where2grasp import Where2Grasp
+from learned.shipped import shipped_provenances
 from object_models import ObjectLibrary
 from object_models.holdout import make_seen_holdout, seen_holdout, training_pool
 
@@ -24,11 +23,10 @@ def test_the_holdout_sets_are_seen_disjoint_and_outside_the_training_pool(librar
 
 
 def test_the_shipped_weights_never_saw_the_report_holdout(library):
-    models = [GraspDiffusion.from_pretrained(ANCHORED_WEIGHTS), GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS),
-              Where2Grasp.from_pretrained()]
-    check_held_out(seen_holdout("report"), [m.provenance for m in models], "the report holdout")
+    provenances = shipped_provenances()
+    check_held_out(seen_holdout("report"), provenances, "the report holdout")
     with pytest.raises(ValueError, match="trained or were selected on"):
-        check_held_out(models[0].provenance.trained_on[:2], [models[0].provenance], "a training set")
+        check_held_out(provenances[0].trained_on[:2], provenances[:1], "a training set")
 
 
 def test_training_pool_by_source_and_bad_names(library):

@@ -16,6 +16,7 @@ from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_in
 from learned.grasp_dataset import GraspDataset, shard_paths
 from learned.grasp_shards import FIELDS, TIMING_FIELDS, read_shard
 from object_models import ObjectLibrary
+from object_models.holdout import training_pool
 
 OBJECTS = 3
 GRASPS = 2
@@ -226,3 +227,20 @@ def test_info_on_a_directory_that_is_not_a_build_is_an_error(tmp_path, capsys, c
     assert expected in error_line(capsys) and capsys.readouterr().out == ""
     assert main(["dataset", "info", str(tmp_path / "missing")]) == 2
     assert "does not exist" in error_line(capsys)
+
+
+def test_training_pool_builds_take_pool_objects_only(tmp_path, capsys):
+    out = tmp_path / "pool"
+    assert main(["dataset", "build", "--generator", "heuristic", "--split", "seen", "--training-pool", "--sources",
+                 "procedural", "--objects", "1", "--grasps-per-object", "1", "--out", str(out), "--workers", "1"]) == 0
+    (object_id,) = json.loads((out / "build.json").read_text())["object_ids"]
+    assert object_id.startswith("procedural/") and object_id in training_pool(ObjectLibrary.default())
+    capsys.readouterr()
+    for extra, message in [(["--split", "unseen", "--training-pool"], "needs --split seen"),
+                           (["--split", "seen", "--sources", "ycb", "--objects", "1"], "--sources: only with --training-pool"),
+                           (["--split", "seen"], "--objects is required"),
+                           (["--split", "seen", "--training-pool", "--objects", "100000"], "the training pool has"),
+                           (["--split", "seen", "--training-pool", "--sources", "cad"], "sources \\['cad'\\]")]:
+        assert main(["dataset", "build", "--generator", "heuristic", *extra, "--grasps-per-object", "1",
+                     "--out", str(tmp_path / "refused")]) == 2
+        assert re.search(message, error_line(capsys)) and not (tmp_path / "refused").exists()
