@@ -25,6 +25,7 @@ from diagrams.station.config import load_station_config
 from diagrams.station.probe import PenetrationProbe
 from hand_models import HandSpec
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.grasp_projection import GraspProjection, cloud_projection
 from learned.where2grasp import Where2Grasp
 from object_models import ObjectLibrary
 from object_models.holdout import HOLDOUT_SETS, seen_holdout
@@ -36,6 +37,16 @@ def _object_ids(library: ObjectLibrary, which: str, count: int, seed: int) -> li
     if which in HOLDOUT_SETS:
         return list(seen_holdout(which))[:count]
     return seeded_pick(library.ids(split="unseen"), count, seed)
+
+
+def _projection(hand, asset, distance: str, config) -> GraspProjection | None:
+    """No projection ("none"), or one with the cloud proxy or the object's SDF grid."""
+    if distance == "none":
+        return None
+    if distance == "cloud":
+        return cloud_projection(hand, asset.points_O, asset.normals_O, config)
+    points = torch.as_tensor(asset.points_O, dtype=torch.float32)
+    return GraspProjection(hand, points, TorchSdf.from_grid(asset.sdf, name=asset.id), config)
 
 
 def main():
@@ -65,12 +76,11 @@ def main():
                 passed, by_source, core = 0, defaultdict(lambda: [0, 0]), 0.0
                 for asset, probe, s in zip(assets, probes, scores):
                     generator = torch.Generator().manual_seed(int(object_rng(args.seed, asset.id).integers(2**63 - 1)))
-                    sdf = TorchSdf.from_grid(asset.sdf, name=asset.id) if distance == "sdf" else None
                     t0 = time.process_time()
-                    candidates = sample_candidates(model, hand, asset.points_O, asset.normals_O,
+                    projection = _projection(hand, asset, distance, dataclasses.replace(PROJECTION, steps=steps))
+                    candidates = sample_candidates(model, asset.points_O, asset.normals_O,
                                                    s if model.config.anchored else None, args.candidates, generator,
-                                                   projection=dataclasses.replace(PROJECTION, steps=steps),
-                                                   distance=sdf)
+                                                   projection)
                     core += time.process_time() - t0
                     depth = probe.depths(candidates.q)
                     ok = int(np.sum(depth <= MAX_PENETRATION))  # NaN (joints outside limits) fails
@@ -80,8 +90,8 @@ def main():
                     row[1] += len(depth)
                 total = len(assets) * args.candidates
                 sources = ", ".join(f"{k} {100 * v[0] / v[1]:.1f}%" for k, v in sorted(by_source.items()))
-                print(f"{weights.name:<22} projection {steps:>3} steps ({distance:<5}): pass {100 * passed / total:.1f}% "
-                      f"({sources}); {total / core:.1f} candidates per core-s")
+                print(f"{weights.name:<22} projection {steps:>3} steps ({distance:<5}): "
+                      f"pass {100 * passed / total:.1f}% ({sources}); {total / core:.1f} candidates per core-s")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,6 @@ Each figure is the median over the objects after one warm-up, in eval mode, wall
 """
 
 import argparse
-import dataclasses
 import time
 
 import numpy as np
@@ -18,6 +17,7 @@ import torch
 from diagrams.methods.diffusion import GRASPS_PER_ANCHOR, PROJECTION, sample_candidates
 from hand_models import HandSpec
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.grasp_projection import cloud_projection
 from learned.where2grasp import Where2Grasp
 from object_models import ObjectLibrary
 
@@ -32,7 +32,7 @@ def main():
     library = ObjectLibrary.default()
     assets = [library.load(i) for i in library.ids(split="seen")[: args.objects]]
     where2grasp = Where2Grasp.from_pretrained()
-    hand, unprojected = HandSpec.load(), dataclasses.replace(PROJECTION, steps=0)
+    hand = HandSpec.load()
     for name, directory in (("palm-diffusion", ANCHORED_WEIGHTS), ("diffusion-unanchored", UNANCHORED_WEIGHTS)):
         model = GraspDiffusion.from_pretrained(directory)
         for K in args.anchors:
@@ -42,11 +42,12 @@ def main():
                 start = time.perf_counter()
                 scores = where2grasp.predict(asset.points_O) if model.config.anchored else None
                 scored = time.perf_counter()
-                sample_candidates(model, hand, asset.points_O, asset.normals_O, scores, n,
-                                  torch.Generator().manual_seed(index), unprojected)
-                sampled = time.perf_counter()
-                sample_candidates(model, hand, asset.points_O, asset.normals_O, scores, n,
+                sample_candidates(model, asset.points_O, asset.normals_O, scores, n,
                                   torch.Generator().manual_seed(index))
+                sampled = time.perf_counter()
+                sample_candidates(model, asset.points_O, asset.normals_O, scores, n,
+                                  torch.Generator().manual_seed(index),
+                                  cloud_projection(hand, asset.points_O, asset.normals_O, PROJECTION))
                 end = time.perf_counter()
                 if index:
                     sampling.append(sampled - scored)

@@ -18,8 +18,12 @@ def _parser() -> argparse.ArgumentParser:
                       help="object id (palmgrasp list objects; default: the bundled procedural can)")
     demo.add_argument("--grasps", type=int, default=8)
     demo.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: palm-diffusion)")
-    grasp = commands.add_parser("grasp", help="a method's grasps on your own mesh file (STL, OBJ or PLY)")
-    grasp.add_argument("--mesh", type=Path, required=True, help="the object's mesh file, z up")
+    grasp = commands.add_parser("grasp", help="a method's grasps on your own mesh (STL, OBJ, PLY) or point cloud")
+    source = grasp.add_mutually_exclusive_group(required=True)
+    source.add_argument("--mesh", type=Path, help="the object's mesh file, z up")
+    source.add_argument("--cloud", type=Path,
+                        help="a point cloud file, z up, metres (PLY, or NPZ with points [normals] [viewpoint]); "
+                             "methods that work from a cloud alone only, no simulation")
     grasp.add_argument("--scale", type=float, default=1.0, help="metres per file unit (0.001 for millimetres)")
     grasp.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: palm-diffusion)")
     grasp.add_argument("--grasps", type=int, default=8)
@@ -92,6 +96,11 @@ def main(argv: list[str] | None = None) -> int:
             from object_models import DEFAULT_OBJECT_ID
             run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
                      method=args.method or DEFAULT_METHOD)
+        elif args.command == "grasp" and args.cloud is not None:
+            from diagrams.demo import DEFAULT_METHOD
+            from diagrams.runs.cloud_grasps import grasp_cloud_file
+            grasp_cloud_file(args.cloud, args.method or DEFAULT_METHOD, grasps=args.grasps, candidates=args.candidates,
+                             seed=args.seed, out=args.out)
         elif args.command == "grasp":
             from diagrams.demo import DEFAULT_METHOD
             from diagrams.runs.own_object import grasp_own_object

@@ -76,12 +76,22 @@ class GraspProjection:
 
     def penetration(self, q: torch.Tensor) -> torch.Tensor:
         """The penetration energy (B,) of grasps q (B, 29), in m."""
-        X_OH, theta = grasp_to_transform(q)
-        X_OL = self.kinematics.link_poses(X_OH, theta)
-        points = self.points_O.expand(len(q), -1, -1)
+        X_OL, points = self._link_poses_and_points(q)
         return penetration_energy(self.geometry.penetration(X_OL, points),
                                   self.distance.query(self.geometry.sphere_centres(X_OL)),
                                   self.geometry.sphere_radius.to(q))
+
+    @torch.no_grad()
+    def deepest(self, q: torch.Tensor) -> torch.Tensor:
+        """The deepest penetration (B,) of each grasp q (B, 29) by the same two measures, in m: a
+        cloud-based stand-in for the pre-check's penetration where no object model is known."""
+        X_OL, points = self._link_poses_and_points(q)
+        spheres = self.geometry.sphere_radius.to(q) - self.distance.query(self.geometry.sphere_centres(X_OL))
+        return torch.maximum(self.geometry.penetration(X_OL, points, deepest=True), spheres.amax(-1).clamp(min=0.0))
+
+    def _link_poses_and_points(self, q: torch.Tensor):
+        X_OH, theta = grasp_to_transform(q)
+        return self.kinematics.link_poses(X_OH, theta), self.points_O.expand(len(q), -1, -1)
 
     def __call__(self, q: torch.Tensor) -> torch.Tensor:
         """The projected grasps (B, 29): rotation re-orthonormalised, joints within their limits."""

@@ -1,6 +1,7 @@
 """ObjectAsset: the processed products of one object, read from its cache entry."""
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,6 +48,16 @@ class ObjectAsset:
             normals_O=normals_O,
             provenance=properties["provenance"],
         )
+
+    def mesh_with_normals_path(self) -> Path:
+        """The watertight mesh with vertex normals, which VTK rendering needs: written beside
+        ``mesh_path`` (``mesh_normals.obj``) on first use."""
+        path = self.mesh_path.with_name("mesh_normals.obj")
+        if not path.is_file():
+            partial = path.with_name(f".{path.name}.{os.getpid()}")
+            self.trimesh().export(partial, file_type="obj", include_normals=True, include_texture=False)
+            os.replace(partial, path)
+        return path
 
     def trimesh(self) -> trimesh.Trimesh:
         """The watertight mesh in O."""

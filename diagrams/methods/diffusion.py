@@ -12,8 +12,8 @@ hand into the object, whose signed distance they take from the cloud alone (`Clo
 as a real camera's cloud allows.
 
 depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
-which a method may run); a grasp
-the pre-check would reject ranks below every other.
+which a method may run), or from a cloud alone the projection's stand-in
+(`GraspProjection.deepest`); a grasp the pre-check would reject ranks below every other.
 """
 
 from __future__ import annotations
@@ -27,9 +27,8 @@ import numpy as np
 import torch
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
-from hand_models import HandSpec
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
-from learned.grasp_projection import CloudDistance, GraspProjection, ProjectionConfig
+from learned.grasp_projection import GraspProjection, ProjectionConfig, cloud_projection
 from learned.where2grasp import Where2Grasp
 
 GRASPS_PER_ANCHOR = 8  # M
@@ -57,20 +56,15 @@ class GraspCandidates:
     anchor_index: np.ndarray
 
 
-def sample_candidates(model: GraspDiffusion, hand: HandSpec, points_O, normals_O, scores, num_candidates: int,
-                      generator: torch.Generator, projection: ProjectionConfig = PROJECTION,
-                      distance=None) -> GraspCandidates:
+def sample_candidates(model: GraspDiffusion, points_O, normals_O, scores, num_candidates: int,
+                      generator: torch.Generator, projection: GraspProjection | None = None) -> GraspCandidates:
     """``num_candidates`` grasps of ``model`` for one cloud: K = ceil(n / M) anchors, M each,
-    each projected out of the object (`GraspProjection` with ``projection``; ``distance`` its
-    signed distance, default `CloudDistance` of the cloud, or e.g. a `TorchSdf`)."""
+    each projected out of the object by ``projection`` when given."""
     samples = model.sample(points_O, normals_O, scores, math.ceil(num_candidates / GRASPS_PER_ANCHOR),
                            GRASPS_PER_ANCHOR, generator)
     q = samples.q[:num_candidates]
-    if projection.steps:
-        points = torch.as_tensor(np.asarray(points_O)).to(q)
-        distance = distance if distance is not None else CloudDistance(points, torch.as_tensor(
-            np.asarray(normals_O)).to(q))
-        q = GraspProjection(hand, points, distance, projection)(q)
+    if projection is not None:
+        q = projection(q.to(projection.points_O))
     return GraspCandidates(q.double().cpu().numpy(), samples.anchor_index[:num_candidates].cpu().numpy())
 
 
@@ -90,7 +84,10 @@ def shipped_model(anchored: bool) -> GraspDiffusion:
 
 
 class DiffusionMethod(GraspMethod):
-    """Samples the candidate budget from a `GraspDiffusion` model and ranks it (see the module doc)."""
+    """Samples the candidate budget from a `GraspDiffusion` model and ranks it (see the module
+    doc); from a cloud alone (no verifier), depth is the projection's cloud-based stand-in."""
+
+    from_cloud = True
 
     weights: Path
 
@@ -98,9 +95,14 @@ class DiffusionMethod(GraspMethod):
         model = _model(self.weights)
         scores = _where2grasp().predict(request.points_O) if model.config.anchored else None
         generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
-        candidates = sample_candidates(model, request.hand, request.points_O, request.normals_O, scores,
-                                       request.num_candidates, generator)
-        return rank_candidates(candidates, scores, request.verifier.penetration(candidates.q), request.num_grasps)
+        projection = cloud_projection(request.hand, request.points_O, request.normals_O, PROJECTION)
+        candidates = sample_candidates(model, request.points_O, request.normals_O, scores, request.num_candidates,
+                                       generator, projection)
+        if request.verifier is not None:
+            depth = request.verifier.penetration(candidates.q)
+        else:
+            depth = projection.deepest(torch.as_tensor(candidates.q).to(projection.points_O)).double().numpy()
+        return rank_candidates(candidates, scores, depth, request.num_grasps)
 
 
 class PalmDiffusionMethod(DiffusionMethod):

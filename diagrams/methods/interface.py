@@ -9,6 +9,9 @@ object's shape declares ``needs_geometry = True`` and then also gets `ObjectGeom
 signed-distance grid alone: no mass, category, split, id or hold. The runner executes
 exactly G grasps and refuses another number; a method that raises fails all G.
 
+From a cloud alone (a camera's view, a file: `diagrams.runs.cloud_grasps`) there is no object
+model, so no verifier and no geometry: only methods that declare ``from_cloud = True`` run there.
+
 Python cannot stop a method that digs into another object's private attributes; what the
 interface hands over is the rule, and the runner records how much verification each method ran.
 """
@@ -39,8 +42,8 @@ class ObjectGeometry:
 @dataclasses.dataclass
 class GraspRequest:
     """What a method is given for one object: points and outward normals in O, shape (N, 3);
-    the candidate budget and G; ``rng``, seeded by the run; the phase 1-3 ``verifier``; and
-    ``geometry`` only when the method declares ``needs_geometry``."""
+    the candidate budget and G; ``rng``, seeded by the run; the phase 1-3 ``verifier`` (None
+    when only a cloud is known); and ``geometry`` only when the method declares ``needs_geometry``."""
 
     points_O: np.ndarray
     normals_O: np.ndarray
@@ -48,7 +51,7 @@ class GraspRequest:
     num_candidates: int
     num_grasps: int
     rng: np.random.Generator
-    verifier: GraspVerifier
+    verifier: GraspVerifier | None
     geometry: ObjectGeometry | None = None
 
     def __post_init__(self):
@@ -74,10 +77,12 @@ class RankedGrasps:
 
 class GraspMethod(abc.ABC):
     """A grasp method: ``propose`` returns ``request.num_grasps`` grasps ranked best first.
-    ``needs_geometry``: the method optimises against the object's SDF (`ObjectGeometry`)."""
+    ``needs_geometry``: the method optimises against the object's SDF (`ObjectGeometry`);
+    ``from_cloud``: it also proposes from a cloud alone (a request without a verifier)."""
 
     name: str
     needs_geometry: bool = False
+    from_cloud: bool = False
 
     @abc.abstractmethod
     def propose(self, request: GraspRequest) -> RankedGrasps:

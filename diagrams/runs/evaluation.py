@@ -136,7 +136,7 @@ def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
         ranked, counts = propose_grasps(task.method(), asset, hand, config, settings.candidates, settings.grasps,
                                         settings.seed)
     except Exception as error:  # the method failed on this object: G failed grasps, and the run goes on
-        failed = _method_error_record(f"{type(error).__name__}: {error}", settings.disturbance,
+        failed = method_error_record(f"{type(error).__name__}: {error}", settings.disturbance,
                                       time.perf_counter() - wall0, time.process_time() - cpu0)
         return _ObjectResult(task.object_id, [{**common, "grasp_index": index, **failed}
                                               for index in range(settings.grasps) if index not in task.skip], {})
@@ -163,8 +163,9 @@ def _finite(value) -> float | None:
     return float(value) if np.isfinite(value) else None
 
 
-def _method_error_record(detail: str, disturbance: bool, wall_s: float, cpu_s: float) -> dict:
-    """The record of a grasp the method never produced: failed, reason ``method_error``."""
+def method_error_record(detail: str, disturbance: bool, wall_s: float, cpu_s: float) -> dict:
+    """The record of a grasp the method never produced: failed, reason ``method_error``
+    (``score`` and ``verifier`` None)."""
     result = RolloutResult(None, GraspOutcome(False, METHOD_ERROR, detail=detail), float("nan"),
                            robust=False if disturbance else None, wall_s=wall_s, cpu_s=cpu_s)
     return {"score": None, "verifier": None, **result.to_record()}

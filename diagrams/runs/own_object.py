@@ -46,10 +46,7 @@ def grasp_own_object(path: Path, scale: float = 1.0, method: str = DEFAULT_METHO
     rollouts = RecordedRollouts(hand, asset, config) if sim else None
     records = []
     for index, (q, score) in enumerate(zip(ranked.q, ranked.scores)):
-        X_OH, theta = grasp_to_rigid_transform(q)
-        record = {"rank": index, "score": float(score) if np.isfinite(score) else None, "q": [float(v) for v in q],
-                  "X_OH": X_OH.GetAsMatrix4().tolist(),
-                  "joints": {name: float(angle) for name, angle in zip(hand.joint_names, theta)}}
+        record = grasp_record(index, q, score, hand)
         if rollouts is not None:
             result, files = rollouts.run(index, q, out)
             simulated = result.to_record()
@@ -64,6 +61,15 @@ def grasp_own_object(path: Path, scale: float = 1.0, method: str = DEFAULT_METHO
     held = f"{sum(r['success'] for r in records)}/{len(records)} grasps held; " if sim else ""
     print(f"{asset.id}, {method}: {held}files in {out} ({time.perf_counter() - start:.1f} s)")
     return records
+
+
+def grasp_record(index: int, q: np.ndarray, score: float, hand: HandSpec, frame: str = "O") -> dict:
+    """One ranked grasp as ``grasps.json`` holds it: rank, score, q, the palm pose X_<frame>H
+    (4x4) and the joint angles by name."""
+    X_FH, theta = grasp_to_rigid_transform(q)
+    return {"rank": index, "score": float(score) if np.isfinite(score) else None, "q": [float(v) for v in q],
+            f"X_{frame}H": X_FH.GetAsMatrix4().tolist(),
+            "joints": {name: float(angle) for name, angle in zip(hand.joint_names, theta)}}
 
 
 def _pregrasp_png(path: Path, hand: HandSpec, asset: ObjectAsset, q: np.ndarray, index: int) -> Path:

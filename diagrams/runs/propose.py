@@ -26,16 +26,21 @@ def grasp_request(method: GraspMethod, asset: ObjectAsset, hand: HandSpec, confi
 def propose_grasps(method: str | GraspMethod, asset: ObjectAsset, hand: HandSpec, config: StationConfig,
                    candidates: int, grasps: int, seed: int) -> tuple[RankedGrasps, dict[str, int]]:
     """The ranked grasps of ``method`` (a registered name, or an instance) for one object and
-    the verifier's counts; a method that returns other than ``grasps`` grasps is a
-    ValueError. Torch runs on one thread: a worker per core, and results that do not depend
-    on the thread count."""
+    the verifier's counts (`checked_proposal`)."""
     instance = make_method(method) if isinstance(method, str) else method
     request = grasp_request(instance, asset, hand, config, candidates, grasps, seed)
+    return checked_proposal(instance, request), request.verifier.counts
+
+
+def checked_proposal(method: GraspMethod, request: GraspRequest) -> RankedGrasps:
+    """``method``'s answer to ``request``, with torch on one thread (a worker per core, and
+    results that do not depend on the thread count); anything but ``request.num_grasps``
+    ranked grasps is a ValueError."""
     with torch_threads(1):
-        ranked = instance.propose(request)
-    name = getattr(instance, "name", type(instance).__name__)
+        ranked = method.propose(request)
+    name = getattr(method, "name", type(method).__name__)
     if not isinstance(ranked, RankedGrasps):
         raise ValueError(f"method '{name}' returned a {type(ranked).__name__}, not RankedGrasps")
-    if len(ranked.q) != grasps:
-        raise ValueError(f"method '{name}' returned {len(ranked.q)} grasps for G = {grasps}")
-    return ranked, request.verifier.counts
+    if len(ranked.q) != request.num_grasps:
+        raise ValueError(f"method '{name}' returned {len(ranked.q)} grasps for G = {request.num_grasps}")
+    return ranked

@@ -19,6 +19,7 @@ from pydrake.lcm import DrakeLcmParams
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.sensors import CameraConfig
 
+from diagrams.station.cameras import check_camera
 from learned.tactile.field import TactileConfig
 
 PROTOCOL_VERSION = "v1"
@@ -102,7 +103,8 @@ class StationConfig:
     ``plant`` is Drake's own ``MultibodyPlantConfig`` (protocol v1: 2 ms, SAP lagged, point
     contact); ``lcm_buses`` maps bus names to ``DrakeLcmParams`` (``lcm_url``, e.g.
     ``memq://`` or ``udpm://239.255.76.67:7667?ttl=0``); ``cameras`` holds Drake
-    ``CameraConfig``s for depth cameras (none yet: the camera issue fills it)."""
+    ``CameraConfig``s for depth cameras posed in the world frame (`diagrams.station.cameras`;
+    none in protocol v1's file, ``camera_station.yaml`` has one)."""
 
     plant: MultibodyPlantConfig = dataclasses.field(default_factory=_protocol_v1_plant)
     contact: ContactMaterial = dataclasses.field(default_factory=ContactMaterial)
@@ -164,9 +166,11 @@ def check_station_config(config: StationConfig, source: str = "station config") 
     if isinstance(config.hand_driver, LcmHandDriver) and config.hand_driver.lcm_bus not in config.lcm_buses:
         raise ValueError(f"{source}: hand_driver.lcm_bus '{config.hand_driver.lcm_bus}' is not one of "
                          f"lcm_buses {sorted(config.lcm_buses)}")
-    if config.cameras:
-        raise ValueError(f"{source}: cameras: depth cameras are not part of the station yet "
-                         f"({len(config.cameras)} given)")
+    names = [camera.name for camera in config.cameras]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{source}: cameras: two cameras share a name ({names})")
+    for camera in config.cameras:
+        check_camera(camera, source)
     config.tactile.check()
 
 

@@ -32,6 +32,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.station.cameras import AddStationCameras
 from diagrams.station.config import ContactMaterial, SimHandDriver, StationConfig, check_station_config
 from diagrams.systems.body_pose import BodyPoseSelector
 from diagrams.systems.contact_wrenches import LinkContactWrenches
@@ -67,6 +68,8 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
         - contact_results (simulation only)
         - body_poses (simulation only)
         - query_object (simulation only)
+        - <camera>.depth_image (simulation only, per configured camera)
+        - <camera>.point_cloud (simulation only, per configured camera)
 
     ``hand.desired_state`` is [theta_desired, theta_dot_desired] (40) in the hand model's
     joint order, tracked by the plant's PD actuators (on hardware: the positions are sent).
@@ -77,12 +80,16 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
     consumes the tactile ports, so the physics is the same with or without them
     (``tactile=False`` leaves them out). ``object.applied_force`` takes spatial forces on the
     object (the protocol's hold load); ``object.pose`` is X_WO and ``object.state`` its
-    free-body state. The simulated station's subsystems are named ``plant``, ``scene_graph``,
+    free-body state. Each camera of ``config.cameras`` adds ``<name>.depth_image`` and
+    ``<name>.point_cloud`` (in W; `diagrams.station.cameras`). The simulated station's subsystems are named ``plant``, ``scene_graph``,
     ``contact_wrenches``, ``tactile_sensor`` and, with Meshcat, ``meshcat_visualizer``.
     ``lcm`` (hardware only) is the LCM interface to use instead of the config's bus.
     """
     check_station_config(config)
     if hardware:
+        if config.cameras:
+            raise ValueError(f"station config: cameras {[c.name for c in config.cameras]}: the hardware station "
+                             f"has no camera driver yet (simulated cameras only)")
         from diagrams.station.hardware import MakeHandHardwareInterface
         return MakeHandHardwareInterface(config, hand, lcm=lcm)
     if not isinstance(config.hand_driver, SimHandDriver):
@@ -93,9 +100,11 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(config.plant, builder)
     hand_instance = _add_hand(plant, hand)
-    object_body = _add_object(plant, asset, config.contact)
+    object_body = _add_object(plant, asset, config.contact, rendered=bool(config.cameras))
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
+    if config.cameras:
+        AddStationCameras(builder, scene_graph, config.cameras)
     _check_joint_order(plant, hand_instance, hand)
     _set_hand_contact(plant, scene_graph, hand_instance, config.contact)
 
@@ -148,7 +157,9 @@ def _contact_properties(config: ContactMaterial, properties: ProximityProperties
     return properties
 
 
-def _add_object(plant, asset: ObjectAsset, config: ContactMaterial):
+def _add_object(plant, asset: ObjectAsset, config: ContactMaterial, rendered: bool):
+    """The free object: its convex pieces for contact, its mesh to see (with normals when
+    ``rendered`` by cameras)."""
     instance = plant.AddModelInstance(OBJECT_INSTANCE)
     inertia = RotationalInertia(*np.asarray(asset.I_OOo_O)[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
     body = plant.AddRigidBody(OBJECT_INSTANCE, instance,
@@ -156,7 +167,8 @@ def _add_object(plant, asset: ObjectAsset, config: ContactMaterial):
     properties = _contact_properties(config)
     for k, piece in enumerate(asset.convex_piece_paths):
         plant.RegisterCollisionGeometry(body, RigidTransform(), Convex(str(piece)), f"piece_{k:03d}", properties)
-    plant.RegisterVisualGeometry(body, RigidTransform(), Mesh(str(asset.mesh_path)), "visual", OBJECT_COLOR)
+    mesh = asset.mesh_with_normals_path() if rendered else asset.mesh_path
+    plant.RegisterVisualGeometry(body, RigidTransform(), Mesh(str(mesh)), "visual", OBJECT_COLOR)
     return body
 
 

@@ -9,10 +9,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.perception import PointCloud
 from pydrake.systems.framework import LeafSystem
 
-from diagrams.methods.diffusion import GraspCandidates, sample_candidates
+from diagrams.methods.diffusion import PROJECTION, GraspCandidates, sample_candidates
 from diagrams.systems.point_cloud import cloud_arrays
 from hand_models import HandSpec
 from learned.grasp_diffusion import GraspDiffusion
+from learned.grasp_projection import cloud_projection
 
 
 class GraspSampler(LeafSystem):
@@ -58,7 +59,8 @@ class GraspSampler(LeafSystem):
     def candidates(self, points_O, normals_O, scores=None) -> GraspCandidates:
         """The candidates of one cloud, as the output port computes them."""
         generator = torch.Generator().manual_seed(self._seed)
-        return sample_candidates(self._model, self._hand, points_O, normals_O, scores, self._num_candidates, generator)
+        return sample_candidates(self._model, points_O, normals_O, scores, self._num_candidates, generator,
+                                 cloud_projection(self._hand, points_O, normals_O, PROJECTION))
 
     def _calc_candidates(self, context, output):
         scores_port = self.GetInputPort("object.anchor_scores")

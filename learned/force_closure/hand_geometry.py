@@ -110,13 +110,15 @@ class HandGeometry:
                                           self.half_length.to(p_OQ)[primitive])
         return torch.where(self.is_box.to(primitive.device)[primitive], box, capsule)
 
-    def penetration(self, X_OL: torch.Tensor, p_OQ: torch.Tensor) -> torch.Tensor:
+    def penetration(self, X_OL: torch.Tensor, p_OQ: torch.Tensor, deepest: bool = False) -> torch.Tensor:
         """sum_j sum_g max(-d_g(q_j), 0) (B,): the depths of points p_OQ (B, N, 3) inside each
-        primitive g of the hand at X_OL (B, L, 4, 4). Only pairs within a primitive's bounding
-        sphere are evaluated (the others contribute exactly zero)."""
+        primitive g of the hand at X_OL (B, L, 4, 4); with ``deepest``, their maximum instead of
+        their sum. Only pairs within a primitive's bounding sphere are evaluated (the others
+        contribute exactly zero)."""
         X_OG = self.primitive_poses(X_OL)
         with torch.no_grad():
             near = torch.cdist(p_OQ, X_OG[..., :3, 3]) < self.bounding_radius.to(p_OQ)  # (B, N, P)
             b, j, g = near.nonzero(as_tuple=True)
         depth = torch.clamp(-self.primitive_distance(X_OG[b, g], g, p_OQ[b, j]), min=0.0)
-        return torch.zeros(len(p_OQ), dtype=p_OQ.dtype, device=p_OQ.device).index_add(0, b, depth)
+        zeros = torch.zeros(len(p_OQ), dtype=p_OQ.dtype, device=p_OQ.device)
+        return zeros.scatter_reduce(0, b, depth, "amax") if deepest else zeros.index_add(0, b, depth)

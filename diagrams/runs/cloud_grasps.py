@@ -1,0 +1,141 @@
+"""Grasps from a point cloud alone: a camera's partial view, or a file (``palmgrasp grasp --cloud``).
+
+Without an object model there is no centre of mass, no SDF and no verifier, so only methods
+that declare ``from_cloud`` run (palm-diffusion, diffusion-unanchored: Where2Grasp, the
+diffusion sampler and the cloud-based penetration stand-in). They plan in the cloud frame K
+(`diagrams.station.cameras.cloud_frame`: the cloud's centroid, the axes of the frame F the cloud
+is given in, which must have z up); the grasps come back in F.
+
+A cloud file is a PLY (points, with ``nx ny nz`` vertex normals if it has them) or an NPZ with
+``points`` (N, 3), optional ``normals`` (N, 3) and optional ``viewpoint`` (3,) (the camera's
+position), in metres. Missing normals are estimated with Drake (`PointCloud.EstimateNormals`)
+and turned toward the viewpoint or, without one, away from the centroid, which is wrong on
+concave surfaces seen from outside them (the inside of a bowl): give normals or a viewpoint there.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from pydrake.perception import BaseField, Fields, PointCloud
+
+from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
+from diagrams.methods.registry import make_method, method_class, method_names
+from diagrams.runs.jsonl import write_json
+from diagrams.runs.own_object import grasp_record
+from diagrams.runs.propose import checked_proposal
+from diagrams.station.cameras import NORMAL_NEIGHBOURS, NORMAL_RADIUS, cloud_frame
+from hand_models import HandSpec
+from learned.cloud_checks import check_cloud
+
+CLOUD_SUFFIXES = (".ply", ".npz")
+
+
+def cloud_methods() -> list[str]:
+    """The registered methods that propose from a cloud alone."""
+    return [name for name in method_names() if getattr(method_class(name), "from_cloud", False)]
+
+
+def _cloud_method(method: str | GraspMethod) -> GraspMethod:
+    instance = make_method(method) if isinstance(method, str) else method
+    if not getattr(instance, "from_cloud", False):
+        name = method if isinstance(method, str) else type(method).__name__
+        raise ValueError(f"method '{name}' needs the object's model (a mesh: --mesh), not a cloud alone; from a "
+                         f"cloud: {', '.join(cloud_methods())}")
+    return instance
+
+
+def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: HandSpec, candidates: int, grasps: int,
+                      seed: int, name: str = "cloud") -> RankedGrasps:
+    """``grasps`` ranked grasps of ``method`` (of ``candidates``) for a cloud in a z-up frame
+    F, planned in the cloud frame K and returned in F. Bad input is a ValueError naming ``name``."""
+    instance = _cloud_method(method)
+    points_F, normals_F = check_cloud(points_F, normals_F, name)
+    if normals_F is None:
+        raise ValueError(f"{name}: no normals (estimate them: `read_cloud_file` does)")
+    p_FK = cloud_frame(points_F).translation()
+    request = GraspRequest(points_F - p_FK, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
+                           verifier=None)
+    ranked = checked_proposal(instance, request)
+    q_F = ranked.q.copy()
+    q_F[:, :3] += p_FK  # K and F share their axes
+    return RankedGrasps(q_F, ranked.scores)
+
+
+def estimate_normals(points: np.ndarray, toward: np.ndarray | None = None) -> np.ndarray:
+    """Unit normals (N, 3) of a cloud from Drake's estimate, turned toward the point ``toward``
+    (a camera) or, without one, away from the cloud's centroid; a point with too few
+    neighbours gets a zero normal (which `check_cloud` refuses)."""
+    cloud = PointCloud(len(points), Fields(BaseField.kXYZs | BaseField.kNormals))
+    cloud.mutable_xyzs()[:] = np.asarray(points, float).T
+    cloud.EstimateNormals(NORMAL_RADIUS, NORMAL_NEIGHBOURS)
+    normals = np.nan_to_num(cloud.normals().T.copy())
+    if toward is not None:
+        outward = np.asarray(toward, float) - points
+    else:
+        outward = points - points.mean(axis=0)
+    normals[np.sum(normals * outward, axis=1) < 0] *= -1
+    return normals
+
+
+def read_cloud_file(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(points, normals) (N, 3) of a PLY or NPZ cloud file, normals estimated where it has none
+    (see the module doc)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"cloud file '{path}': no such file")
+    if path.suffix.lower() not in CLOUD_SUFFIXES:
+        raise ValueError(f"cloud file '{path}': expected one of {CLOUD_SUFFIXES}, got '{path.suffix}'")
+    try:
+        if path.suffix.lower() == ".npz":
+            with np.load(path, allow_pickle=False) as data:
+                if "points" not in data:
+                    raise ValueError(f"holds {sorted(data.files)}, no 'points'")
+                points = np.asarray(data["points"], float)
+                normals = np.asarray(data["normals"], float) if "normals" in data else None
+                viewpoint = np.asarray(data["viewpoint"], float).reshape(3) if "viewpoint" in data else None
+        else:
+            (points, normals), viewpoint = _read_ply(path), None
+    except (OSError, ValueError, KeyError, IndexError) as error:
+        raise ValueError(f"cloud file '{path}': unreadable ({error})") from None
+    points, normals = check_cloud(points, normals, f"cloud file '{path}'")
+    if normals is None:
+        normals = estimate_normals(points, viewpoint)
+    return check_cloud(points, normals, f"cloud file '{path}' (estimated normals)")
+
+
+def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    loaded = trimesh.load(path, process=False)
+    points = np.asarray(getattr(loaded, "vertices", []), float)
+    vertex = loaded.metadata.get("_ply_raw", {}).get("vertex", {}).get("data")
+    names = () if vertex is None else (vertex.dtype.names if hasattr(vertex, "dtype") else tuple(vertex))
+    if all(k in names for k in ("nx", "ny", "nz")):  # binary PLY: a structured array, ASCII: a dict
+        return points, np.column_stack([vertex["nx"], vertex["ny"], vertex["nz"]]).astype(float)
+    return points, None
+
+
+def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int = 64, seed: int = 0,
+                     out: Path = Path("grasp_out")) -> list[dict]:
+    """``palmgrasp grasp --cloud FILE``: ``method``'s grasps for the cloud in ``path``, written
+    to ``out/grasps.json`` in the file's frame F (X_FH; no simulation: there is no object model
+    to simulate); returns the grasp records."""
+    start = time.perf_counter()
+    if grasps <= 0 or candidates < grasps:
+        raise ValueError(f"need --grasps > 0 and --candidates >= --grasps; got {grasps}, {candidates}")
+    points, normals = read_cloud_file(path)
+    hand = HandSpec.load()
+    ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, f"cloud file '{path}'")
+    records = [grasp_record(index, q, score, hand, frame="F") for index, (q, score) in
+               enumerate(zip(ranked.q, ranked.scores))]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "grasps.json", {"cloud": str(path), "points": len(points), "method": method, "seed": seed,
+                                     "candidates": candidates, "frame": "F, the cloud file's frame",
+                                     "p_FK": cloud_frame(points).translation().tolist(), "simulated": False,
+                                     "grasps": records})
+    print(f"{path}, {method}: {len(records)} grasps from {len(points)} points in {out / 'grasps.json'} "
+          f"({time.perf_counter() - start:.1f} s)")
+    return records

@@ -1,0 +1,137 @@
+"""Depth cameras in the simulated station, and a partial cloud of the object from one view.
+
+`AddStationCameras` adds, for each of the config's Drake ``CameraConfig``s (depth on, posed
+in the world frame W), a VTK-rendered ``RgbdSensor`` (headless) and a
+``DepthImageToPointCloud``, exported as ``<name>.depth_image`` (32-bit float, metres) and
+``<name>.point_cloud`` (a Drake ``PointCloud`` in W). Images render only when a port is
+evaluated, so cameras cost nothing during a rollout.
+
+`capture_view` presents the object to a camera (the object frame O at ``distance`` along the
+camera's optical axis, the camera seeing it from ``direction_O``), renders, crops the cloud to
+a ball around the object, estimates normals with Drake (`PointCloud.EstimateNormals`), flips
+them toward the camera and keeps N points by farthest-point sampling: the partial cloud a real
+camera gives, in O. `cloud_frame` then expresses it in the cloud frame K (see its doc), the
+frame grasps are planned in when only a cloud is known.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import torch
+from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.perception import BaseField, DepthImageToPointCloud, Fields, PointCloud
+from pydrake.systems.sensors import CameraConfig, PixelType, RgbdSensor
+
+from learned.point_ops import farthest_point_sample
+
+CLOUD_POINTS = 1024
+NORMAL_RADIUS = 0.01  # m, the neighbourhood of Drake's normal estimate
+NORMAL_NEIGHBOURS = 30
+
+
+def check_camera(camera: CameraConfig, source: str) -> None:
+    """ValueError naming the camera unless it is a depth camera posed in the world frame."""
+    if not camera.depth:
+        raise ValueError(f"{source}: camera '{camera.name}': depth is off (the station's cameras are depth cameras)")
+    if camera.X_PB.base_frame not in (None, "", "world"):
+        raise ValueError(f"{source}: camera '{camera.name}': X_PB.base_frame '{camera.X_PB.base_frame}'; the "
+                         f"station's cameras are posed in the world frame")
+
+
+def AddStationCameras(builder, scene_graph, cameras: list[CameraConfig]) -> None:
+    """One RgbdSensor + DepthImageToPointCloud per camera (see the module doc)."""
+    for name in sorted({c.renderer_name for c in cameras}):
+        if not scene_graph.HasRenderer(name):
+            scene_graph.AddRenderer(name, MakeRenderEngineVtk(RenderEngineVtkParams()))
+    for camera in cameras:
+        _, depth_camera = camera.MakeCameras()
+        X_WC = camera.X_PB.GetDeterministicValue()
+        sensor = builder.AddNamedSystem(f"camera_{camera.name}", RgbdSensor(
+            scene_graph.world_frame_id(), X_WC, depth_camera))
+        builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+        to_cloud = builder.AddNamedSystem(f"camera_{camera.name}_to_cloud", DepthImageToPointCloud(
+            depth_camera.core().intrinsics(), PixelType.kDepth32F))
+        builder.Connect(sensor.depth_image_32F_output_port(), to_cloud.depth_image_input_port())
+        builder.Connect(sensor.body_pose_in_world_output_port(), to_cloud.camera_pose_input_port())
+        builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{camera.name}.depth_image")
+        builder.ExportOutput(to_cloud.point_cloud_output_port(), f"{camera.name}.point_cloud")
+
+
+def object_pose_for_view(X_WC: RigidTransform, direction_O: np.ndarray, distance: float) -> RigidTransform:
+    """X_WO that puts O's origin ``distance`` in front of camera C (along its +z, the optical
+    axis) with C at ``distance * direction_O`` from it, as seen in O."""
+    v = np.asarray(direction_O, float) / np.linalg.norm(direction_O)
+    z_C = -v  # the optical axis, from the camera to O's origin, in O
+    down = np.array([0.0, 0.0, -1.0]) if abs(v[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    y_C = down - (down @ z_C) * z_C  # image rows run down O's -z where they can
+    y_C /= np.linalg.norm(y_C)
+    R_OC = RotationMatrix(np.column_stack([np.cross(y_C, z_C), y_C, z_C]))
+    X_OC = RigidTransform(R_OC, distance * v)
+    return X_WC @ X_OC.inverse()
+
+
+@dataclasses.dataclass(frozen=True)
+class PartialCloud:
+    """A cloud of the object seen by cameras, in O: points and normals (N, 3), the number of
+    points the views gave before sampling, and the render + cloud time (s)."""
+
+    points_O: np.ndarray
+    normals_O: np.ndarray
+    raw_points: int
+    seconds: float
+
+
+def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float):
+    start = time.perf_counter()
+    plant = station.GetSubsystemByName("plant")
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("object"), X_WO)
+    cloud_W = station.GetOutputPort(f"{camera.name}.point_cloud").Eval(context)
+    p_WO = X_WO.translation()
+    cropped = cloud_W.Crop(p_WO - crop_radius, p_WO + crop_radius)
+    finite = np.all(np.isfinite(cropped.xyzs()), axis=0)
+    cloud = PointCloud(int(finite.sum()), Fields(BaseField.kXYZs | BaseField.kNormals))
+    cloud.mutable_xyzs()[:] = cropped.xyzs()[:, finite]
+    if cloud.size() >= NORMAL_NEIGHBOURS:
+        cloud.EstimateNormals(NORMAL_RADIUS, NORMAL_NEIGHBOURS)
+        cloud.FlipNormalsTowardPoint(camera.X_PB.GetDeterministicValue().translation())
+    X_OW = X_WO.inverse()
+    points_O = (X_OW.rotation().matrix() @ cloud.xyzs() + X_OW.translation()[:, None]).T
+    normals_O = (X_OW.rotation().matrix() @ cloud.normals()).T
+    keep = np.all(np.isfinite(normals_O), axis=1) & (np.linalg.norm(normals_O, axis=1) > 0.5)
+    return points_O[keep], normals_O[keep], time.perf_counter() - start
+
+
+def capture_views(station, context, cameras: list[CameraConfig], directions_O: np.ndarray, distance: float,
+                  crop_radius: float, num_points: int = CLOUD_POINTS) -> PartialCloud:
+    """The fused cloud of the object seen from each direction of ``directions_O`` (V, 3) in O,
+    by the cameras in turn (camera ``i % len(cameras)`` takes view i), ``num_points`` kept by
+    farthest-point sampling. A view that sees too little of the object is a ValueError."""
+    points, normals, seconds = [], [], 0.0
+    for index, direction in enumerate(np.atleast_2d(directions_O)):
+        camera = cameras[index % len(cameras)]
+        X_WO = object_pose_for_view(camera.X_PB.GetDeterministicValue(), direction, distance)
+        p, n, t = _cloud_in_O(station, context, camera, X_WO, crop_radius)
+        if len(p) < num_points // 4:
+            raise ValueError(f"camera '{camera.name}': the view from {np.round(direction, 3)} sees {len(p)} points "
+                             f"of the object, too few for a cloud of {num_points}")
+        points.append(p)
+        normals.append(n)
+        seconds += t
+    points, normals = np.concatenate(points), np.concatenate(normals)
+    if len(points) > num_points:
+        keep = farthest_point_sample(torch.from_numpy(points)[None], num_points)[0].numpy()
+    else:
+        keep = np.random.default_rng(0).choice(len(points), num_points, replace=True)
+    return PartialCloud(points[keep], normals[keep], len(points), seconds)
+
+
+def cloud_frame(points: np.ndarray) -> RigidTransform:
+    """The cloud frame K of a cloud given in some frame F with z up: the origin at the cloud's
+    centroid, the axes of F. Grasps planned from a cloud alone are in K (X_KH); on the object,
+    X_FH = X_FK X_KH."""
+    return RigidTransform(np.asarray(points, float).mean(axis=0))
