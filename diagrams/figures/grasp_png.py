@@ -1,17 +1,16 @@
 """A PNG of a grasp, drawn with matplotlib from the hand's collision primitives and the
-object mesh at their poses in the plant (no GPU or display needed)."""
+object mesh at their poses in the plant (no GPU or display needed: a `Figure` on the Agg
+canvas, so the caller's pyplot backend, e.g. a notebook's inline one, is left alone)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import trimesh  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+import numpy as np
+import trimesh
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from hand_models import HandSpec  # noqa: E402
 from object_models import ObjectAsset  # noqa: E402
@@ -43,7 +42,8 @@ def render_grasp_png(path: Path, hand: HandSpec, X_WL: dict[str, np.ndarray], as
     parts = [(m, HAND_COLOR) for m in hand_meshes_W(hand, X_WL)] + [(obj, OBJECT_COLOR)]
     vertices = np.concatenate([m.vertices for m, _ in parts])
     centre, radius = vertices.mean(axis=0), np.ptp(vertices, axis=0).max() / 2
-    figure = plt.figure(figsize=(10, 5))
+    figure = Figure(figsize=(10, 5))
+    FigureCanvasAgg(figure)
     for k, (elevation, azimuth) in enumerate(((25, -60), (10, 30))):
         axes = figure.add_subplot(1, 2, k + 1, projection="3d")
         for mesh, color in parts:
@@ -59,5 +59,4 @@ def render_grasp_png(path: Path, hand: HandSpec, X_WL: dict[str, np.ndarray], as
     figure.tight_layout()
     path = Path(path)
     figure.savefig(path, dpi=110)
-    plt.close(figure)
     return path
