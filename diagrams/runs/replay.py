@@ -13,9 +13,12 @@ from diagrams.figures.grasp_png import render_grasp_png
 from diagrams.figures.taxels import TAXEL_PATH, show_taxels
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import StationConfig
-from hand_models import HandSpec
+from hand_models import HandSpec, grasp_to_rigid_transform
 from hand_models.tactile_layout import TactileLayout
 from object_models import ObjectAsset
+
+
+REPLAY_VIEW = np.array([0.25, -0.25, 0.2])  # m, the replay camera's offset from its target, in W
 
 
 def poses_W(runner: RolloutRunner, root_context) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -42,6 +45,10 @@ class RecordedRollouts:
         """Executes grasp ``index``; writes ``out/grasp_<index>_replay.html`` and, when the hand
         closed, ``out/grasp_<index>_final.png``; returns the result and its file names."""
         self.meshcat.Delete(TAXEL_PATH)
+        # Meshcat's default camera is metres away: look at the grasp from 40 cm, between the
+        # palm (W's origin) and the object at X_WO = X_OH^-1.
+        target = 0.5 * grasp_to_rigid_transform(np.asarray(q, float))[0].inverse().translation()
+        self.meshcat.SetCameraPose(target + REPLAY_VIEW, target)
         self.visualizer.DeleteRecording()
         self.visualizer.StartRecording()
         result = self.runner.run(q)
