@@ -17,7 +17,6 @@ from hand_models import HandSpec, grasp_to_rigid_transform
 from hand_models.tactile_layout import TactileLayout
 from object_models import ObjectAsset
 
-
 REPLAY_VIEW = np.array([0.25, -0.25, 0.2])  # m, the replay camera's offset from its target, in W
 
 
