@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install corpus training-data clean
+.PHONY: demo test install training-data clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -20,13 +20,6 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
-
-# The training corpus (not in git): 300 seen objects x (32 force-closure + 32 heuristic)
-# labelled grasps, in runs/corpus/. Resumable: run it again to continue.
-CORPUS_ARGS := --split seen --objects 300 --grasps-per-object 32 --candidates 64
-corpus: $(STAMP)
-	$(BIN)/palmgrasp dataset build --generator heuristic $(CORPUS_ARGS) --out runs/corpus/heuristic
-	$(BIN)/palmgrasp dataset build --generator force-closure $(CORPUS_ARGS) --out runs/corpus/force-closure
 
 # The diffusion models' training data (not in git): force-closure grasps on the seen objects
 # outside the frozen holdout (object_models/holdout.py). Every household object (procedural,
