@@ -65,10 +65,12 @@ def _object_records(task: tuple) -> tuple[str, list[dict], list[float], str | No
     for condition, (points, normals) in clouds.items():
         common = {"object_id": object_id, "source": asset.source, "category": asset.category,
                   "condition": condition, "cloud_points": len(points)}
+        wall0, cpu0 = time.perf_counter(), time.process_time()
         try:
             ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, object_id)
         except ValueError as error:  # e.g. a degenerate cloud: G failed grasps
-            failed = method_error_record(f"{type(error).__name__}: {error}", False, float("nan"), float("nan"))
+            failed = method_error_record(f"{type(error).__name__}: {error}", False, time.perf_counter() - wall0,
+                                         time.process_time() - cpu0)
             records += [{**common, "grasp_index": i, **failed} for i in range(grasps)]
             continue
         records += [{**common, "grasp_index": i, **runner.run(q, disturbance=False).to_record()}
