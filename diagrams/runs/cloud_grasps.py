@@ -20,14 +20,13 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-from pydrake.perception import BaseField, Fields, PointCloud
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method, method_class, method_names
 from diagrams.runs.jsonl import write_json
 from diagrams.runs.own_object import grasp_record
 from diagrams.runs.propose import checked_proposal
-from diagrams.station.cameras import NORMAL_NEIGHBOURS, NORMAL_RADIUS, cloud_frame
+from diagrams.station.cameras import cloud_frame, estimate_normals
 from hand_models import HandSpec
 from learned.cloud_checks import check_cloud
 
@@ -63,22 +62,6 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     q_F = ranked.q.copy()
     q_F[:, :3] += p_FK  # K and F share their axes
     return RankedGrasps(q_F, ranked.scores)
-
-
-def estimate_normals(points: np.ndarray, toward: np.ndarray | None = None) -> np.ndarray:
-    """Unit normals (N, 3) of a cloud from Drake's estimate, turned toward the point ``toward``
-    (a camera) or, without one, away from the cloud's centroid; a point with too few
-    neighbours gets a zero normal (which `check_cloud` refuses)."""
-    cloud = PointCloud(len(points), Fields(BaseField.kXYZs | BaseField.kNormals))
-    cloud.mutable_xyzs()[:] = np.asarray(points, float).T
-    cloud.EstimateNormals(NORMAL_RADIUS, NORMAL_NEIGHBOURS)
-    normals = np.nan_to_num(cloud.normals().T.copy())
-    if toward is not None:
-        outward = np.asarray(toward, float) - points
-    else:
-        outward = points - points.mean(axis=0)
-    normals[np.sum(normals * outward, axis=1) < 0] *= -1
-    return normals
 
 
 def read_cloud_file(path: Path) -> tuple[np.ndarray, np.ndarray]:

@@ -6,9 +6,9 @@ in the world frame W), a VTK-rendered ``RgbdSensor`` (headless) and a
 ``<name>.point_cloud`` (a Drake ``PointCloud`` in W). Images render only when a port is
 evaluated, so cameras cost nothing during a rollout.
 
-`capture_view` presents the object to a camera (the object frame O at ``distance`` along the
+`capture_views` presents the object to a camera (the object frame O at ``distance`` along the
 camera's optical axis, the camera seeing it from ``direction_O``), renders, crops the cloud to
-a ball around the object, estimates normals with Drake (`PointCloud.EstimateNormals`), flips
+a box around the object, estimates normals with Drake (`PointCloud.EstimateNormals`), flips
 them toward the camera and keeps N points by farthest-point sampling: the partial cloud a real
 camera gives, in O. `cloud_frame` then expresses it in the cloud frame K (see its doc), the
 frame grasps are planned in when only a cloud is known.
@@ -85,6 +85,20 @@ class PartialCloud:
     seconds: float
 
 
+def estimate_normals(points: np.ndarray, toward: np.ndarray | None = None) -> np.ndarray:
+    """Unit normals (N, 3) of a cloud from Drake's estimate, turned toward the point ``toward``
+    (a camera) or, without one, away from the cloud's centroid; a point with too few
+    neighbours gets a zero normal (which `learned.cloud_checks.check_cloud` refuses)."""
+    points = np.asarray(points, float)
+    cloud = PointCloud(len(points), Fields(BaseField.kXYZs | BaseField.kNormals))
+    cloud.mutable_xyzs()[:] = points.T
+    cloud.EstimateNormals(NORMAL_RADIUS, NORMAL_NEIGHBOURS)
+    normals = np.nan_to_num(cloud.normals().T.copy())
+    outward = (np.asarray(toward, float) - points) if toward is not None else (points - points.mean(axis=0))
+    normals[np.sum(normals * outward, axis=1) < 0] *= -1
+    return normals
+
+
 def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float):
     start = time.perf_counter()
     plant = station.GetSubsystemByName("plant")
@@ -93,16 +107,14 @@ def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, cr
     cloud_W = station.GetOutputPort(f"{camera.name}.point_cloud").Eval(context)
     p_WO = X_WO.translation()
     cropped = cloud_W.Crop(p_WO - crop_radius, p_WO + crop_radius)
-    finite = np.all(np.isfinite(cropped.xyzs()), axis=0)
-    cloud = PointCloud(int(finite.sum()), Fields(BaseField.kXYZs | BaseField.kNormals))
-    cloud.mutable_xyzs()[:] = cropped.xyzs()[:, finite]
-    if cloud.size() >= NORMAL_NEIGHBOURS:
-        cloud.EstimateNormals(NORMAL_RADIUS, NORMAL_NEIGHBOURS)
-        cloud.FlipNormalsTowardPoint(camera.X_PB.GetDeterministicValue().translation())
+    points_W = cropped.xyzs()[:, np.all(np.isfinite(cropped.xyzs()), axis=0)].T
+    if len(points_W) < NORMAL_NEIGHBOURS:
+        return np.zeros((0, 3)), np.zeros((0, 3)), time.perf_counter() - start
+    normals_W = estimate_normals(points_W, toward=camera.X_PB.GetDeterministicValue().translation())
     X_OW = X_WO.inverse()
-    points_O = (X_OW.rotation().matrix() @ cloud.xyzs() + X_OW.translation()[:, None]).T
-    normals_O = (X_OW.rotation().matrix() @ cloud.normals()).T
-    keep = np.all(np.isfinite(normals_O), axis=1) & (np.linalg.norm(normals_O, axis=1) > 0.5)
+    points_O = points_W @ X_OW.rotation().matrix().T + X_OW.translation()
+    normals_O = normals_W @ X_OW.rotation().matrix().T
+    keep = np.linalg.norm(normals_O, axis=1) > 0.5
     return points_O[keep], normals_O[keep], time.perf_counter() - start
 
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from diagrams.cli import main
-from diagrams.runs.cloud_grasps import cloud_methods, estimate_normals, grasps_from_cloud, read_cloud_file
+from diagrams.runs.cloud_grasps import cloud_methods, grasps_from_cloud, read_cloud_file
+from diagrams.station.cameras import estimate_normals
 
 
 def write_ply(path, points, normals=None):
