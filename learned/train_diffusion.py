@@ -81,8 +81,8 @@ class DiffusionTrainConfig:
 
 @dataclass
 class TrainingObject:
-    """One object's id, source and category, cloud (N, 3), normals, Where2Grasp scores (N,) and successful grasps q (G, 29)
-    with their anchor point indices (G,)."""
+    """One object's id, source and category, cloud (N, 3), normals, Where2Grasp scores (N,) and
+    successful grasps q (G, 29) with their anchor point indices (G,)."""
 
     id: str
     source: str
@@ -122,8 +122,8 @@ def training_objects(config: DiffusionTrainConfig, hand: HandSpec, library=None)
         if not len(q):
             continue
         asset, info = library.load(oid), library.info(oid)
-        objects.append(TrainingObject(oid, info.source, info.category, asset.points_O, asset.normals_O, where2grasp.predict(asset.points_O),
-                                      q, anchor_indices(asset.points_O, q, p_HA)))
+        objects.append(TrainingObject(oid, info.source, info.category, asset.points_O, asset.normals_O,
+                                      where2grasp.predict(asset.points_O), q, anchor_indices(asset.points_O, q, p_HA)))
     return objects
 
 

@@ -81,8 +81,9 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
     (``tactile=False`` leaves them out). ``object.applied_force`` takes spatial forces on the
     object (the protocol's hold load); ``object.pose`` is X_WO and ``object.state`` its
     free-body state. Each camera of ``config.cameras`` adds ``<name>.depth_image`` and
-    ``<name>.point_cloud`` (in W; `diagrams.station.cameras`). The simulated station's subsystems are named ``plant``, ``scene_graph``,
-    ``contact_wrenches``, ``tactile_sensor`` and, with Meshcat, ``meshcat_visualizer``.
+    ``<name>.point_cloud`` (in W; `diagrams.station.cameras`). The simulated station's
+    subsystems are named ``plant``, ``scene_graph``, ``contact_wrenches``, ``tactile_sensor``
+    and, with Meshcat, ``meshcat_visualizer``.
     ``lcm`` (hardware only) is the LCM interface to use instead of the config's bus.
     """
     check_station_config(config)

@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 import torch
+from pydrake.math import RigidTransform, RotationMatrix
 
 from diagrams.station.probe import PenetrationProbe
 from hand_models import rigid_transform_to_grasp
 from learned.grasp_projection import CloudDistance, GraspProjection, ProjectionConfig, cloud_projection
 from object_models.sdf_torch import TorchSdf
-from pydrake.math import RigidTransform, RotationMatrix
 
 
 def test_cloud_distance_is_signed_by_the_nearest_normal_and_near_the_sdf_at_the_surface(can):
