@@ -12,11 +12,9 @@ weights trained on one; G = 8 of a budget of 64, without the disturbance test. R
 import argparse
 from pathlib import Path
 
-
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
 from diagrams.runs.metrics import format_precheck, format_rates
-from learned.provenance import Provenance, check_held_out
-from learned.shipped import shipped_provenances
+from learned.shipped import shipped_holdout
 from object_models.holdout import seen_holdout
 
 
@@ -26,10 +24,7 @@ def main():
     parser.add_argument("--objects", type=int, default=len(seen_holdout("selection")))
     parser.add_argument("--out", type=Path, default=Path("runs/heldout_seen_sr"))
     args = parser.parse_args()
-    chosen = seen_holdout("selection")[:args.objects]
-    # Selection may have looked at these objects (selected_on); training must not have.
-    check_held_out(chosen, [p and Provenance(p.trained_on, ()) for p in shipped_provenances()],
-                   "the selection holdout")
+    chosen = shipped_holdout("selection", args.objects)
     for method in args.methods:
         settings = EvalSettings(method, "seen", len(chosen), 8, 64, disturbance=False, object_ids=chosen)
         s = run_evaluation(settings, args.out / method)

@@ -20,22 +20,11 @@ from pathlib import Path
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
 from diagrams.runs.metrics import format_difference, format_precheck, format_rates, paired_difference
-from learned.provenance import check_held_out
-from learned.shipped import shipped_provenances
-from object_models.holdout import seen_holdout
+from learned.shipped import shipped_holdout
 
 
 def _number(value, scale: float, digits: int) -> str:
     return "n/a" if value is None else f"{scale * value:.{digits}f}"
-
-
-def _report_ids(count: int) -> tuple[str, ...]:
-    """The first ``count`` report holdout ids, checked against every shipped model's provenance."""
-    ids = seen_holdout("report")
-    if count > len(ids):
-        raise ValueError(f"--objects {count}: the report holdout has {len(ids)} objects")
-    check_held_out(ids[:count], shipped_provenances(), "the report holdout")
-    return ids[:count]
 
 
 def _summary_rows(split: str, method: str, summary: dict, held: float) -> list[str]:
@@ -64,7 +53,7 @@ def main():
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args()
     rows, records, summaries = [], {}, {}
-    seen_ids = _report_ids(args.objects)
+    seen_ids = shipped_holdout("report", args.objects)
     for split in args.splits:
         for method in args.methods:
             out = args.out / split / method

@@ -2,8 +2,8 @@ from collections import Counter
 
 import pytest
 
-from learned.provenance import Provenance, check_held_out
-from learned.shipped import shipped_provenances
+from learned.provenance import check_held_out
+from learned.shipped import shipped_holdout, shipped_provenances
 from object_models import ObjectLibrary
 from object_models.holdout import make_seen_holdout, seen_holdout, training_pool
 
@@ -23,10 +23,11 @@ def test_the_holdout_sets_are_seen_disjoint_and_outside_the_training_pool(librar
 
 
 def test_the_shipped_weights_never_saw_the_report_holdout_nor_trained_on_the_selection_one(library):
+    assert shipped_holdout("report", 100) == seen_holdout("report")
+    assert shipped_holdout("selection", 39) == seen_holdout("selection")
+    with pytest.raises(ValueError, match="the report holdout has 100 objects"):
+        shipped_holdout("report", 101)
     provenances = shipped_provenances()
-    check_held_out(seen_holdout("report"), provenances, "the report holdout")
-    check_held_out(seen_holdout("selection"), [Provenance(p.trained_on, ()) for p in provenances],
-                   "the selection holdout")
     with pytest.raises(ValueError, match="trained or were selected on"):
         check_held_out(provenances[0].trained_on[:2], provenances[:1], "a training set")
 
