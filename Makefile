@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install training-data clean
+.PHONY: demo test install training-data tactile-corpus clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,16 @@ training-data: $(STAMP)
 		--candidates 64 --out runs/training/household
 	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources random_urdfs --objects 300 --grasps-per-object 8 \
 		--candidates 32 --out runs/training/shapes
+
+# The tactile corpus of the refiner and the tactile encoders (not in git): palm-diffusion's
+# samples (all of them, not its top-ranked) on 400 training-pool objects, 48 each, 4 of which
+# are also run after a joints and a pose perturbation; and 100 unseen objects at 16 each,
+# for the encoder benchmark only (never for training or selection). Resumable.
+tactile-corpus: $(STAMP)
+	$(BIN)/palmgrasp dataset build --generator palm-diffusion --split unseen --objects 100 \
+		--grasps-per-object 16 --out runs/tactile/unseen
+	$(BIN)/palmgrasp dataset build --generator palm-diffusion --split seen --training-pool --objects 400 \
+		--grasps-per-object 48 --perturbed-grasps 4 --out runs/tactile/seen
 
 clean:
 	rm -rf $(VENV) demo_out

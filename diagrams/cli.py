@@ -65,6 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--grasps-per-object", type=int, required=True)
     build.add_argument("--candidates", type=int, default=None,
                        help="the generator's candidate budget (default: --grasps-per-object)")
+    build.add_argument("--perturbed-grasps", type=int, default=0,
+                       help="grasps per object also run after a joints and a pose move (the refiner's scale)")
     build.add_argument("--out", type=Path, required=True)
     build.add_argument("--seed", type=int, default=0)
     build.add_argument("--config", default=None, help="station YAML (default: protocol v1)")
@@ -198,7 +200,8 @@ def _dataset(args) -> None:
     objects, object_ids = _build_objects(args)
     settings = BuildSettings(args.generator, args.split, objects, args.grasps_per_object,
                              candidates=args.candidates, seed=args.seed,
-                             station_config=resolve_station_yaml(args.config), object_ids=object_ids)
+                             station_config=resolve_station_yaml(args.config), object_ids=object_ids,
+                             perturbed_grasps=args.perturbed_grasps)
     info = build_dataset(settings, args.out, workers=args.workers, ray_address=args.ray_address)
     print(format_info(info))
     run = info["this_run"]

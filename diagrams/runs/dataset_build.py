@@ -6,7 +6,13 @@ Files in the output directory:
 - ``build.json``: the build's settings; a resumed build must match them, and a directory
   holding another build or an eval run is refused (nothing in it is touched).
 - ``shards/<object>.h5``: one object's records, written atomically when the object is done.
-- ``errors.jsonl``: one record per object that could not be built, with its reason.
+- ``errors.jsonl``: one record per object that could not be built, with its reason (an object
+  whose worker process died, e.g. killed, is retried first; see `run_tasks`).
+
+With ``perturbed_grasps`` k > 0, k of each object's grasps (a seeded pick over all ranks) are
+also run after one ``joints`` and one ``pose`` perturbation each (`learned.grasp_perturbation`,
+at the refiner's step bound), stored after the generator's grasps with their own outcome
+and signature.
 
 Resuming skips the objects whose shard exists (after checking it), so an interrupted build
 redoes at most the objects that were in progress and ends with the same records as an
@@ -40,18 +46,22 @@ from diagrams.runs.propose import propose_grasps
 from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import protocol_label, station_config_from_yaml
 from diagrams.systems.outcome import INVALID, GraspOutcome
-from hand_models import NUM_TACTILE
+from hand_models import NUM_TACTILE, HandSpec
 from hand_models.tactile_layout import TactileLayout
 from learned.grasp_dataset import SHARD_DIR, shard_paths
-from learned.grasp_shards import Shard, read_shard, shard_name, write_shard
+from learned.grasp_perturbation import KINDS, STEP, StepBound, perturb
+from learned.grasp_shards import NO_PERTURBATION, Shard, read_shard, shard_name, write_shard
 from object_models import ObjectLibrary
+
+PERTURBATION_STREAM = 1  # the perturbations' draws: a stream of the object's seed apart from the generator's
 
 
 @dataclasses.dataclass(frozen=True)
 class BuildSettings:
     """Everything that determines a build's records; a resumed build must have the same.
     ``candidates`` (default: ``grasps_per_object``) is the generator's budget, of which it
-    ranks and keeps the best ``grasps_per_object``."""
+    ranks and keeps the best ``grasps_per_object``; ``perturbed_grasps`` of those are also run
+    perturbed (see the module doc), within ``perturbation_bound`` (`StepBound` as a tuple)."""
 
     generator: str
     split: str
@@ -61,6 +71,8 @@ class BuildSettings:
     seed: int = 0
     station_config: str | None = None
     object_ids: tuple[str, ...] | None = None
+    perturbed_grasps: int = 0
+    perturbation_bound: tuple[float, float, float] = dataclasses.astuple(STEP)
 
     def __post_init__(self):
         check_method_and_split(self.generator, self.split, "--generator")
@@ -68,6 +80,11 @@ class BuildSettings:
         if self.objects <= 0 or self.grasps_per_object <= 0:
             raise ValueError(f"need --objects > 0 and --grasps-per-object > 0; got {self.objects}, "
                              f"{self.grasps_per_object}")
+        if not 0 <= self.perturbed_grasps <= self.grasps_per_object:
+            raise ValueError(f"--perturbed-grasps {self.perturbed_grasps}: must lie in [0, --grasps-per-object "
+                             f"{self.grasps_per_object}]")
+        object.__setattr__(self, "perturbation_bound", tuple(float(v) for v in self.perturbation_bound))
+        StepBound(*self.perturbation_bound)
         if self.candidates is not None and self.candidates < self.grasps_per_object:
             raise ValueError(f"--candidates {self.candidates}: must be at least --grasps-per-object "
                              f"{self.grasps_per_object}")
@@ -75,6 +92,11 @@ class BuildSettings:
     @property
     def budget(self) -> int:
         return self.candidates or self.grasps_per_object
+
+    @property
+    def rows_per_object(self) -> int:
+        """Rollouts per object: the generator's grasps and the perturbed ones."""
+        return self.grasps_per_object + len(KINDS) * self.perturbed_grasps
 
     def build_id(self) -> str:
         """A hash of the settings, stored in every shard of the build."""
@@ -118,14 +140,10 @@ def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
         runner = RolloutRunner(hand, asset, config)
     except Exception as error:  # one bad object is recorded and the build goes on
         return task.object_id, None, f"{type(error).__name__}: {error}"
-    taxels = TactileLayout.from_hand(hand).num_taxels
-    results = []
-    for q in ranked.q:
-        try:
-            results.append(runner.run(q))
-        except ValueError as error:  # a malformed grasp is recorded and the object goes on
-            results.append(RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan")))
-    arrays = _arrays(results, ranked.scores, taxels)
+    rows = [(q, i, NO_PERTURBATION) for i, q in enumerate(ranked.q)]
+    rows += _perturbations(ranked.q, settings, hand, asset.id)
+    results = [_run(runner, q) for q, _, _ in rows]
+    arrays = _arrays(results, rows, ranked.scores, TactileLayout.from_hand(hand).num_taxels, hand.num_joints)
     attrs = {"build_id": settings.build_id(), "object_id": asset.id, "category": asset.category,
              "split": asset.split, "generator": settings.generator, "seed": settings.seed,
              "object_seed": np.asarray(object_seed(settings.seed, asset.id), np.int64),
@@ -133,24 +151,49 @@ def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
     return task.object_id, Shard(attrs, arrays), None
 
 
-def _arrays(results: list[RolloutResult], scores: np.ndarray, taxels: int) -> dict[str, np.ndarray]:
+def _lost_object(task: _ObjectTask, reason: str) -> tuple[str, None, str]:
+    """The result of an object whose worker process kept dying (`run_tasks`)."""
+    return task.object_id, None, reason
+
+
+def _perturbations(grasps: np.ndarray, settings: BuildSettings, hand: HandSpec,
+                   object_id: str) -> list[tuple[np.ndarray, int, str]]:
+    """(q, source rank, kind) of the object's perturbed grasps: ``perturbed_grasps`` ranks
+    picked by the object's own generator (its own stream), one move of each kind per rank."""
+    rng = np.random.default_rng([*object_seed(settings.seed, object_id), PERTURBATION_STREAM])
+    bound = StepBound(*settings.perturbation_bound)
+    picked = sorted(rng.choice(len(grasps), settings.perturbed_grasps, replace=False).tolist())
+    return [(perturb(grasps[i], kind, hand, rng, bound), i, kind) for i in picked for kind in KINDS]
+
+
+def _run(runner: RolloutRunner, q: np.ndarray) -> RolloutResult:
+    try:
+        return runner.run(q)
+    except ValueError as error:  # a malformed grasp is recorded and the object goes on
+        return RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan"))
+
+
+def _arrays(results: list[RolloutResult], rows: list[tuple], scores: np.ndarray, taxels: int,
+            joints: int) -> dict[str, np.ndarray]:
     n = len(results)
     pressure = np.zeros((n, taxels), np.float32)
     n_O = np.zeros((n, taxels, 3), np.float32)
     wrenches = np.zeros((n, NUM_TACTILE, 6), np.float32)
+    joint_angles = np.zeros((n, joints), np.float32)
     simulated = np.zeros(n, bool)
     for i, result in enumerate(results):
         if result.signature is not None:
             simulated[i] = True
             wrenches[i] = result.signature.contact_wrenches
+            joint_angles[i] = result.signature.joint_angles
             if result.signature.reading is not None:
                 reading = result.signature.reading
                 pressure[i] = reading.pressure
                 n_O[i] = np.where(reading.pressure[:, None] > 0, reading.n_O, 0.0)  # meaningful where pressed
     return {
         "q": np.stack([r.q for r in results]).astype(np.float64),
-        "grasp_index": np.arange(n, dtype=np.int32),
-        "score": np.asarray(scores, np.float64),
+        "grasp_index": np.array([source for _, source, _ in rows], np.int32),
+        "score": np.asarray(scores, np.float64)[[source for _, source, _ in rows]],
         "success": np.array([r.outcome.success for r in results]),
         "reason": np.array([r.outcome.reason for r in results], dtype=object),
         "displacement": np.array([r.outcome.displacement for r in results], np.float64),
@@ -161,6 +204,8 @@ def _arrays(results: list[RolloutResult], scores: np.ndarray, taxels: int) -> di
         "n_O": n_O,
         "contact_wrenches": wrenches,
         "cpu_s": np.array([r.cpu_s for r in results], np.float64),
+        "joint_angles": joint_angles,
+        "perturbation": np.array([kind for _, _, kind in rows], dtype=object),
     }
 
 
@@ -179,7 +224,7 @@ def _check_run_wide(settings: BuildSettings, workers: int | None) -> None:
 def _open_build(settings: BuildSettings, out: Path) -> dict[str, Path]:
     """Claims ``out`` for the build (or checks it is this build's); returns its finished shards."""
     wanted = dataclasses.asdict(settings)
-    wanted["object_ids"] = list(settings.object_ids)
+    wanted.update(object_ids=list(settings.object_ids), perturbation_bound=list(settings.perturbation_bound))
     claim_manifest(out / "build.json", wanted, "a different build's shards")
     done = {}
     for path in shard_paths(out):
@@ -207,18 +252,18 @@ def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None
     version = code_version()
     tasks = [_ObjectTask(oid, settings, method_class(settings.generator), version) for oid in settings.object_ids
              if oid not in done and oid not in failed]
-    bar = tqdm(total=len(settings.object_ids) * settings.grasps_per_object, disable=not progress,
-               initial=len(done) * settings.grasps_per_object, unit="grasp", desc=settings.generator)
+    bar = tqdm(total=len(settings.object_ids) * settings.rows_per_object, disable=not progress,
+               initial=len(done) * settings.rows_per_object, unit="grasp", desc=settings.generator)
     workers = max(1, min(workers or os.cpu_count() or 1, len(tasks) or 1))
     wall0, built = time.perf_counter(), 0
-    for object_id, shard, error in run_tasks(_build_object, tasks, workers, ray_address):
+    for object_id, shard, error in run_tasks(_build_object, tasks, workers, ray_address, on_lost=_lost_object):
         if error is not None:
             append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
             bar.write(f"object '{object_id}' skipped: {error}")
         else:
             write_shard(out / SHARD_DIR / shard_name(object_id), shard)
             built += shard.num_grasps
-        bar.update(settings.grasps_per_object)
+        bar.update(settings.rows_per_object)
     bar.close()
     wall = time.perf_counter() - wall0
     info = dataset_info(out)
@@ -228,32 +273,39 @@ def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None
 
 
 def dataset_info(root: Path) -> dict:
-    """Counts of a built dataset: objects, grasps, successes and success ratio (None without
-    grasps), in total and per category; object errors; the build settings. A directory that
-    is not a dataset build is a ValueError naming it."""
+    """Counts of a built dataset: objects, the generator's grasps, successes and success ratio
+    (None without grasps), in total and per category; the perturbed rows and their successes;
+    object errors; the build settings. A directory that is not a dataset build is a
+    ValueError naming it."""
     root = Path(root)
     if not root.is_dir():
         raise ValueError(f"dataset directory '{root}': {'not a directory' if root.exists() else 'does not exist'}")
     kind = directory_kind(root)
     if kind != "a dataset build":
         raise ValueError(f"dataset directory '{root}': holds {kind or 'no build.json'}, not a dataset build")
-    shards = [read_shard(path) for path in shard_paths(root)]
     per_category = defaultdict(lambda: {"objects": 0, "grasps": 0, "successes": 0})
-    for shard in shards:
+    perturbed = {"grasps": 0, "successes": 0}
+    for path in shard_paths(root):
+        shard = read_shard(path)
+        generated = shard.arrays["perturbation"] == NO_PERTURBATION
+        success = shard.arrays["success"]
         row = per_category[shard.attrs["category"]]
         row["objects"] += 1
-        row["grasps"] += shard.num_grasps
-        row["successes"] += int(shard.arrays["success"].sum())
-    for row in per_category.values():
+        row["grasps"] += int(generated.sum())
+        row["successes"] += int(success[generated].sum())
+        perturbed["grasps"] += int((~generated).sum())
+        perturbed["successes"] += int(success[~generated].sum())
+    for row in [*per_category.values(), perturbed]:
         row["success_ratio"] = row["successes"] / row["grasps"] if row["grasps"] else None
     grasps = sum(r["grasps"] for r in per_category.values())
     successes = sum(r["successes"] for r in per_category.values())
     return {
         "build": json.loads((root / "build.json").read_text()),
-        "objects": len(shards),
+        "objects": sum(r["objects"] for r in per_category.values()),
         "grasps": grasps,
         "successes": successes,
         "success_ratio": successes / grasps if grasps else None,
+        "perturbed": perturbed,
         "object_errors": len(read_jsonl(root / "errors.jsonl")),
         "categories": dict(sorted(per_category.items())),
     }
@@ -261,9 +313,14 @@ def dataset_info(root: Path) -> dict:
 
 def format_info(info: dict) -> str:
     """`dataset_info` as a table a person reads."""
+    def ratio(row):
+        return "-" if row["success_ratio"] is None else f"{row['success_ratio']:.3f}"
     lines = [f"{'category':<24}{'objects':>8}{'grasps':>8}{'success':>9}{'ratio':>8}"]
     for name, row in [*info["categories"].items(), ("total", info)]:
-        ratio = "-" if row["success_ratio"] is None else f"{row['success_ratio']:.3f}"
-        lines.append(f"{name:<24}{row['objects']:>8}{row['grasps']:>8}{row['successes']:>9}{ratio:>8}")
+        lines.append(f"{name:<24}{row['objects']:>8}{row['grasps']:>8}{row['successes']:>9}{ratio(row):>8}")
+    perturbed = info["perturbed"]
+    if perturbed["grasps"]:
+        counts = f"{perturbed['grasps']:>8}{perturbed['successes']:>9}{ratio(perturbed):>8}"
+        lines.append(f"{'perturbed grasps':<32}{counts}")
     lines.append(f"object errors: {info['object_errors']}")
     return "\n".join(lines)

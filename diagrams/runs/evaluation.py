@@ -197,6 +197,11 @@ def _check_records(records: list[dict], path: Path, settings: EvalSettings) -> N
             raise ValueError(f"{path} line {line}: object '{record.get('object_id')}' is not one of this run's")
 
 
+def _lost_object(task: _ObjectTask, reason: str) -> _ObjectResult:
+    """The result of an object whose worker process kept dying (`run_tasks`)."""
+    return _ObjectResult(task.object_id, [], {}, reason)
+
+
 def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None,
                    progress: bool = True, ray_address: str | None = None) -> dict:
     """Runs (or resumes) an evaluation into ``out`` and returns its summary; objects go to
@@ -233,7 +238,7 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     total = len(object_ids) * settings.grasps
     bar = tqdm(total=total, initial=len(records), unit="grasp", disable=not progress, desc=settings.method)
     workers = min(workers or os.cpu_count() or 1, len(tasks) or 1)
-    for result in run_tasks(_evaluate_object, tasks, workers, ray_address):
+    for result in run_tasks(_evaluate_object, tasks, workers, ray_address, on_lost=_lost_object):
         if result.error is not None:
             append_jsonl(errors_path, [{"object_id": result.object_id, "reason": result.error}])
             errors.append({"object_id": result.object_id, "reason": result.error})

@@ -7,7 +7,9 @@ are separate processes that build their own Drake stations; nothing is shared bu
 task and its result. Results come back to the driver: a task returns everything it
 produced (records, arrays) and the driver writes every file, since a worker's disk may be
 another machine's. A task that raises ends the iteration with its error, and the tasks not
-yet started are cancelled.
+yet started are cancelled. A task whose worker process dies (killed, out of memory, a crash
+in native code) is run again, alone, up to ``RETRIES`` times; then ``on_lost`` gives its
+result, so one such task does not end the run.
 """
 
 from __future__ import annotations
@@ -15,8 +17,11 @@ from __future__ import annotations
 import concurrent.futures
 import importlib
 import multiprocessing
+import queue
 import tempfile
+from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TypeVar
 
@@ -24,11 +29,12 @@ Task = TypeVar("Task")
 Result = TypeVar("Result")
 
 PACKAGES = ("hand_models", "object_models", "learned", "diagrams")
-RAY_RETRIES = 3
+RETRIES = 3  # reruns of a task lost with its worker process (here or on Ray)
 
 
 def run_tasks(function: Callable[[Task], Result], tasks: Iterable[Task], workers: int = 1,
-              ray_address: str | None = None) -> Iterator[Result]:
+              ray_address: str | None = None,
+              on_lost: Callable[[Task, str], Result] | None = None) -> Iterator[Result]:
     """``function(task)`` for every task, yielded as each completes.
 
     ``ray_address``: None runs ``workers`` spawned processes (one: in this process); an
@@ -36,27 +42,87 @@ def run_tasks(function: Callable[[Task], Result], tasks: Iterable[Task], workers
     ``workers`` CPUs) submits one Ray task per item, each asking for one CPU, in a job
     started here with `ray_runtime_env` and the workers' output printed here (Ray ships
     local packages only for a whole job: a caller that started Ray itself passes
-    ``runtime_env=ray_runtime_env(empty_dir)`` to ``ray.init``). A Ray task lost with its
-    worker or node runs again, up to ``RAY_RETRIES`` times, so ``function`` must be
+    ``runtime_env=ray_runtime_env(empty_dir)`` to ``ray.init``). A task lost with its worker
+    process (or Ray node) runs again, up to ``RETRIES`` times, so ``function`` must be
     deterministic and idempotent, as the per-object tasks of evaluation and dataset builds
     are (the result depends only on the task, and the task writes no file); an exception
-    that ``function`` raises is not retried.
+    that ``function`` raises is not retried. In a pool here, the tasks that were running
+    when a worker died are rerun one at a time, so the one that kills its worker is known;
+    once it has been lost ``RETRIES + 1`` times, ``on_lost(task, reason)`` is its result
+    (without ``on_lost``: a RuntimeError naming it ends the run).
     """
     tasks = list(tasks)
     if ray_address is not None:
-        yield from _ray_results(function, tasks, workers, ray_address)
+        yield from _ray_results(function, tasks, workers, ray_address, on_lost)
     elif workers <= 1:
         yield from map(function, tasks)
     else:
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-            futures = [pool.submit(function, task) for task in tasks]
-            try:
-                for future in concurrent.futures.as_completed(futures):
-                    yield future.result()
-            finally:
-                for future in futures:
-                    future.cancel()
+        yield from _pool_results(function, tasks, workers, on_lost)
+
+
+def _pool_results(function, tasks: list, workers: int, on_lost) -> Iterator:
+    """`run_tasks` in spawned processes: a pool over the tasks not yet done; after a worker
+    died, its suspects (the tasks started and not finished) one at a time, then the rest."""
+    context = multiprocessing.get_context("spawn")
+    started = context.Queue()
+    todo, suspects, losses = list(range(len(tasks))), [], Counter()
+    while todo or suspects:
+        alone = bool(suspects)
+        batch = [suspects.pop(0)] if alone else todo
+        unfinished = set(batch)
+        pool = concurrent.futures.ProcessPoolExecutor(1 if alone else min(workers, len(batch)), mp_context=context,
+                                                      initializer=_set_started_queue, initargs=(started,))
+        futures = {pool.submit(_tracked, function, i, tasks[i]): i for i in batch}
+        try:
+            for future in concurrent.futures.as_completed(futures):
+                try:
+                    result = future.result()
+                except BrokenProcessPool:
+                    break
+                unfinished.discard(futures[future])
+                yield result
+        finally:
+            for future in futures:
+                future.cancel()
+            pool.shutdown(wait=True, cancel_futures=True)
+        ran = _drain(started) & unfinished
+        if not alone:
+            ran = ran or unfinished  # a worker died before its start was heard: suspect them all
+            todo = sorted(unfinished - ran)
+            suspects.extend(sorted(ran))
+            continue
+        for i in ran:
+            losses[i] += 1
+            if losses[i] <= RETRIES:
+                suspects.append(i)
+            elif on_lost is None:
+                raise RuntimeError(f"task {tasks[i]!r}: its worker process died {losses[i]} times")
+            else:
+                yield on_lost(tasks[i], f"its worker process died {losses[i]} times (killed, out of memory or "
+                                        f"a crash in native code)")
+
+
+_STARTED: multiprocessing.Queue | None = None
+
+
+def _set_started_queue(started) -> None:
+    global _STARTED
+    _STARTED = started
+
+
+def _tracked(function, index: int, task):
+    """``function(task)`` in a pool worker, after telling the driver that task ``index`` started."""
+    _STARTED.put(index)
+    return function(task)
+
+
+def _drain(started) -> set[int]:
+    indices = set()
+    while True:
+        try:
+            indices.add(started.get(timeout=0.1))
+        except queue.Empty:
+            return indices
 
 
 def check_workers(workers: int | None) -> None:
@@ -78,7 +144,7 @@ def ray_runtime_env(empty_dir: str) -> dict:
     return {"py_modules": modules, "working_dir": empty_dir, "excludes": ["__pycache__", "*.pyc"]}
 
 
-def _ray_results(function, tasks, workers: int, address: str):
+def _ray_results(function, tasks, workers: int, address: str, on_lost):
     import ray
 
     started_here = not ray.is_initialized()
@@ -89,11 +155,19 @@ def _ray_results(function, tasks, workers: int, address: str):
                      runtime_env=ray_runtime_env(empty_dir), **options)
     pending = []
     try:
-        remote = ray.remote(num_cpus=1, max_retries=RAY_RETRIES)(function)
-        pending = [remote.remote(task) for task in tasks]
+        remote = ray.remote(num_cpus=1, max_retries=RETRIES)(function)
+        task_of = {remote.remote(task): task for task in tasks}
+        pending = list(task_of)
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(done[0])
+            try:
+                result = ray.get(done[0])
+            except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as error:
+                if on_lost is None:
+                    raise
+                result = on_lost(task_of[done[0]], f"its Ray worker or node died {RETRIES + 1} times "
+                                                   f"({type(error).__name__})")
+            yield result
     finally:
         for reference in pending:
             ray.cancel(reference)

@@ -44,15 +44,18 @@ DISTURBANCE_DIRECTIONS_O = {
 
 @dataclasses.dataclass
 class TactileSignature:
-    """What the closed hand feels: the tactile reading (None for a station without sensors)
-    and the net contact wrench on each tactile link, (16, 6) rows [tau_LLo_L, f_L]."""
+    """What the closed hand feels: the tactile reading (None for a station without sensors),
+    the hand's joint angles (20,) and the net contact wrench on each tactile link, (16, 6)
+    rows [tau_LLo_L, f_L] (simulator truth: a training target, never a model input)."""
 
     reading: TactileReading | None
+    joint_angles: np.ndarray
     contact_wrenches: np.ndarray
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Flat arrays for storage: pressure (T,), n_O (T, 3), contact_wrenches (16, 6)."""
-        arrays = {"contact_wrenches": self.contact_wrenches}
+        """Flat arrays for storage: pressure (T,), n_O (T, 3), joint_angles (20,),
+        contact_wrenches (16, 6)."""
+        arrays = {"joint_angles": self.joint_angles, "contact_wrenches": self.contact_wrenches}
         if self.reading is not None:
             arrays.update(pressure=self.reading.pressure, n_O=self.reading.n_O)
         return arrays
@@ -182,10 +185,11 @@ class RolloutRunner:
         return self._settled
 
     def signature(self, root_context) -> TactileSignature:
-        """The tactile reading and link contact wrenches in a station context."""
+        """The tactile reading, joint angles and link contact wrenches in a station context."""
         reading = self.diagram.GetOutputPort("hand.tactile").Eval(root_context) if self.tactile else None
         wrenches = self.diagram.GetOutputPort("hand.contact_wrenches").Eval(root_context)
-        return TactileSignature(reading, np.array(wrenches).reshape(len(self.hand.tactile_links), 6))
+        theta = self.plant.GetPositions(self.plant.GetMyContextFromRoot(root_context), self._hand_instance)
+        return TactileSignature(reading, np.array(theta), np.array(wrenches).reshape(len(self.hand.tactile_links), 6))
 
     def _record(self, root_context) -> None:
         t = root_context.get_time()

@@ -97,3 +97,11 @@ def test_a_shard_round_trips_and_a_version_1_shard_is_refused(tmp_path):
         f.attrs["schema_version"] = 1
     with pytest.raises(ValueError, match=f"not a palmgrasp.grasp_shard v{SCHEMA_VERSION} file .* v1"):
         read_shard(tmp_path / "copy.h5")
+
+
+def test_a_version_2_shard_reads_as_version_3_with_defaults():
+    # A shard written before joint_angles and perturbation existed (schema v2, its own checksum).
+    shard = read_shard(Path(__file__).parents[1] / "data" / "grasp_shard_v2.h5")
+    assert shard.attrs["schema_version"] == 2 and set(shard.arrays) == set(FIELDS)
+    assert np.isnan(shard.arrays["joint_angles"]).all() and shard.arrays["joint_angles"].shape == (8, 20)
+    assert list(shard.arrays["perturbation"]) == ["none"] * 8

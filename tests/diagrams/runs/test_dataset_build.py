@@ -14,12 +14,15 @@ from diagrams.cli import main
 from diagrams.runs import dataset_build
 from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_info
 from learned.grasp_dataset import GraspDataset, shard_paths
+from learned.grasp_perturbation import STEP
 from learned.grasp_shards import FIELDS, TIMING_FIELDS, read_shard
 from object_models import ObjectLibrary
 from object_models.holdout import training_pool
 
 OBJECTS = 3
 GRASPS = 2
+PERTURBED = 1  # grasps per object also run perturbed, once per kind
+ROWS = GRASPS + 2 * PERTURBED
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +30,7 @@ def settings():
     seen = [i for i in ObjectLibrary.default().ids(split="seen") if i.startswith("procedural/")]
     ids = tuple(seen[k * len(seen) // OBJECTS] for k in range(OBJECTS))
     return BuildSettings("heuristic", "seen", objects=OBJECTS, grasps_per_object=GRASPS, candidates=4,
-                         object_ids=ids)
+                         object_ids=ids, perturbed_grasps=PERTURBED)
 
 
 def records(out):
@@ -54,7 +57,7 @@ def test_build_writes_one_shard_per_object_with_the_schema(complete_build, setti
     assert len(paths) == OBJECTS
     for path in paths:
         shard = read_shard(path)
-        assert shard.num_grasps == GRASPS and set(shard.arrays) == set(FIELDS)
+        assert shard.num_grasps == ROWS and set(shard.arrays) == set(FIELDS)
         assert shard.attrs["generator"] == "heuristic" and shard.attrs["split"] == "seen"
         assert shard.attrs["object_id"] in settings.object_ids and shard.attrs["protocol_version"] == "v1"
         a = shard.arrays
@@ -63,27 +66,49 @@ def test_build_writes_one_shard_per_object_with_the_schema(complete_build, setti
         assert np.all(a["simulated"] == np.isfinite(a["closed_at"]))
         assert np.all(a["pressure"][a["success"]].max(axis=1) > 0)
         assert np.all(np.isin(a["reason"], ["success", "dropped", "slipped", "penetration", "invalid", "sim_error"]))
-        assert np.all(np.diff(a["score"]) <= 0)  # the generator's ranking order
+        generated = a["perturbation"] == "none"
+        assert np.all(np.diff(a["score"][generated]) <= 0)  # the generator's ranking order
+        # The generator's grasps first, then one joints and one pose move of a picked grasp.
+        assert list(a["perturbation"]) == ["none"] * GRASPS + ["joints", "pose"]
+        assert list(a["grasp_index"]) == [0, 1, *[a["grasp_index"][GRASPS]] * 2]
+        source = a["q"][a["grasp_index"][GRASPS]]
+        joints_move, pose_move = a["q"][GRASPS] - source, a["q"][GRASPS + 1] - source
+        assert np.all(joints_move[:9] == 0) and 0 < np.abs(joints_move[9:]).max() <= STEP.joint_rad + 1e-9
+        assert 0 < np.abs(pose_move[:3]).max() <= STEP.position_m + 1e-9
+        # The settled joint angles are the closed hand's, not the commanded preshape.
+        sim = a["simulated"]
+        assert np.all(np.isfinite(a["joint_angles"])) and np.all(a["joint_angles"][~sim] == 0)
+        assert np.all(np.abs(a["joint_angles"][sim] - a["q"][sim, 9:]).max(axis=1) > 1e-3)
 
 
 def test_info_and_torch_dataset_agree_with_the_shards(complete_build):
     shards = [read_shard(path) for path in shard_paths(complete_build)]
-    successes = sum(int(s.arrays["success"].sum()) for s in shards)
+    generated = [s.arrays["success"][s.arrays["perturbation"] == "none"] for s in shards]
+    successes = sum(int(g.sum()) for g in generated)
     assert 0 < successes < OBJECTS * GRASPS, "the sample needs grasps that held and grasps that failed"
     info = dataset_info(complete_build)
     assert info["objects"] == OBJECTS and info["grasps"] == OBJECTS * GRASPS and info["successes"] == successes
     assert info["success_ratio"] == successes / (OBJECTS * GRASPS)
-    for shard in shards:
+    all_successes = sum(int(s.arrays["success"].sum()) for s in shards)
+    assert info["perturbed"]["grasps"] == OBJECTS * 2 * PERTURBED
+    assert info["perturbed"]["successes"] == all_successes - successes
+    for shard, held in zip(shards, generated):
         row = info["categories"][shard.attrs["category"]]
-        assert row["successes"] >= int(shard.arrays["success"].sum()) and row["grasps"] >= shard.num_grasps
+        assert row["successes"] >= int(held.sum()) and row["grasps"] >= len(held)
     assert sum(row["grasps"] for row in info["categories"].values()) == info["grasps"]
     dataset = GraspDataset(complete_build)
-    assert len(dataset) == OBJECTS * GRASPS and dataset[0]["q"].shape == (29,)
-    assert int(dataset.column("success").sum()) == successes
+    assert len(dataset) == OBJECTS * ROWS and dataset[0]["q"].shape == (29,)
+    assert int(dataset.column("success").sum()) == all_successes
+    assert len(GraspDataset(complete_build, perturbed=False)) == OBJECTS * GRASPS
     held = GraspDataset(complete_build, success_only=True)
-    held_q = np.concatenate([s.arrays["q"][s.arrays["success"]] for s in sorted(shards, key=lambda s: s.attrs["object_id"])])
-    assert len(held) == successes and bool(held.column("success").all())
-    np.testing.assert_allclose(held.column("q").numpy(), held_q, rtol=1e-6)
+    ordered = sorted(shards, key=lambda s: s.attrs["object_id"])
+    for name in ("q", "pressure", "joint_angles"):
+        expected = np.concatenate([s.arrays[name][s.arrays["success"]] for s in ordered])
+        np.testing.assert_allclose(held.columns((name,))[name].numpy(), expected, rtol=1e-6)
+    assert len(held) == all_successes and bool(held.column("success").all())
+    item = dataset[len(dataset) - 1]  # one row read alone from its shard agrees with the shard
+    np.testing.assert_allclose(item["pressure"].numpy(), ordered[-1].arrays["pressure"][-1])
+    np.testing.assert_allclose(item["joint_angles"].numpy(), ordered[-1].arrays["joint_angles"][-1])
     assert len(GraspDataset(complete_build, splits=("unseen",))) == 0
 
 
@@ -152,7 +177,9 @@ def test_shards_without_a_manifest_are_refused(complete_build, settings, tmp_pat
 def test_cli_info_prints_counts_per_category(complete_build, capsys):
     assert main(["dataset", "info", str(complete_build)]) == 0
     printed = capsys.readouterr().out
-    assert f"{OBJECTS * GRASPS}" in printed.splitlines()[-2] and "total" in printed
+    lines = printed.splitlines()
+    assert f"{OBJECTS * GRASPS}" in lines[-3] and "total" in lines[-3]
+    assert lines[-2].startswith("perturbed grasps") and f"{OBJECTS * 2 * PERTURBED}" in lines[-2]
 
 
 def cli_build(out, *extra):

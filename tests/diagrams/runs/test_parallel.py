@@ -65,3 +65,29 @@ def test_ray_ships_our_packages_retries_a_lost_worker_and_returns_results(tmp_pa
 def test_ray_task_that_raises_reaches_the_caller(tmp_path):
     with pytest.raises(ValueError, match="task 'raise': refused"):
         list(run_tasks(_ray_probe(), [("raise", str(tmp_path))], workers=1, ray_address="local"))
+
+
+def _kill_worker(marker: Path | None = None) -> list[str]:
+    """A shell command that kills the pool worker running it (its parent), every time, or
+    with ``marker`` only on the first run (it leaves the marker)."""
+    if marker is None:
+        return ["sh", "-c", "kill -9 $PPID; sleep 5"]
+    return ["sh", "-c", f"if [ ! -e {marker} ]; then touch {marker}; kill -9 $PPID; sleep 5; fi"]
+
+
+@pytest.mark.timeout(180)
+def test_a_task_that_kills_its_worker_is_retried_alone_then_reported_and_the_rest_finish(tmp_path):
+    always, once = _kill_worker(), _kill_worker(tmp_path / "killed_once")
+    slow = [["sh", "-c", f"sleep 0.3; touch {tmp_path}/done_{i}"] for i in range(6)]
+    lost = []
+    results = list(run_tasks(subprocess.call, [once, always, *slow], workers=2,
+                             on_lost=lambda task, reason: lost.append((task, reason)) or "lost"))
+    assert results.count(0) == 7 and results.count("lost") == 1  # every task but the killer came back, once
+    assert [task for task, _ in lost] == [always] and "died 4 times" in lost[0][1]
+    assert len(list(tmp_path.glob("done_*"))) == 6 and (tmp_path / "killed_once").exists()
+
+
+@pytest.mark.timeout(120)
+def test_without_on_lost_a_task_that_kills_its_worker_ends_the_run_naming_it():
+    with pytest.raises(RuntimeError, match="kill -9 .* its worker process died 4 times"):
+        list(run_tasks(subprocess.call, [_kill_worker()], workers=2))
