@@ -4,9 +4,14 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from pathlib import Path
+
+# ``palmgrasp train MODEL``: the module whose ``main(argv)`` trains it.
+TRAINERS = {"where2grasp": "learned.train_where2grasp", "diffusion": "learned.train_diffusion",
+            "tactile-encoder": "learned.train_tactile_encoder"}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -84,7 +89,7 @@ def _parser() -> argparse.ArgumentParser:
     listing.add_argument("what", choices=["methods", "objects"])
     listing.add_argument("--split", choices=["seen", "unseen"], default=None, help="objects of one split only")
     train = commands.add_parser("train", help="train a learned model on the seen split (resumable)")
-    train.add_argument("model", choices=["where2grasp", "diffusion"])
+    train.add_argument("model", choices=list(TRAINERS))
     train.add_argument("options", nargs=argparse.REMAINDER,
                        help="the trainer's options, e.g. --out runs/where2grasp [--epochs N] [--config F.yaml]")
     return parser
@@ -115,12 +120,8 @@ def main(argv: list[str] | None = None) -> int:
             _dataset(args)
         elif args.command == "list":
             _list(args)
-        elif args.command == "train" and args.model == "diffusion":
-            from learned.train_diffusion import main as train_diffusion
-            train_diffusion(args.options)
         elif args.command == "train":
-            from learned.train_where2grasp import main as train_where2grasp
-            train_where2grasp(args.options)
+            importlib.import_module(TRAINERS[args.model]).main(args.options)
         else:
             from diagrams.runs.evaluation import EvalSettings, run_evaluation
             from diagrams.station.config import resolve_station_yaml
