@@ -36,7 +36,7 @@ from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleC
 from learned.point_ops import farthest_point_sample
 from learned.pointnet2 import PointNet2Config, PointNet2Encoder
 from learned.pretrained import PretrainedModel
-from learned.where2grasp import sample_anchors
+from learned.where2grasp import check_points, sample_anchors
 
 WEIGHTS_DIR = Path(__file__).with_name("weights")
 ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS = WEIGHTS_DIR / "palm_diffusion", WEIGHTS_DIR / "diffusion_unanchored"
@@ -232,6 +232,17 @@ class GraspDiffusion(PretrainedModel):
         palm = (anchor_p + offset * c.palm_offset_scale).repeat_interleave(M, dim=0)
         q = self.sample_hand(cloud, cloud_s, palm, K * M, generator, w_cfg)
         return GraspSamples(q, anchors.repeat_interleave(M), palm)
+
+    @torch.no_grad()
+    def object_feature(self, points_O) -> torch.Tensor:
+        """The frozen cloud feature c_P (feature_dim,) of an unanchored model's encoder (which
+        reads points only) for one cloud (N, 3) in O: an object descriptor for other models."""
+        if self.config.anchored:
+            raise ValueError("GraspDiffusion.object_feature: the anchored model's encoders also read Where2Grasp "
+                             "scores; use the unanchored model")
+        param = next(self.parameters())
+        points = check_points(points_O, "GraspDiffusion.object_feature points")[0].to(param.device, param.dtype)
+        return self.hand_stage.encoder(self._subsample(points)[None])[0]
 
     def _subsample_index(self, points: torch.Tensor) -> torch.Tensor:
         n = self.config.num_points

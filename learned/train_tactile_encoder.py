@@ -71,12 +71,14 @@ class TactileTrainConfig:
 @dataclass
 class Signatures:
     """Signatures of some objects' simulated rows: pressure (N, T), joint_angles (N, 20),
-    contact_wrenches (N, 16, 6), success (N,), object_index (N,) into ``object_ids``."""
+    contact_wrenches (N, 16, 6), and the rows' grasps q (N, 29), success (N,) and
+    object_index (N,) into ``object_ids``."""
 
     object_ids: list[str]
     pressure: torch.Tensor
     joint_angles: torch.Tensor
     contact_wrenches: torch.Tensor
+    q: torch.Tensor
     success: torch.Tensor
     object_index: torch.Tensor
 
@@ -88,20 +90,21 @@ class Signatures:
         new_index = torch.full((len(self.object_ids),), -1, dtype=torch.long)
         new_index[old] = torch.arange(len(old))
         return Signatures(keep_ids, self.pressure[rows], self.joint_angles[rows], self.contact_wrenches[rows],
-                          self.success[rows], new_index[self.object_index[rows]])
+                          self.q[rows], self.success[rows], new_index[self.object_index[rows]])
 
 
 def read_signatures(corpus, splits=("seen",)) -> Signatures:
     """The simulated rows of the dataset directories ``corpus`` (objects of ``splits``)."""
     dataset = GraspDataset([Path(p) for p in corpus], splits=splits)
-    columns = dataset.columns((*SIGNATURE_FIELDS, "success", "simulated", "object_index"))
+    columns = dataset.columns((*SIGNATURE_FIELDS, "q", "success", "simulated", "object_index"))
     rows = columns["simulated"]
     if not rows.any():
         raise ValueError(f"tactile corpus {list(corpus)}: no simulated rows (every grasp failed the pre-check)")
     if torch.isnan(columns["joint_angles"][rows]).any():
         raise ValueError(f"tactile corpus {list(corpus)}: rows without settled joint angles (a schema v2 build); "
                          f"rebuild it with `make tactile-corpus`")
-    return Signatures(dataset.object_ids, *(columns[k][rows] for k in (*SIGNATURE_FIELDS, "success", "object_index")))
+    return Signatures(dataset.object_ids, *(columns[k][rows] for k in (*SIGNATURE_FIELDS, "q", "success",
+                                                                       "object_index")))
 
 
 def split_objects(object_ids: list[str], val_fraction: float, seed: int) -> tuple[list[str], list[str]]:

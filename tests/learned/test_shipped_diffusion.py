@@ -1,6 +1,7 @@
 """The shipped diffusion weights place palms like grasps: facing the object, at a standoff, on
 held-out seen objects (none that trained or selected them or the shipped Where2Grasp)."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -31,3 +32,18 @@ def test_shipped_model_faces_the_object_at_a_standoff(weights):
         phi_A.append(TorchSdf.from_grid(asset.sdf, dtype=torch.float64).query(p_OA[None])[0])
     assert torch.cat(facing).double().mean() >= 0.9  # an untrained model: about 0.1
     assert torch.cat(phi_A).abs().median() < 0.02  # the palm anchor near the surface (untrained: 22-31 mm)
+
+
+def test_the_object_feature_describes_the_cloud_not_its_sampling():
+    model = GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS)
+    library = ObjectLibrary.default()
+    bottle, hammer = (library.load(i).points_O for i in ("procedural/bottle_02", "ycb/048_hammer"))
+    feature = model.object_feature(bottle)
+    assert feature.shape == (model.config.encoder.feature_dim,) and torch.isfinite(feature).all()
+    shuffled = model.object_feature(bottle[torch.randperm(len(bottle)).numpy()])
+    other = model.object_feature(hammer)
+    assert (shuffled - feature).norm() < 0.2 * (other - feature).norm()
+    with pytest.raises(ValueError, match="use the unanchored model"):
+        GraspDiffusion.from_pretrained(ANCHORED_WEIGHTS).object_feature(bottle)
+    with pytest.raises(ValueError, match="object_feature points: 3 non-finite"):
+        model.object_feature(np.where(np.arange(len(bottle))[:, None] == 0, np.nan, bottle))
