@@ -15,7 +15,8 @@ frozen cloud feature of the shipped unanchored diffusion model's encoder,
 objects both encoders trained on and scored on the corpus objects neither trained on
 (held-out seen) and on the unseen build; ROC AUC and accuracy at 0.5, each the mean over
 ``--seeds`` initialisations; once on every simulated grasp and once on the grasps in contact
-(some taxel pressed), where "the hand touches nothing" no longer gives the answer away. The unseen objects must be outside every model's provenance.
+(some taxel pressed), where "the hand touches nothing" no longer gives the answer away.
+The unseen objects must be outside every model's provenance.
 """
 
 import argparse
