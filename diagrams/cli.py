@@ -11,7 +11,7 @@ from pathlib import Path
 
 # ``palmgrasp train MODEL``: the module whose ``main(argv)`` trains it.
 TRAINERS = {"where2grasp": "learned.train_where2grasp", "diffusion": "learned.train_diffusion",
-            "tactile-encoder": "learned.train_tactile_encoder"}
+            "tactile-encoder": "learned.train_tactile_encoder", "refiner": "learned.train_refiner"}
 
 
 def _parser() -> argparse.ArgumentParser:

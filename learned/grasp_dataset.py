@@ -3,7 +3,8 @@ read lazily: the corpus never sits in memory whole.
 
 Construction checks every shard (`read_shard`: schema, checksum) one at a time and keeps only
 the per-row index: object, shard, row, success, simulated, perturbation kind and generator.
-Item ``i`` reads its row from its shard: a dict of tensors ``q`` (29,), ``success`` (),
+Item ``i`` reads its row from its shard: a dict of tensors ``q`` (29,), ``grasp_index`` ()
+(the generator's rank of the grasp, or of the one a perturbed row moved), ``success`` (),
 ``simulated`` (), ``pressure`` (T,), ``n_O`` (T, 3), ``contact_wrenches`` (16, 6),
 ``joint_angles`` (20,), ``penetration`` () and ``object_index`` () into ``object_ids``.
 `columns` reads chosen fields of every row, shard by shard, for a trainer that wants them
@@ -22,7 +23,8 @@ from torch.utils.data import Dataset
 from learned.grasp_shards import NO_PERTURBATION, Shard, read_shard, read_shard_fields
 
 SHARD_DIR = "shards"
-ITEM_FIELDS = ("q", "success", "simulated", "pressure", "n_O", "contact_wrenches", "joint_angles", "penetration")
+ITEM_FIELDS = ("q", "grasp_index", "success", "simulated", "pressure", "n_O", "contact_wrenches", "joint_angles",
+               "penetration")
 _FLOAT_FIELDS = ("q", "penetration", "joint_angles")  # stored as f8 or f4, served as float32
 
 
