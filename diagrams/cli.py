@@ -80,7 +80,8 @@ def _parser() -> argparse.ArgumentParser:
                        help="run objects on this Ray cluster ('auto', 'ray://host:10001', or 'local')")
     info = dataset_commands.add_parser("info", help="counts and success ratio per category")
     info.add_argument("dir", type=Path)
-    hand_sim = commands.add_parser("hand-sim", help="a simulated hand on LCM, in real time (diagrams/station/hand_sim.py)")
+    hand_sim = commands.add_parser("hand-sim",
+                                   help="a simulated hand on LCM, in real time (diagrams/station/hand_sim.py)")
     hand_sim.add_argument("--object", default=None, help="object id (default: the bundled procedural can)")
     hand_sim.add_argument("--lcm", default=None, help="LCM URL (default: the config's hand_driver bus)")
     hand_sim.add_argument("--duration", type=float, default=None, help="simulated s (default: until Ctrl-C)")

@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -193,8 +194,8 @@ def refine(refiner: TactileRefiner, q, z_t, cloud, joint_lower, joint_upper, joi
     clipped to their limits. A candidate stops at its first rejected step (the actor is
     deterministic: it would propose the same step again). z_t stays that of the verified q."""
     current = torch.as_tensor(q, dtype=torch.float32).clone()
-    lower = torch.as_tensor(joint_lower, dtype=torch.float32)
-    upper = torch.as_tensor(joint_upper, dtype=torch.float32)
+    lower = torch.tensor(np.asarray(joint_lower), dtype=torch.float32)
+    upper = torch.tensor(np.asarray(joint_upper), dtype=torch.float32)
     best = refiner.q_value(current, z_t, cloud)
     initial = best.clone()
     accepted = {}

@@ -1,0 +1,158 @@
+"""Tactile refinement on top of any generator (paper II-D): the full method and its ablations.
+
+For one object, `TactileRefinedMethod` asks its base method (``palm-diffusion``,
+``diffusion-unanchored``, ``force-closure``) for the whole candidate budget, ranked; then
+1. verifies every candidate that passes the pre-check (protocol phases 1-3 through the
+   request's verifier: settle and close, no hold) and reads its settled signature, the joint
+   angles and taxel pressures a real hand reports;
+2. embeds each signature with the frozen tactile encoder the refiner was trained on (z_t), and
+   the cloud with the frozen object feature (`GraspDiffusion.object_feature`);
+3. refines each verified candidate (`learned.refiner.refine`: joints, then pose; a step is
+   kept only if it strictly raises the ensemble mean critic; the unrefined candidate is the
+   no-op) and pre-checks the refined grasps (phase 1): one that fails falls back to its
+   unrefined candidate. A refined q' is not verified again (that would double the settle-close
+   cost); its critic value is scored with the signature read at q;
+4. ranks the verified candidates by the ensemble's lower confidence bound, mean - std over
+   the members (`RANKING`: a refined grasp far from the training rows, where the members
+   disagree, ranks below an equally scored one they agree on), then the candidates that
+   failed the pre-check, in the base method's order, and returns G.
+
+Everything it simulates goes through the verifier and is counted (``settle_close``: one per
+verified candidate; ``precheck``: the base's and the refined grasps').
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
+from diagrams.methods.registry import make_method
+from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.refiner import WEIGHTS, TactileRefiner, refine
+from learned.tactile.encoder import ENCODERS, TactileEncoder
+
+RANKING = "lcb"  # or "mean": the ensemble mean alone
+JOINT_STEPS, POSE_STEPS = 3, 3
+MAX_PENETRATION = 0.005  # m, the protocol's pre-check bound
+
+
+@functools.lru_cache(maxsize=4)
+def _refiner(directory: Path) -> tuple[TactileRefiner, TactileEncoder | None]:
+    """A shipped refiner and the encoder it reads (checked against each other)."""
+    refiner = TactileRefiner.from_pretrained(directory)
+    encoder = None
+    if refiner.config.tactile:
+        kind = next(k for k, cls in ENCODERS.items() if cls.model_name == refiner.config.encoder_model)
+        encoder = ENCODERS[kind].from_pretrained()
+    refiner.check_encoder(encoder)
+    return refiner, encoder
+
+
+@functools.lru_cache(maxsize=1)
+def _object_model() -> GraspDiffusion:
+    return GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS)
+
+
+@dataclasses.dataclass
+class RefinementStats:
+    """What the last `propose` did: candidates verified, refined candidates kept (not the
+    no-op), refined grasps that failed the pre-check and fell back."""
+
+    verified: int = 0
+    moved: int = 0
+    fell_back: int = 0
+
+
+class TactileRefinedMethod(GraspMethod):
+    """``base`` (a registered method name) refined by the refiner at ``weights`` (see the module doc)."""
+
+    base: str
+    weights: Path
+
+    def __init__(self):
+        self.stats = RefinementStats()
+
+    @property
+    def needs_geometry(self) -> bool:
+        return make_method(self.base).needs_geometry
+
+    def propose(self, request: GraspRequest) -> RankedGrasps:
+        if request.verifier is None:
+            raise ValueError(f"{self.base} + tactile refiner: needs a verifier (settle-close to read tactile); "
+                             f"a cloud alone cannot be refined")
+        refiner, encoder = _refiner(self.weights)
+        candidates = make_method(self.base).propose(dataclasses.replace(request, num_grasps=request.num_candidates))
+        verified = [_settle_close(request, q) for q in candidates.q]
+        good = np.array([v is not None and v.precheck_failure is None for v in verified])
+        q = torch.as_tensor(candidates.q[good], dtype=torch.float32)
+        order_rest = np.flatnonzero(~good)
+        self.stats = RefinementStats(verified=int(good.sum()))
+        if not good.any():
+            return RankedGrasps(candidates.q[: request.num_grasps], np.full(request.num_grasps, -np.inf))
+        cloud = _object_model().object_feature(request.points_O)
+        z_t = None
+        if encoder is not None:
+            with torch.no_grad():
+                z_t = encoder(np.stack([verified[i].pressure for i in np.flatnonzero(good)]),
+                              np.stack([verified[i].theta for i in np.flatnonzero(good)]))
+        refined = refine(refiner, q, z_t, cloud, request.hand.lower, request.hand.upper, JOINT_STEPS, POSE_STEPS)
+        final = refined.q.double().numpy()
+        moved = ~refined.refused.numpy()
+        if moved.any():
+            depth = request.verifier.penetration(final[moved])
+            back = np.flatnonzero(moved)[~(depth <= MAX_PENETRATION)]
+            final[back] = candidates.q[good][back]
+            self.stats.fell_back = len(back)
+            moved[back] = False
+        self.stats.moved = int(moved.sum())
+        with torch.no_grad():
+            values = torch.sigmoid(refiner.critic_logits(torch.as_tensor(final, dtype=torch.float32), z_t, cloud))
+        score = (values.mean(0) - (values.std(0) if RANKING == "lcb" else 0.0)).double().numpy()
+        order = np.argsort(-score, kind="stable")
+        q_all = np.concatenate([final[order], candidates.q[order_rest]])
+        scores = np.concatenate([score[order], np.full(len(order_rest), -np.inf)])
+        return RankedGrasps(q_all[: request.num_grasps], scores[: request.num_grasps])
+
+
+def _settle_close(request: GraspRequest, q):
+    """The verified grasp, or None where the simulation failed (it then ranks with the
+    candidates that failed the pre-check)."""
+    try:
+        return request.verifier.settle_close(q)
+    except (RuntimeError, ValueError):
+        return None
+
+
+class TactileRefined(TactileRefinedMethod):
+    """The full pipeline: palm-diffusion, the graph encoder, the refiner."""
+
+    base, weights = "palm-diffusion", WEIGHTS / "tactile_refiner"
+
+
+class RefinedWithoutTactile(TactileRefinedMethod):
+    """Ablation: the critic on q and the cloud only."""
+
+    base, weights = "palm-diffusion", WEIGHTS / "tactile_refiner_no_tactile"
+
+
+class RefinedWithMlpEncoder(TactileRefinedMethod):
+    """Ablation: the MLP tactile encoder in place of the graph encoder."""
+
+    base, weights = "palm-diffusion", WEIGHTS / "tactile_refiner_mlp"
+
+
+class RefinedUnanchored(TactileRefinedMethod):
+    """Ablation: without Where2Grasp (unanchored diffusion candidates), the same refiner."""
+
+    base, weights = "diffusion-unanchored", WEIGHTS / "tactile_refiner"
+
+
+class RefinedForceClosure(TactileRefinedMethod):
+    """The refiner on force-closure candidates."""
+
+    base, weights = "force-closure", WEIGHTS / "tactile_refiner"

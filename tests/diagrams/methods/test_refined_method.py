@@ -1,0 +1,52 @@
+"""TactileRefinedMethod on a real verifier: every candidate verified once, exactly G back, a
+refined grasp that fails the pre-check falls back to its candidate."""
+
+import numpy as np
+import pytest
+import torch
+
+from diagrams.methods.interface import GraspRequest
+from diagrams.methods.refined import TactileRefinedMethod
+from diagrams.runs.propose import checked_proposal
+from diagrams.runs.verifier import GraspVerifier
+from diagrams.station.config import load_station_config
+from learned.refiner import RefinerConfig, TactileRefiner
+
+
+@pytest.fixture(scope="module")
+def weights(tmp_path_factory):
+    torch.manual_seed(0)
+    refiner = TactileRefiner(RefinerConfig(tactile=False, hidden=16, members=2))
+    with torch.no_grad():
+        for p in refiner.actor.parameters():
+            p.mul_(50)  # an actor that always moves: its steps are accepted wherever the critic rises
+    return refiner.save_pretrained(tmp_path_factory.mktemp("refiner"))
+
+
+def test_every_candidate_is_verified_once_and_g_grasps_come_back(hand, can, weights):
+    class Refined(TactileRefinedMethod):
+        base = "heuristic"
+
+    Refined.weights = weights
+    verifier = GraspVerifier(hand, can, load_station_config())
+    request = GraspRequest(can.points_O, can.normals_O, hand, 6, 3, np.random.default_rng(0), verifier)
+    method = Refined()
+    ranked = checked_proposal(method, request)
+    stats, counts = method.stats, verifier.counts
+    assert ranked.q.shape == (3, 29) and np.all(np.diff(ranked.scores) <= 0)
+    assert counts["settle_close"] == 6  # each candidate once; refined grasps are pre-checked, not verified
+    assert 0 < stats.verified <= 6 and stats.moved + stats.fell_back <= stats.verified
+    assert counts["precheck"] >= 6 + stats.moved + stats.fell_back - (6 - stats.verified)
+    assert np.all(ranked.scores[: min(3, stats.verified)] > -np.inf)
+    # The always-moving actor's steps were accepted somewhere (kept, or pre-checked and fallen back).
+    assert stats.moved + stats.fell_back > 0
+
+
+def test_a_cloud_alone_cannot_be_refined(hand, can, weights):
+    class Refined(TactileRefinedMethod):
+        base = "heuristic"
+
+    Refined.weights = weights
+    request = GraspRequest(can.points_O, can.normals_O, hand, 4, 2, np.random.default_rng(0), None)
+    with pytest.raises(ValueError, match="needs a verifier"):
+        Refined().propose(request)
