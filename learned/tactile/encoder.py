@@ -124,8 +124,10 @@ class TactileEncoder(PretrainedModel):
         d = config.token_dim
         self.pressure_decoder = nn.ModuleDict({k: mlp([d, config.hidden, s]) for k, s in self.kind_sizes.items()})
         self.wrench_head = mlp([d, config.hidden, 6])
-        self.projector = mlp([config.z_dim, config.projector_dim, config.projector_dim])
-        self.predictor = mlp([config.projector_dim, config.projector_dim // 2, config.projector_dim])
+        p = config.projector_dim  # SimSiam's projector and predictor, batch-normalised as in its paper
+        self.projector = nn.Sequential(nn.Linear(config.z_dim, p), nn.BatchNorm1d(p), nn.GELU(), nn.Linear(p, p),
+                                       nn.BatchNorm1d(p))
+        self.predictor = nn.Sequential(nn.Linear(p, p // 2), nn.BatchNorm1d(p // 2), nn.GELU(), nn.Linear(p // 2, p))
 
     def check_input(self, pressure, joint_angles) -> tuple[torch.Tensor, torch.Tensor]:
         """(pressure (B, T), joint angles (B, 20)) as float tensors; ValueError naming the input
