@@ -1,5 +1,5 @@
 """The grasp pipeline as one diagram: point cloud -> palm anchors -> candidate grasps -> ranking
--> (refiner slot) -> the selected grasp -> the hand closer -> the station.
+-> (refiner slot: `GraspRefiner`) -> the selected grasp -> the hand closer -> the station.
 
 ``MakeGraspPipeline`` composes `AnchorField` (Where2Grasp), `GraspSampler` (palm-anchored or
 unanchored diffusion), `GraspRanker` (the score the diffusion methods rank by), an optional
@@ -59,8 +59,9 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset,
     station's object). ``num_candidates`` is the sampling budget, ``num_grasps`` how many
     ranked grasps come out, ``seed`` seeds the sampler's torch generator and ``rank`` picks
     the executed grasp. ``refiner`` fills the refiner slot: a system with input
-    ``grasp.ranked`` and output ``grasp.refined`` (both `RankedGrasps`); without one the
-    ranked grasps go to the selector as they are. Subsystems: ``station``, ``anchor_field``,
+    ``grasp.ranked`` (then every candidate, ranked), optionally ``object.cloud``, and output
+    ``grasp.refined`` (``num_grasps`` `RankedGrasps`), e.g. `GraspRefiner`; without one the
+    ranker's best ``num_grasps`` go to the selector as they are. Subsystems: ``station``, ``anchor_field``,
     ``sampler``, ``ranker``, ``refiner``, ``selector``, ``closer`` and, in simulation,
     ``hold_load`` and ``judge``.
     """
@@ -68,7 +69,8 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset,
     station = builder.AddNamedSystem("station", MakeGraspStation(
         config, hand, None if hardware else asset, meshcat=meshcat, hardware=hardware, lcm=lcm))
     sampler = builder.AddNamedSystem("sampler", GraspSampler(shipped_model(anchored), hand, num_candidates, seed))
-    ranker = builder.AddNamedSystem("ranker", GraspRanker(PenetrationProbe(hand, asset, config), num_grasps))
+    ranked_count = num_candidates if refiner is not None else num_grasps  # a refiner sees every candidate
+    ranker = builder.AddNamedSystem("ranker", GraspRanker(PenetrationProbe(hand, asset, config), ranked_count))
     selector = builder.AddNamedSystem("selector", GraspSelector(rank, len(hand.joint_names)))
     builder.ExportInput(sampler.GetInputPort("object.cloud"), "object.cloud")
     if anchored:
@@ -82,6 +84,8 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset,
     if refiner is not None:
         builder.AddNamedSystem("refiner", refiner)
         builder.Connect(ranked, refiner.GetInputPort("grasp.ranked"))
+        if refiner.HasInputPort("object.cloud"):
+            builder.ConnectInput("object.cloud", refiner.GetInputPort("object.cloud"))
         ranked = refiner.GetOutputPort("grasp.refined")
         builder.ExportOutput(ranked, "grasp.refined")
     builder.Connect(ranked, selector.GetInputPort("grasp.ranked"))

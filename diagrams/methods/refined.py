@@ -32,6 +32,8 @@ import torch
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method
+from diagrams.runs.verifier import GraspVerifier
+from hand_models import HandSpec
 from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.refiner import WEIGHTS, TactileRefiner, refine
 from learned.tactile.encoder import ENCODERS, TactileEncoder
@@ -42,8 +44,9 @@ MAX_PENETRATION = 0.005  # m, the protocol's pre-check bound
 
 
 @functools.lru_cache(maxsize=4)
-def _refiner(directory: Path) -> tuple[TactileRefiner, TactileEncoder | None]:
-    """A shipped refiner and the encoder it reads (checked against each other)."""
+def load_refiner(directory: Path) -> tuple[TactileRefiner, TactileEncoder | None]:
+    """The refiner saved in ``directory`` and the shipped encoder it reads (checked against
+    each other), loaded once per process."""
     refiner = TactileRefiner.from_pretrained(directory)
     encoder = None
     if refiner.config.tactile:
@@ -85,45 +88,54 @@ class TactileRefinedMethod(GraspMethod):
         if request.verifier is None:
             raise ValueError(f"{self.base} + tactile refiner: needs a verifier (settle-close to read tactile); "
                              f"a cloud alone cannot be refined")
-        refiner, encoder = _refiner(self.weights)
+        refiner, encoder = load_refiner(self.weights)
         candidates = make_method(self.base).propose(dataclasses.replace(request, num_grasps=request.num_candidates))
-        verified = [_settle_close(request, q) for q in candidates.q]
-        good = np.array([v is not None and v.precheck_failure is None for v in verified])
-        q = torch.as_tensor(candidates.q[good], dtype=torch.float32)
-        order_rest = np.flatnonzero(~good)
-        self.stats = RefinementStats(verified=int(good.sum()))
-        if not good.any():
-            return RankedGrasps(candidates.q[: request.num_grasps], np.full(request.num_grasps, -np.inf))
-        cloud = _object_model().object_feature(request.points_O)
-        z_t = None
-        if encoder is not None:
-            with torch.no_grad():
-                z_t = encoder(np.stack([verified[i].pressure for i in np.flatnonzero(good)]),
-                              np.stack([verified[i].theta for i in np.flatnonzero(good)]))
-        refined = refine(refiner, q, z_t, cloud, request.hand.lower, request.hand.upper, JOINT_STEPS, POSE_STEPS)
-        final = refined.q.double().numpy()
-        moved = ~refined.refused.numpy()
-        if moved.any():
-            depth = request.verifier.penetration(final[moved])
-            back = np.flatnonzero(moved)[~(depth <= MAX_PENETRATION)]
-            final[back] = candidates.q[good][back]
-            self.stats.fell_back = len(back)
-            moved[back] = False
-        self.stats.moved = int(moved.sum())
+        ranked, self.stats = refine_candidates(refiner, encoder, request.verifier, candidates.q, request.points_O,
+                                               request.hand, request.num_grasps)
+        return ranked
+
+
+def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, verifier: GraspVerifier,
+                      candidates: np.ndarray, points_O: np.ndarray, hand: HandSpec,
+                      num_grasps: int) -> tuple[RankedGrasps, RefinementStats]:
+    """Steps 1-4 of the module doc on candidates (n, 29) in the base method's order: the best
+    ``num_grasps`` and what was done."""
+    verified = [_settle_close(verifier, q) for q in candidates]
+    good = np.array([v is not None and v.precheck_failure is None for v in verified])
+    stats = RefinementStats(verified=int(good.sum()))
+    rest = candidates[~good]
+    if not good.any():
+        return RankedGrasps(candidates[:num_grasps], np.full(min(num_grasps, len(candidates)), -np.inf)), stats
+    cloud = _object_model().object_feature(points_O)
+    z_t = None
+    if encoder is not None:
         with torch.no_grad():
-            values = torch.sigmoid(refiner.critic_logits(torch.as_tensor(final, dtype=torch.float32), z_t, cloud))
-        score = (values.mean(0) - (values.std(0) if RANKING == "lcb" else 0.0)).double().numpy()
-        order = np.argsort(-score, kind="stable")
-        q_all = np.concatenate([final[order], candidates.q[order_rest]])
-        scores = np.concatenate([score[order], np.full(len(order_rest), -np.inf)])
-        return RankedGrasps(q_all[: request.num_grasps], scores[: request.num_grasps])
+            z_t = encoder(np.stack([verified[i].pressure for i in np.flatnonzero(good)]),
+                          np.stack([verified[i].theta for i in np.flatnonzero(good)]))
+    start = candidates[good]
+    refined = refine(refiner, torch.as_tensor(start, dtype=torch.float32), z_t, cloud, hand.lower, hand.upper,
+                     JOINT_STEPS, POSE_STEPS)
+    final = refined.q.double().numpy()
+    moved = ~refined.refused.numpy()
+    if moved.any():
+        back = np.flatnonzero(moved)[~(verifier.penetration(final[moved]) <= MAX_PENETRATION)]
+        final[back], moved[back] = start[back], False
+        stats.fell_back = len(back)
+    stats.moved = int(moved.sum())
+    with torch.no_grad():
+        values = torch.sigmoid(refiner.critic_logits(torch.as_tensor(final, dtype=torch.float32), z_t, cloud))
+    score = (values.mean(0) - (values.std(0) if RANKING == "lcb" else 0.0)).double().numpy()
+    order = np.argsort(-score, kind="stable")
+    q_all = np.concatenate([final[order], rest])
+    scores = np.concatenate([score[order], np.full(len(rest), -np.inf)])
+    return RankedGrasps(q_all[:num_grasps], scores[:num_grasps]), stats
 
 
-def _settle_close(request: GraspRequest, q):
+def _settle_close(verifier: GraspVerifier, q):
     """The verified grasp, or None where the simulation failed (it then ranks with the
     candidates that failed the pre-check)."""
     try:
-        return request.verifier.settle_close(q)
+        return verifier.settle_close(q)
     except (RuntimeError, ValueError):
         return None
 
