@@ -26,17 +26,20 @@ from __future__ import annotations
 import dataclasses
 import functools
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method
-from diagrams.runs.verifier import GraspVerifier
 from hand_models import HandSpec
 from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.refiner import WEIGHTS, TactileRefiner, refine
 from learned.tactile.encoder import ENCODERS, TactileEncoder
+
+if TYPE_CHECKING:
+    from diagrams.runs.verifier import GraspVerifier  # runs import methods and systems, not back
 
 RANKING = "lcb"  # or "mean": the ensemble mean alone
 JOINT_STEPS, POSE_STEPS = 3, 3

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.perception import PointCloud
@@ -9,9 +11,11 @@ from pydrake.systems.framework import LeafSystem
 
 from diagrams.methods.interface import RankedGrasps
 from diagrams.methods.refined import RefinementStats, load_refiner, refine_candidates
-from diagrams.runs.verifier import GraspVerifier
 from diagrams.systems.point_cloud import cloud_arrays
 from hand_models import GRASP_DIM, HandSpec
+
+if TYPE_CHECKING:
+    from diagrams.runs.verifier import GraspVerifier  # runs import methods and systems, not back
 
 
 class GraspRefiner(LeafSystem):
