@@ -3,13 +3,17 @@
 import pytest
 
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
 from object_models import ObjectLibrary
 
 
 @pytest.mark.parametrize("cls, weights", [(Where2Grasp, DEFAULT_WEIGHTS), (GraspDiffusion, ANCHORED_WEIGHTS),
-                                          (GraspDiffusion, UNANCHORED_WEIGHTS)],
-                         ids=["where2grasp", "palm_diffusion", "diffusion_unanchored"])
+                                          (GraspDiffusion, UNANCHORED_WEIGHTS),
+                                          (GraphTactileEncoder, GraphTactileEncoder.default_weights),
+                                          (MlpTactileEncoder, MlpTactileEncoder.default_weights)],
+                         ids=["where2grasp", "palm_diffusion", "diffusion_unanchored", "tactile_graph_encoder",
+                              "tactile_mlp_encoder"])
 def test_shipped_weights_were_trained_and_selected_on_seen_objects_only(cls, weights):
     library = ObjectLibrary.default()
     provenance = cls.from_pretrained(weights).provenance
