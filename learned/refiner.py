@@ -38,6 +38,9 @@ from learned.tactile.encoder import TactileEncoder, mlp
 from learned.tensor_files import file_sha256
 
 WEIGHTS = Path(__file__).with_name("weights")
+# The shipped refiners: on the graph encoder's z_t, without tactile input, on the MLP encoder's.
+REFINER_WEIGHTS = tuple(WEIGHTS / name for name in ("tactile_refiner", "tactile_refiner_no_tactile",
+                                                    "tactile_refiner_mlp"))
 POSITION_UNIT = 0.1  # m: q's palm position enters the networks in decimetres
 
 
@@ -72,7 +75,7 @@ class TactileRefiner(PretrainedModel):
     """
 
     model_name, config_class = "tactile-refiner", RefinerConfig
-    default_weights = WEIGHTS / "tactile_refiner"
+    default_weights = REFINER_WEIGHTS[0]
 
     def __init__(self, config: RefinerConfig):
         super().__init__()

@@ -4,16 +4,18 @@ from __future__ import annotations
 
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import Provenance, check_held_out
+from learned.refiner import REFINER_WEIGHTS, TactileRefiner
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder
 from learned.where2grasp import Where2Grasp
 from object_models.holdout import seen_holdout
 
 
 def shipped_provenances() -> list[Provenance | None]:
-    """The provenance of every shipped model: palm-diffusion, diffusion-unanchored, Where2Grasp
-    and the tactile encoders."""
+    """The provenance of every shipped model: palm-diffusion, diffusion-unanchored, Where2Grasp,
+    the tactile encoders and the refiners."""
     models = [GraspDiffusion.from_pretrained(ANCHORED_WEIGHTS), GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS),
-              Where2Grasp.from_pretrained(), GraphTactileEncoder.from_pretrained(), MlpTactileEncoder.from_pretrained()]
+              Where2Grasp.from_pretrained(), GraphTactileEncoder.from_pretrained(), MlpTactileEncoder.from_pretrained(),
+              *(TactileRefiner.from_pretrained(d) for d in REFINER_WEIGHTS)]
     return [m.provenance for m in models]
 
 

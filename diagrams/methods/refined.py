@@ -35,7 +35,7 @@ from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method
 from hand_models import HandSpec
 from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
-from learned.refiner import WEIGHTS, TactileRefiner, refine
+from learned.refiner import REFINER_WEIGHTS, TactileRefiner, refine
 from learned.tactile.encoder import ENCODERS, TactileEncoder
 
 if TYPE_CHECKING:
@@ -146,28 +146,28 @@ def _settle_close(verifier: GraspVerifier, q):
 class TactileRefined(TactileRefinedMethod):
     """The full pipeline: palm-diffusion, the graph encoder, the refiner."""
 
-    base, weights = "palm-diffusion", WEIGHTS / "tactile_refiner"
+    base, weights = "palm-diffusion", REFINER_WEIGHTS[0]
 
 
 class RefinedWithoutTactile(TactileRefinedMethod):
     """Ablation: the critic on q and the cloud only."""
 
-    base, weights = "palm-diffusion", WEIGHTS / "tactile_refiner_no_tactile"
+    base, weights = "palm-diffusion", REFINER_WEIGHTS[1]
 
 
 class RefinedWithMlpEncoder(TactileRefinedMethod):
     """Ablation: the MLP tactile encoder in place of the graph encoder."""
 
-    base, weights = "palm-diffusion", WEIGHTS / "tactile_refiner_mlp"
+    base, weights = "palm-diffusion", REFINER_WEIGHTS[2]
 
 
 class RefinedUnanchored(TactileRefinedMethod):
     """Ablation: without Where2Grasp (unanchored diffusion candidates), the same refiner."""
 
-    base, weights = "diffusion-unanchored", WEIGHTS / "tactile_refiner"
+    base, weights = "diffusion-unanchored", REFINER_WEIGHTS[0]
 
 
 class RefinedForceClosure(TactileRefinedMethod):
     """The refiner on force-closure candidates."""
 
-    base, weights = "force-closure", WEIGHTS / "tactile_refiner"
+    base, weights = "force-closure", REFINER_WEIGHTS[0]

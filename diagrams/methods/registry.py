@@ -17,6 +17,11 @@ BUILTIN_METHODS = {
     "force-closure": "diagrams.methods.force_closure:ForceClosureMethod",
     "palm-diffusion": "diagrams.methods.diffusion:PalmDiffusionMethod",
     "diffusion-unanchored": "diagrams.methods.diffusion:UnanchoredDiffusionMethod",
+    "tactile-refined": "diagrams.methods.refined:TactileRefined",
+    "refined-no-tactile": "diagrams.methods.refined:RefinedWithoutTactile",
+    "refined-mlp-encoder": "diagrams.methods.refined:RefinedWithMlpEncoder",
+    "refined-unanchored": "diagrams.methods.refined:RefinedUnanchored",
+    "force-closure-refined": "diagrams.methods.refined:RefinedForceClosure",
 }
 
 _REGISTERED: dict[str, Callable[[], GraspMethod]] = {}

@@ -3,6 +3,7 @@
 import pytest
 
 from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.refiner import REFINER_WEIGHTS, TactileRefiner
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
 from object_models import ObjectLibrary
@@ -11,9 +12,10 @@ from object_models import ObjectLibrary
 @pytest.mark.parametrize("cls, weights", [(Where2Grasp, DEFAULT_WEIGHTS), (GraspDiffusion, ANCHORED_WEIGHTS),
                                           (GraspDiffusion, UNANCHORED_WEIGHTS),
                                           (GraphTactileEncoder, GraphTactileEncoder.default_weights),
-                                          (MlpTactileEncoder, MlpTactileEncoder.default_weights)],
+                                          (MlpTactileEncoder, MlpTactileEncoder.default_weights),
+                                          *((TactileRefiner, d) for d in REFINER_WEIGHTS)],
                          ids=["where2grasp", "palm_diffusion", "diffusion_unanchored", "tactile_graph_encoder",
-                              "tactile_mlp_encoder"])
+                              "tactile_mlp_encoder", *(d.name for d in REFINER_WEIGHTS)])
 def test_shipped_weights_were_trained_and_selected_on_seen_objects_only(cls, weights):
     library = ObjectLibrary.default()
     provenance = cls.from_pretrained(weights).provenance
