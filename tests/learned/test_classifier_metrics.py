@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from learned.classifier_metrics import roc_auc
+from learned.classifier_metrics import expected_calibration_error, reliability, roc_auc
 
 
 def test_auc_by_hand():
@@ -20,3 +20,15 @@ def test_auc_of_random_scores_is_near_one_half():
     assert roc_auc(rng.random(20000), rng.random(20000) < 0.3) == pytest.approx(0.5, abs=0.02)
     with pytest.raises(ValueError, match="matching 1-D arrays"):
         roc_auc([0.1, 0.2], [True])
+
+
+def test_calibration_by_hand():
+    # Bin [0.2, 0.3): predicted 0.2 twice, one positive -> |0.2 - 0.5|; bin [0.9, 1]: predicted 0.9 twice, both -> 0.1.
+    p, y = [0.2, 0.2, 0.9, 0.9], [True, False, True, True]
+    assert reliability(p, y) == [(0.2, 0.5, 2), (0.9, 1.0, 2)]
+    assert expected_calibration_error(p, y) == pytest.approx(0.5 * 0.3 + 0.5 * 0.1)
+    rng = np.random.default_rng(0)
+    q = rng.random(50000)
+    assert expected_calibration_error(q, rng.random(50000) < q) < 0.01  # calibrated by construction
+    with pytest.raises(ValueError, match=r"must lie in \[0, 1\]"):
+        reliability([1.5], [True])
