@@ -6,22 +6,28 @@
     out_dir/model/              the final model (`PretrainedModel.save_pretrained`, with provenance)
 
 `RunDirectory(out_dir, config)` claims the directory; `resume` restores the latest checkpoint's
-history and random generators; `save_checkpoint` writes one atomically with them.
+history and random generators; `save_checkpoint` writes one atomically with them;
+`train_steps` is the step-based trainers' loop around them, and `run_trainer` their command
+line's config and error handling.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 import yaml
+from tqdm import tqdm
 
-from learned.checkpoints import latest_checkpoint, load_checkpoint, save_checkpoint
-from learned.config_io import config_from_dict, config_to_dict, write_config_file
+from learned.checkpoints import cosine_lr, latest_checkpoint, load_checkpoint, load_optimizer, save_checkpoint
+from learned.config_io import config_from_dict, config_to_dict, load_config_file, write_config_file
 from learned.pretrained import PretrainedModel
 from learned.provenance import Provenance
 
@@ -84,8 +90,62 @@ class RunDirectory:
         self._write_history()
         return model.save_pretrained(self.out_dir / MODEL_DIR, provenance)
 
+    def train_steps(self, model: torch.nn.Module, opt: torch.optim.Optimizer, rng: np.random.Generator,
+                    generator: torch.Generator, config, step: Callable[[], dict[str, float]],
+                    validate: Callable[[], dict[str, float]], desc: str) -> None:
+        """Resumes from the latest checkpoint, then runs up to ``config.steps`` optimiser steps.
+        Each sets the learning rate (`cosine_lr` from ``config.lr`` with ``config.warmup_steps``),
+        zeroes the gradients, calls ``step()`` (it computes the losses, fills the gradients and
+        returns each term's value), clips the gradients to ``config.grad_clip`` and steps. Every
+        ``config.steps_per_epoch`` steps and at the end it logs the terms' means with
+        ``validate()`` and writes a checkpoint."""
+        done = 0
+        resumed = self.resume(rng, generator)
+        if resumed is not None:
+            model.load_state_dict(resumed.tensors)
+            load_optimizer(opt, resumed.optimizer)
+            done = resumed.state["step"]
+            print(f"resuming from {resumed.checkpoint.name}: step {done} of {config.steps}")
+        bar = tqdm(total=config.steps, initial=done, unit="step", desc=desc)
+        sums, t0 = {}, time.time()
+        while done < config.steps:
+            for group in opt.param_groups:
+                group["lr"] = cosine_lr(config.lr, done, config.steps, config.warmup_steps)
+            opt.zero_grad(set_to_none=True)
+            terms = step()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
+            opt.step()
+            done += 1
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + v
+            count = 1 + (done - 1) % config.steps_per_epoch
+            bar.update(1)
+            bar.set_postfix({k: f"{v / count:.4f}" for k, v in sums.items()})
+            if done % config.steps_per_epoch == 0 or done == config.steps:
+                record = {"step": done, "seconds": round(time.time() - t0, 2),
+                          **{k: v / count for k, v in sums.items()}, **validate()}
+                self.log(record)
+                bar.write(json.dumps(record))
+                self.save_checkpoint(done, model.state_dict(), opt, rng, generator, step=done)
+                sums, t0 = {}, time.time()
+        bar.close()
+
     def _write_history(self) -> None:
         (self.out_dir / HISTORY_FILE).write_text("".join(json.dumps(r, allow_nan=False) + "\n" for r in self.history))
+
+
+def run_trainer(name: str, config_class, config_path, overrides: dict, train: Callable, out_dir,
+                adjust: Callable = lambda config: config) -> None:
+    """A trainer's command: its config (``config_path``, a strict YAML of ``config_class``
+    fields, or the defaults) with the ``overrides`` that are not None, then ``adjust``, trained
+    into ``out_dir``; a bad config or input ends the command with one line naming it."""
+    try:
+        config = load_config_file(config_class, config_path) if config_path else config_class()
+        config = adjust(dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None}))
+        directory = train(config, out_dir)
+    except (ValueError, FileNotFoundError) as e:
+        raise SystemExit(f"train {name}: error: {e}") from None
+    print(f"model written to {directory}")
 
 
 def _stored_config(path: Path, cls) -> dict:

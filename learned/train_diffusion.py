@@ -27,24 +27,19 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from hand_models import HandSpec, grasp_to_transform, transform_to_grasp
 from hand_models.palm_anchor import palm_anchor_H
-from learned.checkpoints import cosine_lr, load_optimizer
-from learned.config_io import load_config_file
 from learned.grasp_dataset import GraspDataset
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 from learned.provenance import Provenance
-from learned.run_directory import RunDirectory
+from learned.run_directory import RunDirectory, run_trainer
 from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
 from object_models.holdout import training_pool
 
@@ -228,38 +223,15 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     rng = np.random.default_rng(config.seed)
     generator = torch.Generator(device=config.device).manual_seed(config.seed)
-    step = 0
-    resumed = run.resume(rng, generator)
-    if resumed is not None:
-        model.load_state_dict(resumed.tensors)
-        load_optimizer(opt, resumed.optimizer)
-        step = resumed.state["step"]
-        print(f"resuming from {resumed.checkpoint.name}: step {step} of {config.steps}")
-    kind = "palm-anchored" if config.model.anchored else "unanchored"
-    bar = tqdm(total=config.steps, initial=step, unit="step", desc=f"diffusion ({kind})")
-    sums, t0 = {}, time.time()
-    while step < config.steps:
-        for g in opt.param_groups:
-            g["lr"] = cosine_lr(config.lr, step, config.steps, config.warmup_steps)
+
+    def step():
         loss, terms = _loss(model, make_batch(fit, config, rng, config.device, weights), generator)
-        opt.zero_grad(set_to_none=True)
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
-        opt.step()
-        step += 1
-        for k, v in {"loss": loss.item(), **terms}.items():
-            sums[k] = sums.get(k, 0.0) + v
-        bar.update(1)
-        bar.set_postfix({k: f"{v / (1 + (step - 1) % config.steps_per_epoch):.4f}" for k, v in sums.items()})
-        if step % config.steps_per_epoch == 0 or step == config.steps:
-            count = 1 + (step - 1) % config.steps_per_epoch
-            record = {"step": step, "seconds": round(time.time() - t0, 2),
-                      **{k: v / count for k, v in sums.items()}, "val_loss": validation_loss(model, val, config)}
-            run.log(record)
-            bar.write(json.dumps(record))
-            run.save_checkpoint(step, model.state_dict(), opt, rng, generator, step=step)
-            sums, t0 = {}, time.time()
-    bar.close()
+        return {"loss": loss.item(), **terms}
+
+    kind = "palm-anchored" if config.model.anchored else "unanchored"
+    run.train_steps(model, opt, rng, generator, config, step,
+                    lambda: {"val_loss": validation_loss(model, val, config)}, f"diffusion ({kind})")
     provenance = Provenance(trained_on=tuple(o.id for o in fit), selected_on=tuple(o.id for o in val))
     return run.save_model(model.eval(), provenance)
 
@@ -274,17 +246,15 @@ def main(argv=None) -> None:
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--config", type=Path, default=None, help="YAML of DiffusionTrainConfig fields, strict")
     args = parser.parse_args(argv)
-    try:
-        config = load_config_file(DiffusionTrainConfig, args.config) if args.config else DiffusionTrainConfig()
-        overrides = {"corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps,
-                     "threads": args.threads}
-        config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
-        if args.unanchored:
-            config = dataclasses.replace(config, model=dataclasses.replace(config.model, anchored=False))
-        directory = train(config, args.out)
-    except (ValueError, FileNotFoundError) as e:
-        raise SystemExit(f"train diffusion: error: {e}") from None
-    print(f"model written to {directory}")
+
+    def adjust(config):
+        if not args.unanchored:
+            return config
+        return dataclasses.replace(config, model=dataclasses.replace(config.model, anchored=False))
+
+    run_trainer("diffusion", DiffusionTrainConfig, args.config,
+                {"corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps, "threads": args.threads},
+                train, args.out, adjust)
 
 
 if __name__ == "__main__":

@@ -22,25 +22,20 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
-from learned.checkpoints import cosine_lr, load_optimizer
 from learned.classifier_metrics import roc_auc
-from learned.config_io import load_config_file
 from learned.grasp_dataset import GraspDataset
 from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.grasp_perturbation import KINDS
 from learned.grasp_shards import NO_PERTURBATION
 from learned.provenance import Provenance
 from learned.refiner import ActorLossWeights, RefinerConfig, TactileRefiner, refiner_config_for
-from learned.run_directory import RunDirectory
+from learned.run_directory import RunDirectory, run_trainer
 from learned.tactile.encoder import ENCODERS, TactileEncoder
 from learned.train_tactile_encoder import DEFAULT_CORPUS, split_objects
 from object_models.holdout import training_pool
@@ -182,18 +177,8 @@ def train(config: RefinerTrainConfig, out_dir, library=None) -> Path:
     bootstrap = torch.from_numpy(np.random.default_rng(config.seed + 2).poisson(
         1.0, (config.refiner.members, len(fit.q)))).float()
     actor_rows = torch.nonzero(fit.actor).flatten()
-    step = 0
-    resumed = run.resume(rng, generator)
-    if resumed is not None:
-        refiner.load_state_dict(resumed.tensors)
-        load_optimizer(opt, resumed.optimizer)
-        step = resumed.state["step"]
-        print(f"resuming from {resumed.checkpoint.name}: step {step} of {config.steps}")
-    bar = tqdm(total=config.steps, initial=step, unit="step", desc=f"refiner ({config.encoder})")
-    sums, t0 = {}, time.time()
-    while step < config.steps:
-        for g in opt.param_groups:
-            g["lr"] = cosine_lr(config.lr, step, config.steps, config.warmup_steps)
+
+    def step():
         critic_batch = torch.from_numpy(rng.integers(0, len(fit.q), config.batch_size))
         critic = refiner.critic_loss(*fit.features(critic_batch), fit.success[critic_batch],
                                      bootstrap[:, critic_batch])
@@ -201,25 +186,13 @@ def train(config: RefinerTrainConfig, out_dir, library=None) -> Path:
         phase = KINDS[int(rng.integers(len(KINDS)))]
         actor, terms = refiner.actor_loss(*fit.features(actor_batch), fit.success[actor_batch], phase,
                                           config.actor_loss)
-        opt.zero_grad(set_to_none=True)
         critic.backward(inputs=refiner.critic_parameters())
         for p, g in zip(refiner.actor_parameters(), torch.autograd.grad(actor, refiner.actor_parameters())):
             p.grad = g
-        torch.nn.utils.clip_grad_norm_(refiner.parameters(), config.grad_clip)
-        opt.step()
-        step += 1
-        for k, v in {"critic_loss": critic.item(), "actor_loss": actor.item(), **terms}.items():
-            sums[k] = sums.get(k, 0.0) + v
-        bar.update(1)
-        if step % config.steps_per_epoch == 0 or step == config.steps:
-            count = 1 + (step - 1) % config.steps_per_epoch
-            record = {"step": step, "seconds": round(time.time() - t0, 2),
-                      **{k: v / count for k, v in sums.items()}, **validation(refiner, val)}
-            run.log(record)
-            bar.write(json.dumps(record))
-            run.save_checkpoint(step, refiner.state_dict(), opt, rng, generator, step=step)
-            sums, t0 = {}, time.time()
-    bar.close()
+        return {"critic_loss": critic.item(), "actor_loss": actor.item(), **terms}
+
+    run.train_steps(refiner, opt, rng, generator, config, step, lambda: validation(refiner, val),
+                    f"refiner ({config.encoder})")
     return run.save_model(refiner.eval(), Provenance(trained_on=tuple(fit_ids), selected_on=tuple(val_ids)))
 
 
@@ -234,15 +207,9 @@ def main(argv=None) -> None:
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--config", type=Path, default=None, help="YAML of RefinerTrainConfig fields, strict")
     args = parser.parse_args(argv)
-    try:
-        config = load_config_file(RefinerTrainConfig, args.config) if args.config else RefinerTrainConfig()
-        overrides = {"encoder": args.encoder, "corpus": tuple(args.corpus) if args.corpus else None,
-                     "steps": args.steps, "threads": args.threads}
-        config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
-        directory = train(config, args.out)
-    except (ValueError, FileNotFoundError) as e:
-        raise SystemExit(f"train refiner: error: {e}") from None
-    print(f"model written to {directory}")
+    run_trainer("refiner", RefinerTrainConfig, args.config,
+                {"encoder": args.encoder, "corpus": tuple(args.corpus) if args.corpus else None,
+                 "steps": args.steps, "threads": args.threads}, train, args.out)
 
 
 if __name__ == "__main__":

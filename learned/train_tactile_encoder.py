@@ -18,21 +18,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from hand_models import HandSpec
-from learned.checkpoints import cosine_lr, load_optimizer
-from learned.config_io import load_config_file
 from learned.grasp_dataset import GraspDataset
 from learned.provenance import Provenance
-from learned.run_directory import RunDirectory
+from learned.run_directory import RunDirectory, run_trainer
 from learned.tactile.encoder import ENCODERS, TactileEncoder, TactileEncoderConfig
 from learned.tactile.pretraining import AugmentConfig, PretrainingWeights, pretraining_loss, wrench_r2
 from object_models.holdout import training_pool
@@ -165,38 +160,16 @@ def train(config: TactileTrainConfig, out_dir, library=None) -> Path:
     opt = torch.optim.AdamW(encoder.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     rng = np.random.default_rng(config.seed)
     generator = torch.Generator(device=config.device).manual_seed(config.seed)
-    step = 0
-    resumed = run.resume(rng, generator)
-    if resumed is not None:
-        encoder.load_state_dict(resumed.tensors)
-        load_optimizer(opt, resumed.optimizer)
-        step = resumed.state["step"]
-        print(f"resuming from {resumed.checkpoint.name}: step {step} of {config.steps}")
-    bar = tqdm(total=config.steps, initial=step, unit="step", desc=f"tactile encoder ({config.kind})")
-    sums, t0 = {}, time.time()
-    while step < config.steps:
-        for g in opt.param_groups:
-            g["lr"] = cosine_lr(config.lr, step, config.steps, config.warmup_steps)
+
+    def step():
         rows = torch.from_numpy(rng.integers(0, len(fit.pressure), config.batch_size))
         loss, terms = pretraining_loss(encoder, *_batch(fit, rows, config.device), config.augmentation,
                                        config.weights, generator)
-        opt.zero_grad(set_to_none=True)
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(encoder.parameters(), config.grad_clip)
-        opt.step()
-        step += 1
-        for k, v in {"loss": loss.item(), **terms}.items():
-            sums[k] = sums.get(k, 0.0) + v
-        bar.update(1)
-        if step % config.steps_per_epoch == 0 or step == config.steps:
-            count = 1 + (step - 1) % config.steps_per_epoch
-            record = {"step": step, "seconds": round(time.time() - t0, 2),
-                      **{k: v / count for k, v in sums.items()}, **evaluate(encoder, val, config)}
-            run.log(record)
-            bar.write(json.dumps(record))
-            run.save_checkpoint(step, encoder.state_dict(), opt, rng, generator, step=step)
-            sums, t0 = {}, time.time()
-    bar.close()
+        return {"loss": loss.item(), **terms}
+
+    run.train_steps(encoder, opt, rng, generator, config, step, lambda: evaluate(encoder, val, config),
+                    f"tactile encoder ({config.kind})")
     return run.save_model(encoder.eval(), Provenance(trained_on=tuple(fit_ids), selected_on=tuple(val_ids)))
 
 
@@ -210,15 +183,9 @@ def main(argv=None) -> None:
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--config", type=Path, default=None, help="YAML of TactileTrainConfig fields, strict")
     args = parser.parse_args(argv)
-    try:
-        config = load_config_file(TactileTrainConfig, args.config) if args.config else TactileTrainConfig()
-        overrides = {"kind": args.kind, "corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps,
-                     "threads": args.threads}
-        config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
-        directory = train(config, args.out)
-    except (ValueError, FileNotFoundError) as e:
-        raise SystemExit(f"train tactile-encoder: error: {e}") from None
-    print(f"model written to {directory}")
+    run_trainer("tactile-encoder", TactileTrainConfig, args.config,
+                {"kind": args.kind, "corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps,
+                 "threads": args.threads}, train, args.out)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ read strictly (an unknown key is an error naming it).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import time
@@ -25,11 +24,10 @@ from tqdm import tqdm
 from learned.anchor_target import AnchorTargetConfig, HandGeometry, analytic_target
 from learned.augment import augment
 from learned.checkpoints import cosine_lr, load_optimizer
-from learned.config_io import load_config_file
 from learned.losses import where2grasp_loss
 from learned.point_mae import MAEHeadConfig, PointMAEPretrainer
 from learned.provenance import Provenance
-from learned.run_directory import RunDirectory
+from learned.run_directory import RunDirectory, run_trainer
 from learned.where2grasp import Where2Grasp, Where2GraspConfig
 from object_models.library import seeded_pick
 
@@ -261,13 +259,7 @@ def main(argv=None) -> None:
     for name in INT_OPTIONS:
         parser.add_argument("--" + name.replace("_", "-"), type=int)
     args = parser.parse_args(argv)
-    try:
-        config = load_config_file(TrainConfig, args.config) if args.config else TrainConfig()
-        config = dataclasses.replace(config, **{n: getattr(args, n) for n in INT_OPTIONS if getattr(args, n) is not None})
-        directory = train(config, args.out)
-    except (ValueError, FileNotFoundError) as e:
-        raise SystemExit(f"train where2grasp: error: {e}") from None
-    print(f"model written to {directory}")
+    run_trainer("where2grasp", TrainConfig, args.config, {n: getattr(args, n) for n in INT_OPTIONS}, train, args.out)
 
 
 if __name__ == "__main__":
