@@ -1,12 +1,9 @@
 import dataclasses
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
-from safetensors.torch import load_file
 
 from learned.grasp_dataset import shard_paths
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
@@ -28,19 +25,12 @@ def tiny(anchored=True, **overrides) -> DiffusionTrainConfig:
 
 
 @pytest.mark.parametrize("anchored", [True, False])
-def test_training_lowers_the_loss_and_resumes_exactly(tmp_path, anchored):
+def test_training_lowers_the_loss_and_resumes_exactly(tmp_path, assert_resumes_exactly, anchored):
     config = tiny(anchored, steps=8, lr=3e-3)
     complete = train(config, tmp_path / "complete")
     history = [json.loads(line) for line in (tmp_path / "complete" / "history.jsonl").read_text().splitlines()]
     assert history[-1]["loss"] < history[0]["loss"]
-    # Interrupted after the checkpoint at step 4: the resumed run ends with the same weights.
-    resumed = tmp_path / "resumed"
-    shutil.copytree(tmp_path / "complete", resumed)
-    for name in ("checkpoint_0006", "checkpoint_0008", "model", "history.jsonl"):
-        shutil.rmtree(resumed / name) if (resumed / name).is_dir() else (resumed / name).unlink()
-    train(config, resumed)
-    a, b = load_file(str(complete / "model.safetensors")), load_file(str(resumed / "model" / "model.safetensors"))
-    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert_resumes_exactly(train, config, tmp_path / "complete")
     model = GraspDiffusion.from_pretrained(complete)
     assert model.config.anchored == anchored and len(model.config.joint_lower) == 20
 

@@ -1,11 +1,9 @@
 import dataclasses
 import json
-import shutil
 from pathlib import Path
 
 import pytest
 import torch
-from safetensors.torch import load_file
 
 from diagrams.runs.dataset_build import BuildSettings, build_dataset
 from hand_models import HandSpec
@@ -55,18 +53,13 @@ def test_a_perturbed_row_is_scored_with_the_signature_read_before_the_move(pertu
 
 
 @pytest.mark.parametrize("encoder", ["graph", "none"])
-def test_refiner_training_resumes_exactly_and_records_its_encoder(tmp_path, encoder_dir, encoder):
+def test_refiner_training_resumes_exactly_and_records_its_encoder(tmp_path, assert_resumes_exactly, encoder_dir,
+                                                                  encoder):
     config = tiny(encoder_dir, encoder=encoder)
     complete = train(config, tmp_path / "complete")
     history = [json.loads(line) for line in (tmp_path / "complete" / "history.jsonl").read_text().splitlines()]
     assert len(history) == 4 and all(0 <= h["val_auc"] <= 1 for h in history)
-    resumed = tmp_path / "resumed"
-    shutil.copytree(tmp_path / "complete", resumed)
-    for name in ("checkpoint_0006", "checkpoint_0008", "model", "history.jsonl"):
-        shutil.rmtree(resumed / name) if (resumed / name).is_dir() else (resumed / name).unlink()
-    train(config, resumed)
-    a, b = load_file(str(complete / "model.safetensors")), load_file(str(resumed / "model" / "model.safetensors"))
-    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert_resumes_exactly(train, config, tmp_path / "complete")
     refiner = TactileRefiner.from_pretrained(complete)
     assert refiner.config.tactile == (encoder == "graph") and len(refiner.heads) == 2
     if encoder == "graph":

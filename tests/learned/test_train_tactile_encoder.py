@@ -5,7 +5,6 @@ from pathlib import Path
 
 import pytest
 import torch
-from safetensors.torch import load_file
 
 from diagrams.cli import main as cli
 from learned.grasp_dataset import shard_paths
@@ -28,19 +27,14 @@ def tiny(**overrides) -> TactileTrainConfig:
 
 
 @pytest.mark.parametrize("kind, model", [("graph", GraphTactileEncoder), ("mlp", MlpTactileEncoder)])
-def test_pretraining_lowers_the_loss_resumes_exactly_and_records_its_objects(tmp_path, kind, model):
+def test_pretraining_lowers_the_loss_resumes_exactly_and_records_its_objects(tmp_path, assert_resumes_exactly, kind,
+                                                                             model):
     config = tiny(kind=kind)
     complete = train(config, tmp_path / "complete")
     history = [json.loads(line) for line in (tmp_path / "complete" / "history.jsonl").read_text().splitlines()]
     assert history[-1]["loss"] < history[0]["loss"]
     assert all(-1 < h["val_r2_all"] <= 1 for h in history)
-    resumed = tmp_path / "resumed"  # interrupted after the checkpoint at step 4
-    shutil.copytree(tmp_path / "complete", resumed)
-    for name in ("checkpoint_0006", "checkpoint_0008", "model", "history.jsonl"):
-        shutil.rmtree(resumed / name) if (resumed / name).is_dir() else (resumed / name).unlink()
-    train(config, resumed)
-    a, b = load_file(str(complete / "model.safetensors")), load_file(str(resumed / "model" / "model.safetensors"))
-    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert_resumes_exactly(train, config, tmp_path / "complete")
     encoder = model.from_pretrained(complete)
     signatures = read_signatures(CORPUS)
     trained, selected = set(encoder.provenance.trained_on), set(encoder.provenance.selected_on)
