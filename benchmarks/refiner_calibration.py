@@ -14,12 +14,12 @@ import argparse
 
 import torch
 
+from diagrams.methods.refined import load_refiner
 from hand_models import HandSpec
 from learned.classifier_metrics import expected_calibration_error, reliability, roc_auc
 from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import check_held_out
-from learned.refiner import REFINER_WEIGHTS, TactileRefiner, refine
-from learned.tactile.encoder import ENCODERS
+from learned.refiner import REFINER_WEIGHTS, refine
 from learned.train_refiner import cloud_features, refiner_rows
 from object_models import ObjectLibrary
 
@@ -34,12 +34,7 @@ def main():
     hand, library = HandSpec.load(), ObjectLibrary.default()
     features = cloud_features(GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS), library)
     for weights in REFINER_WEIGHTS:
-        refiner = TactileRefiner.from_pretrained(weights)
-        encoder = None
-        if refiner.config.tactile:
-            encoder = next(cls for cls in ENCODERS.values() if cls.model_name == refiner.config.encoder_model)
-            encoder = encoder.from_pretrained()
-        refiner.check_encoder(encoder)
+        refiner, encoder = load_refiner(weights)
         held_out = set(refiner.provenance.selected_on)
         sets = {"held-out seen": refiner_rows(args.corpus, encoder, features),
                 "unseen": refiner_rows(args.unseen, encoder, features, splits=("unseen",))}

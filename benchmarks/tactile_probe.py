@@ -31,6 +31,7 @@ from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import check_held_out
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder, TactileEncoder
 from learned.tactile.pretraining import wrench_r2
+from learned.train_refiner import cloud_features
 from learned.train_tactile_encoder import Signatures, read_signatures
 from object_models import ObjectLibrary
 
@@ -105,14 +106,14 @@ def main():
             "held-out seen": seen.of_objects([o for o in seen.object_ids if o not in used]),
             "unseen": read_signatures(args.unseen, splits=("unseen",))}
     check_held_out(sets["unseen"].object_ids, provenances, "the probe's unseen objects")
-    library = ObjectLibrary.default()
+    object_feature = cloud_features(diffusion, ObjectLibrary.default())
     for name, data in sets.items():
         print(f"{name}: {len(data.object_ids)} objects, {len(data.success)} simulated grasps, "
               f"{float(data.success.float().mean()):.3f} held")
 
     features = {}
     for name, data in sets.items():
-        cloud = torch.stack([diffusion.object_feature(library.load(oid).points_O) for oid in data.object_ids])
+        cloud = torch.stack([object_feature(oid) for oid in data.object_ids])
         pose = torch.cat([data.q, cloud[data.object_index]], dim=-1)
         tactile = {kind: embeddings(encoder, data) for kind, encoder in encoders.items()}
         totals = link_totals(encoders["graph"], data)

@@ -6,7 +6,8 @@ For one object, `TactileRefinedMethod` asks its base method (``palm-diffusion``,
    request's verifier: settle and close, no hold) and reads its settled signature, the joint
    angles and taxel pressures a real hand reports;
 2. embeds each signature with the frozen tactile encoder the refiner was trained on (z_t), and
-   the cloud with the frozen object feature (`GraspDiffusion.object_feature`);
+   the cloud with the frozen object feature (`GraspDiffusion.object_feature` of the shipped
+   unanchored model);
 3. refines each verified candidate (`learned.refiner.refine`: joints, then pose; a step is
    kept only if it strictly raises the ensemble mean critic; the unrefined candidate is the
    no-op) and pre-checks the refined grasps (phase 1): one that fails falls back to its
@@ -31,10 +32,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
+from diagrams.methods.diffusion import shipped_model
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method
 from hand_models import HandSpec
-from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.refiner import REFINER_WEIGHTS, TactileRefiner, refine
 from learned.tactile.encoder import ENCODERS, TactileEncoder
 
@@ -53,15 +54,10 @@ def load_refiner(directory: Path) -> tuple[TactileRefiner, TactileEncoder | None
     refiner = TactileRefiner.from_pretrained(directory)
     encoder = None
     if refiner.config.tactile:
-        kind = next(k for k, cls in ENCODERS.items() if cls.model_name == refiner.config.encoder_model)
-        encoder = ENCODERS[kind].from_pretrained()
+        encoder_class = next(cls for cls in ENCODERS.values() if cls.model_name == refiner.config.encoder_model)
+        encoder = encoder_class.from_pretrained()
     refiner.check_encoder(encoder)
     return refiner, encoder
-
-
-@functools.lru_cache(maxsize=1)
-def _object_model() -> GraspDiffusion:
-    return GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS)
 
 
 @dataclasses.dataclass
@@ -109,7 +105,7 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     rest = candidates[~good]
     if not good.any():
         return RankedGrasps(candidates[:num_grasps], np.full(min(num_grasps, len(candidates)), -np.inf)), stats
-    cloud = _object_model().object_feature(points_O)
+    cloud = shipped_model(anchored=False).object_feature(points_O)
     z_t = None
     if encoder is not None:
         with torch.no_grad():
