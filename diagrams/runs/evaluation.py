@@ -12,8 +12,10 @@ Files in the output directory:
   protocol label (with ``objects_dir``: ``objects_dir_files``, each file's sha256); a resumed
   run must match them.
 - ``grasps.jsonl``: one record per executed grasp (object id, category, split, source, grasp
-  index, q, success, reason, displacement, penetration, closing time, disturbance, timings,
-  the verifier's counts for the object, the protocol label and the config's sha256).
+  index, q, success, reason, displacement, penetration, closing time, disturbance, the
+  rollout's timings, the verifier's counts and core-seconds for the object, ``propose_cpu_s``
+  (the core-seconds of the object's whole proposal, verification included), the protocol
+  label and the config's sha256).
 - ``errors.jsonl``: one record per object that could not be loaded or simulated at all,
   with its reason (a method's failure is not one of them: it is G records).
 - ``summary.json`` (strict JSON): the metrics of ``diagrams.runs.metrics.summarize`` (SR
@@ -140,6 +142,7 @@ def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
                                       time.perf_counter() - wall0, time.process_time() - cpu0)
         return _ObjectResult(task.object_id, [{**common, "grasp_index": index, **failed}
                                               for index in range(settings.grasps) if index not in task.skip], {})
+    propose_cpu_s = time.process_time() - cpu0
     records, tactile = [], {}
     for index, q in enumerate(ranked.q):
         if index in task.skip:
@@ -149,7 +152,7 @@ def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
         except ValueError as error:  # a malformed grasp is recorded and the object goes on
             result = RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan"))
         record = {**common, "grasp_index": index, "score": _finite(ranked.scores[index]), "verifier": counts,
-                  **result.to_record()}
+                  "propose_cpu_s": propose_cpu_s, **result.to_record()}
         if settings.store_tactile and result.signature is not None:
             tactile[index] = result.signature.arrays()
             if result.series is not None:

@@ -10,6 +10,7 @@ ran, and the runner writes the counts into every record of the object.
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 
@@ -40,34 +41,39 @@ class GraspVerifier:
 
     ``penetration(q)``: the pre-check penetration (m) at each grasp q (B, 29), NaN where the
     joints are outside their limits. ``settle_close(q)``: one grasp through phases 1-3.
-    ``counts``: how many grasps each has been asked for, and how many of the pre-checked ones
-    passed (``precheck_passed``: within the protocol's penetration bound and joint limits).
+    ``counts``: how many grasps each has been asked for, how many of the pre-checked ones
+    passed (``precheck_passed``: within the protocol's penetration bound and joint limits), and
+    ``cpu_s``, the core-seconds both spent (this process's CPU time, models built on first use).
     """
 
     def __init__(self, hand: HandSpec, asset: ObjectAsset, config: StationConfig):
         self.__hand, self.__asset, self.__config = hand, asset, config
         self.__probe: PenetrationProbe | None = None
         self.__runner: RolloutRunner | None = None
-        self.__counts = {"precheck": 0, "precheck_passed": 0, "settle_close": 0}
+        self.__counts = {"precheck": 0, "precheck_passed": 0, "settle_close": 0, "cpu_s": 0.0}
 
     @property
-    def counts(self) -> dict[str, int]:
+    def counts(self) -> dict[str, int | float]:
         return dict(self.__counts)
 
     def penetration(self, q: np.ndarray) -> np.ndarray:
+        cpu0 = time.process_time()
         q = np.atleast_2d(np.asarray(q, dtype=float))
         if self.__probe is None:
             self.__probe = PenetrationProbe(self.__hand, self.__asset, self.__config)
         depths = self.__probe.depths(q)
         self.__counts["precheck"] += len(q)
         self.__counts["precheck_passed"] += int(np.sum(depths <= self.__config.protocol.max_penetration))
+        self.__counts["cpu_s"] += time.process_time() - cpu0
         return depths
 
     def settle_close(self, q: np.ndarray) -> VerifiedGrasp:
+        cpu0 = time.process_time()
         if self.__runner is None:
             self.__runner = RolloutRunner(self.__hand, self.__asset, self.__config, verification=True)
         self.__counts["settle_close"] += 1
         settled = self.__runner.verify(q)
+        self.__counts["cpu_s"] += time.process_time() - cpu0
         reading = None if settled.signature is None else settled.signature.reading
         return VerifiedGrasp(settled.q, settled.penetration, settled.precheck_failure, settled.theta,
                              None if reading is None else np.array(reading.pressure), settled.closed_at)

@@ -8,7 +8,15 @@ from diagrams.runs.evaluation import EvalSettings, run_evaluation
 from diagrams.runs.rollout import RolloutRunner
 from object_models import ObjectLibrary
 
-TIMINGS = ("wall_s", "cpu_s")
+TIMINGS = ("wall_s", "cpu_s", "propose_cpu_s")
+
+
+def _without_timings(record: dict) -> dict:
+    """A record less what depends on the machine's load: its timings and the verifier's core-seconds."""
+    kept = {k: v for k, v in record.items() if k not in TIMINGS}
+    if kept.get("verifier"):
+        kept["verifier"] = {k: v for k, v in kept["verifier"].items() if k != "cpu_s"}
+    return kept
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +29,7 @@ def settings():
 def records(out):
     lines = (out / "grasps.jsonl").read_text().splitlines()
     found = [json.loads(line) for line in lines]
-    return sorted(({k: v for k, v in r.items() if k not in TIMINGS} for r in found),
+    return sorted((_without_timings(r) for r in found),
                   key=lambda r: (r["object_id"], r["grasp_index"]))
 
 

@@ -109,6 +109,8 @@ def test_the_verifier_runs_phases_1_to_3_and_reports_no_outcome(objects, tmp_pat
     assert settled.precheck_failure is not None or (settled.theta.shape == (20,) and settled.pressure.shape == (424,))
     assert summary["verifier"]["settle_close"] == 1
     assert all(r["verifier"]["settle_close"] == 1 for r in grasp_records(tmp_path))
+    # the verification's core-seconds are counted, and within the whole proposal's
+    assert all(0 < r["verifier"]["cpu_s"] <= r["propose_cpu_s"] for r in grasp_records(tmp_path))
 
 
 def test_only_geometry_methods_get_the_sdf(hand, can):
