@@ -1,17 +1,23 @@
-"""Prints SR (95% CI), robust SR, the fraction of executed grasps that held, penetration at q,
-the reasons, the diversity of the executed grasps and the share of pre-checked candidates that
-passed, for several methods on the same held-out seen and unseen objects, each method's
-paired SR difference to the first one and its seen-unseen gap; each with a row per object
-source (procedural, random_urdfs, ycb), since the sources differ in difficulty and size.
+"""Tables I and II side by side: every method on the same held-out seen and unseen objects.
 
-    python benchmarks/method_sr.py --methods heuristic force-closure [--objects 100] [--grasps 8]
-        [--candidates 64] [--no-disturbance] [--splits seen unseen] [--out runs/method_sr]
+    python benchmarks/method_sr.py [--methods ...] [--objects 100] [--grasps 8] [--candidates 64]
+        [--baselines palm-diffusion force-closure] [--robust-rows 3] [--splits seen unseen]
+        [--out runs/method_sr] [--workers N]
+
+Per split and method: SR (95% CI) overall and per object source (procedural, random_urdfs,
+ycb, which differ in difficulty and size), the fraction of executed grasps that held, the
+reasons, penetration at q, the diversity of the executed grasps, the share of pre-checked
+candidates that passed, core-seconds per object for proposing and for verifying (the
+method's cost; executing its G grasps is the benchmark's), and the paired SR difference to
+each of ``--baselines``; then the seen-unseen gap of each method; then robust SR (the
+six-direction disturbance test, `diagrams.runs.robustness`) of the ``--robust-rows`` methods
+with the highest SR on unseen objects, on both splits.
 
 Every method gets the same candidate budget and G grasps per object (protocol v1). The seen
 objects are the first ``--objects`` of the frozen report holdout (`object_models.holdout`),
 refused if any shipped weights trained or were selected on one; the unseen ones a seeded
-choice of the unseen split. Resumable: the same command continues an interrupted run, and a
-run of one split is reused by a later command with both (the gap needs both).
+choice of the unseen split. Resumable: the same command continues an interrupted run (each
+method and split is its own run under ``--out``), so a table can be filled across sessions.
 """
 
 import argparse
@@ -19,59 +25,44 @@ import json
 from pathlib import Path
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
-from diagrams.runs.metrics import format_difference, format_precheck, format_rates, paired_difference
+from diagrams.runs.metrics import (
+    cost_per_object,
+    format_difference,
+    format_precheck,
+    format_rates,
+    paired_difference,
+)
+from diagrams.runs.robustness import run_robustness
 from learned.shipped import shipped_holdout
+
+METHODS = ("heuristic", "force-closure", "diffusion-unanchored", "palm-diffusion", "tactile-refined",
+           "refined-no-tactile", "refined-mlp-encoder", "refined-unanchored", "force-closure-refined")
 
 
 def _number(value, scale: float, digits: int) -> str:
     return "n/a" if value is None else f"{scale * value:.{digits}f}"
 
 
-def _summary_rows(split: str, method: str, summary: dict, held: float) -> list[str]:
+def _summary_rows(split: str, method: str, summary: dict, records: list[dict]) -> list[str]:
     """The run's line, then one line per object source."""
     pen = summary["penetration_m"] or {}
-    line = (f"{split:<7}{method:<22} {format_rates(summary)}, grasps held {100 * held:.1f}%; penetration at q "
+    held = sum(r["success"] for r in records) / max(1, len(records))
+    cost = cost_per_object(records)
+    line = (f"{split:<7}{method:<22} {format_rates(summary)}, grasps held {100 * held:.1f}%; "
+            f"core-s per object: proposing {_number(cost["proposing"], 1, 2)}, "
+            f"verifying {_number(cost["verifying"], 1, 2)} (executing G: {_number(cost['executing'], 1, 1)}); "
+            f"reasons {summary['reasons']}; object errors {summary['object_errors']}; penetration at q "
             f"median {_number(pen.get('median'), 1e3, 2)} p95 {_number(pen.get('p95'), 1e3, 2)} "
-            f"max {_number(pen.get('max'), 1e3, 2)} mm; reasons {summary['reasons']}; "
-            f"object errors {summary['object_errors']}; diversity: palm spread "
-            f"{_number(summary['palm_spread_m'], 1e3, 1)} mm, "
-            f"joint spread {_number(summary['joint_spread_rad'], 1, 3)} rad; "
-            f"candidates passing the pre-check {format_precheck(summary)}; "
-            f"{_number(summary['core_seconds_per_rollout'], 1, 2)} core-s per rollout")
+            f"max {_number(pen.get('max'), 1e3, 2)} mm; diversity: palm spread "
+            f"{_number(summary['palm_spread_m'], 1e3, 1)} mm, joint spread {_number(summary['joint_spread_rad'], 1, 3)} rad; "
+            f"candidates passing the pre-check {format_precheck(summary)}")
     return [line] + [f"{'':<9}{source:<20} {format_rates(rates)}" for source, rates in summary["by_source"].items()]
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--methods", nargs="+", default=["heuristic", "force-closure"])
-    parser.add_argument("--objects", type=int, default=100)
-    parser.add_argument("--grasps", type=int, default=8)
-    parser.add_argument("--candidates", type=int, default=64)
-    parser.add_argument("--no-disturbance", action="store_true")
-    parser.add_argument("--splits", nargs="+", choices=["seen", "unseen"], default=["seen", "unseen"])
-    parser.add_argument("--out", type=Path, default=Path("runs/method_sr"))
-    parser.add_argument("--workers", type=int, default=None)
-    args = parser.parse_args()
-    rows, records, summaries = [], {}, {}
-    seen_ids = shipped_holdout("report", args.objects)
-    for split in args.splits:
-        for method in args.methods:
-            out = args.out / split / method
-            settings = EvalSettings(method, split, args.objects, args.grasps, args.candidates,
-                                    disturbance=not args.no_disturbance,
-                                    object_ids=seen_ids if split == "seen" else None)
-            summary = summaries[split, method] = run_evaluation(settings, out, workers=args.workers)
-            records[split, method] = [json.loads(line) for line in (out / "grasps.jsonl").read_text().splitlines()]
-            held = sum(r["success"] for r in records[split, method]) / max(1, len(records[split, method]))
-            rows += _summary_rows(split, method, summary, held)
-            if method != args.methods[0]:
-                paired = paired_difference(records[split, method], records[split, args.methods[0]])
-                rows.append(f"{'':<7}{method} - {args.methods[0]}: {format_difference(paired)}")
-                rows += [f"{'':<9}{source:<20} {format_difference(by_source)}"
-                         for source, by_source in paired["by_source"].items()]
-    if len(args.splits) == 2:
-        rows += _gap_rows(args.methods, summaries)
-    print("\n".join(rows))
+def _difference_rows(method: str, baseline: str, records: list[dict], baseline_records: list[dict]) -> list[str]:
+    paired = paired_difference(records, baseline_records)
+    return ([f"{'':<7}{method} - {baseline}: {format_difference(paired)}"]
+            + [f"{'':<9}{source:<20} {format_difference(by_source)}" for source, by_source in paired["by_source"].items()])
 
 
 def _gap_rows(methods: list[str], summaries: dict) -> list[str]:
@@ -90,6 +81,57 @@ def _gap(seen: dict, unseen: dict) -> str:
     if seen["sr"] is None or unseen["sr"] is None:
         return "n/a"
     return f"{100 * (seen['sr'] - unseen['sr']):+.1f} pts"
+
+
+def _robust_rows(methods: list[str], splits: list[str], count: int, summaries: dict, out: Path,
+                 workers: int | None) -> list[str]:
+    """Robust SR of the ``count`` methods with the highest SR on unseen objects (or on the one split run)."""
+    ranking_split = "unseen" if "unseen" in splits else splits[0]
+    best = sorted(methods, key=lambda m: -(summaries[ranking_split, m]["sr"] or 0.0))[:count]
+    rows = [f"robust SR (six hold directions) of the {count} methods with the highest SR on {ranking_split} objects:"]
+    for method in best:
+        for split in splits:
+            robust = run_robustness(out / split / method, workers=workers)
+            rows.append(f"{split:<7}{method:<22} {format_rates(robust)}; re-executed grasps that did not repeat "
+                        f"their outcome: {robust['mismatches']}")
+            rows += [f"{'':<9}{source:<20} {format_rates(rates)}" for source, rates in robust["by_source"].items()]
+    return rows
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--methods", nargs="+", default=list(METHODS))
+    parser.add_argument("--objects", type=int, default=100)
+    parser.add_argument("--grasps", type=int, default=8)
+    parser.add_argument("--candidates", type=int, default=64)
+    parser.add_argument("--baselines", nargs="*", default=["palm-diffusion", "force-closure"],
+                        help="methods every other one is compared with, object by object")
+    parser.add_argument("--robust-rows", type=int, default=3, help="how many of the best methods get robust SR")
+    parser.add_argument("--splits", nargs="+", choices=["seen", "unseen"], default=["seen", "unseen"])
+    parser.add_argument("--out", type=Path, default=Path("runs/method_sr"))
+    parser.add_argument("--workers", type=int, default=None)
+    args = parser.parse_args()
+    missing = [b for b in args.baselines if b not in args.methods]
+    if missing:
+        parser.error(f"--baselines {' '.join(missing)}: not among --methods")
+    rows, records, summaries = [], {}, {}
+    seen_ids = shipped_holdout("report", args.objects)
+    for split in args.splits:
+        for method in args.methods:
+            out = args.out / split / method
+            settings = EvalSettings(method, split, args.objects, args.grasps, args.candidates, disturbance=False,
+                                    object_ids=seen_ids if split == "seen" else None)
+            summaries[split, method] = run_evaluation(settings, out, workers=args.workers)
+            records[split, method] = [json.loads(line) for line in (out / "grasps.jsonl").read_text().splitlines()]
+        for method in args.methods:
+            rows += _summary_rows(split, method, summaries[split, method], records[split, method])
+            rows += [row for baseline in args.baselines if baseline != method
+                     for row in _difference_rows(method, baseline, records[split, method], records[split, baseline])]
+    if len(args.splits) == 2:
+        rows += _gap_rows(args.methods, summaries)
+    if args.robust_rows > 0:
+        rows += _robust_rows(args.methods, args.splits, args.robust_rows, summaries, args.out, args.workers)
+    print("\n".join(rows))
 
 
 if __name__ == "__main__":

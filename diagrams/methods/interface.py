@@ -63,16 +63,28 @@ class GraspRequest:
 
 @dataclasses.dataclass
 class RankedGrasps:
-    """Grasps q (G, 29) best first, with the method's own scores (G,), higher is better."""
+    """Grasps q (G, 29) best first, with the method's own scores (G,), higher is better, and
+    optionally ``details``: named per-grasp numbers (each (G,)) a run records with each grasp,
+    such as a refiner's critic mean and whether it moved the grasp."""
 
     q: np.ndarray
     scores: np.ndarray
+    details: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         if self.q.ndim != 2 or self.q.shape[1] != GRASP_DIM:
             raise ValueError(f"ranked grasps: q must have shape (G, {GRASP_DIM}), got {self.q.shape}")
         if self.scores.shape != (len(self.q),):
             raise ValueError(f"ranked grasps: {len(self.q)} grasps but scores of shape {self.scores.shape}")
+        for name, values in self.details.items():
+            if np.shape(values) != (len(self.q),):
+                raise ValueError(f"ranked grasps: {len(self.q)} grasps but detail '{name}' of shape "
+                                 f"{np.shape(values)}")
+
+    def detail(self, index: int) -> dict[str, float]:
+        """Grasp ``index``'s details as plain numbers (None where not finite)."""
+        return {name: (float(values[index]) if np.isfinite(values[index]) else None)
+                for name, values in self.details.items()}
 
 
 class GraspMethod(abc.ABC):

@@ -16,7 +16,10 @@ For one object, `TactileRefinedMethod` asks its base method (``palm-diffusion``,
 4. ranks the verified candidates by the ensemble's lower confidence bound, mean - std over
    the members (`RANKING`: a refined grasp far from the training rows, where the members
    disagree, ranks below an equally scored one they agree on), then the candidates that
-   failed the pre-check, in the base method's order, and returns G.
+   failed the pre-check, in the base method's order, and returns G, with the details
+   ``critic_mean`` and ``critic_std`` (the ensemble's success probability at the returned
+   grasp) and ``refined`` (1 where a refined grasp replaced the candidate, 0 for the no-op),
+   NaN for the candidates that failed the pre-check.
 
 Everything it simulates goes through the verifier and is counted (``settle_close``: one per
 verified candidate; ``precheck``: the base's and the refined grasps').
@@ -45,6 +48,7 @@ if TYPE_CHECKING:
 RANKING = "lcb"  # or "mean": the ensemble mean alone
 JOINT_STEPS, POSE_STEPS = 3, 3
 MAX_PENETRATION = 0.005  # m, the protocol's pre-check bound
+DETAILS = ("critic_mean", "critic_std", "refined")  # per returned grasp (`RankedGrasps.details`)
 
 
 @functools.lru_cache(maxsize=4)
@@ -104,7 +108,9 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     stats = RefinementStats(verified=int(good.sum()))
     rest = candidates[~good]
     if not good.any():
-        return RankedGrasps(candidates[:num_grasps], np.full(min(num_grasps, len(candidates)), -np.inf)), stats
+        kept = min(num_grasps, len(candidates))
+        nothing = {name: np.full(kept, np.nan) for name in DETAILS}
+        return RankedGrasps(candidates[:num_grasps], np.full(kept, -np.inf), nothing), stats
     cloud = shipped_model(anchored=False).object_feature(points_O)
     z_t = None
     if encoder is not None:
@@ -123,11 +129,15 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     stats.moved = int(moved.sum())
     with torch.no_grad():
         values = torch.sigmoid(refiner.critic_logits(torch.as_tensor(final, dtype=torch.float32), z_t, cloud))
-    score = (values.mean(0) - (values.std(0) if RANKING == "lcb" else 0.0)).double().numpy()
+    mean, std = values.mean(0).double().numpy(), values.std(0).double().numpy()
+    score = mean - std if RANKING == "lcb" else mean
     order = np.argsort(-score, kind="stable")
     q_all = np.concatenate([final[order], rest])
     scores = np.concatenate([score[order], np.full(len(rest), -np.inf)])
-    return RankedGrasps(q_all[:num_grasps], scores[:num_grasps]), stats
+    unverified = np.full(len(rest), np.nan)
+    details = {name: np.concatenate([column[order], unverified])[:num_grasps]
+               for name, column in zip(DETAILS, (mean, std, moved.astype(float)))}
+    return RankedGrasps(q_all[:num_grasps], scores[:num_grasps], details), stats
 
 
 def _settle_close(verifier: GraspVerifier, q):

@@ -61,7 +61,7 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     ranked = checked_proposal(instance, request)
     q_F = ranked.q.copy()
     q_F[:, :3] += p_FK  # K and F share their axes
-    return RankedGrasps(q_F, ranked.scores)
+    return RankedGrasps(q_F, ranked.scores, ranked.details)
 
 
 def read_cloud_file(path: Path) -> tuple[np.ndarray, np.ndarray]:

@@ -14,8 +14,9 @@ Files in the output directory:
 - ``grasps.jsonl``: one record per executed grasp (object id, category, split, source, grasp
   index, q, success, reason, displacement, penetration, closing time, disturbance, the
   rollout's timings, the verifier's counts and core-seconds for the object, ``propose_cpu_s``
-  (the core-seconds of the object's whole proposal, verification included), the protocol
-  label and the config's sha256).
+  (the core-seconds of the object's whole proposal, verification included),
+  ``method_detail`` (the method's `RankedGrasps.details` of the grasp), the protocol label and
+  the config's sha256).
 - ``errors.jsonl``: one record per object that could not be loaded or simulated at all,
   with its reason (a method's failure is not one of them: it is G records).
 - ``summary.json`` (strict JSON): the metrics of ``diagrams.runs.metrics.summarize`` (SR
@@ -152,7 +153,7 @@ def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
         except ValueError as error:  # a malformed grasp is recorded and the object goes on
             result = RolloutResult(q, GraspOutcome(False, INVALID, detail=str(error)), float("nan"))
         record = {**common, "grasp_index": index, "score": _finite(ranked.scores[index]), "verifier": counts,
-                  "propose_cpu_s": propose_cpu_s, **result.to_record()}
+                  "propose_cpu_s": propose_cpu_s, "method_detail": ranked.detail(index), **result.to_record()}
         if settings.store_tactile and result.signature is not None:
             tactile[index] = result.signature.arrays()
             if result.series is not None:

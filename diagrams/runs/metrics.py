@@ -144,6 +144,24 @@ def paired_difference(records_a: list[dict], records_b: list[dict], seed: int = 
     return _with_null_reasons(result)
 
 
+def cost_per_object(records: list[dict]) -> dict[str, float | None]:
+    """Mean core-seconds per object: ``proposing``, the method's own computation (its whole
+    proposal less the verification it ran); ``verifying``, the phase 1-3 simulation it ran
+    through its verifier; ``executing``, the protocol's rollouts of its G grasps (the
+    benchmark's cost, not the method's). Objects whose records lack the proposal's timing
+    (runs before it was recorded, or a method that raised) are left out; None without any."""
+    proposals, executing = {}, collections.defaultdict(float)
+    for record in records:
+        executing[record["object_id"]] += record["cpu_s"] or 0.0
+        if record.get("propose_cpu_s") is not None:
+            proposals[record["object_id"]] = (record["propose_cpu_s"], (record["verifier"] or {}).get("cpu_s", 0.0))
+    if not proposals:
+        return {"proposing": None, "verifying": None, "executing": None}
+    total, verifying = np.array(list(proposals.values())).T
+    return {"proposing": float(np.mean(total - verifying)), "verifying": float(np.mean(verifying)),
+            "executing": float(np.mean([executing[k] for k in proposals]))}
+
+
 def format_rates(rates: dict) -> str:
     """One printed line for a block of `summarize` (the run or one of its sources): SR and
     robust SR with their intervals, objects and grasps; "n/a" for a None value."""

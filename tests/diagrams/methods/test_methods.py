@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from diagrams.methods.heuristic import CLEARANCE
-from diagrams.methods.interface import GraspRequest
+from diagrams.methods.interface import GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method, method_names
 from diagrams.runs.verifier import GraspVerifier
 from diagrams.station.config import load_station_config
@@ -95,3 +95,11 @@ def test_heuristic_at_given_anchors_places_the_palm_there(hand, can):
     assert distance.max() < 1e-9
     with pytest.raises(ValueError, match="anchors must be a non-empty list"):
         make_method("heuristic").propose_at(request(hand, can), np.array([5000]))
+
+
+def test_ranked_grasps_details_must_have_one_value_per_grasp():
+    q = np.zeros((2, 29))
+    with pytest.raises(ValueError, match="detail 'critic_mean' of shape \\(3,\\)"):
+        RankedGrasps(q, np.zeros(2), {"critic_mean": np.zeros(3)})
+    ranked = RankedGrasps(q, np.zeros(2), {"critic_mean": np.array([0.5, np.nan])})
+    assert ranked.detail(0) == {"critic_mean": 0.5} and ranked.detail(1) == {"critic_mean": None}

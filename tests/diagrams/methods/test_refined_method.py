@@ -40,6 +40,12 @@ def test_every_candidate_is_verified_once_and_g_grasps_come_back(hand, can, weig
     assert np.all(ranked.scores[: min(3, stats.verified)] > -np.inf)
     # The always-moving actor's steps were accepted somewhere (kept, or pre-checked and fallen back).
     assert stats.moved + stats.fell_back > 0
+    # Each returned grasp's details: the critic at it, and whether it is a refined grasp.
+    verified = ranked.scores > -np.inf
+    mean, std = ranked.details["critic_mean"], ranked.details["critic_std"]
+    np.testing.assert_allclose(ranked.scores[verified], (mean - std)[verified], rtol=1e-6)
+    assert set(ranked.details["refined"][verified]) <= {0.0, 1.0}
+    assert ranked.details["refined"][verified].sum() <= stats.moved
 
 
 def test_a_cloud_alone_cannot_be_refined(hand, can, weights):

@@ -6,6 +6,7 @@ import pytest
 from diagrams.runs.metrics import (
     NULL_REASONS,
     bootstrap_interval,
+    cost_per_object,
     diversity,
     format_difference,
     format_rates,
@@ -130,3 +131,14 @@ def test_diversity_is_the_per_object_spread_of_palms_and_joints():
     found = diversity(records)
     assert abs(found["palm_spread_m"] - 0.005) < 1e-12  # object a: 0.01 m, object b: 0
     assert abs(found["joint_spread_rad"] - 0.05) < 1e-12  # object a: 0.1 rad, object b: 0
+
+
+def test_cost_per_object_splits_proposing_verifying_and_executing():
+    def timed(object_id, cpu_s, propose, verify):
+        return record(object_id, True, cpu_s=cpu_s, propose_cpu_s=propose, verifier={"cpu_s": verify})
+
+    records = [timed("ycb/a", 1.0, 10.0, 8.0), timed("ycb/a", 2.0, 10.0, 8.0),  # one object, two grasps
+               timed("ycb/b", 0.5, 4.0, 0.0), record("ycb/old", True, cpu_s=9.0)]  # a record without timing
+    cost = cost_per_object(records)
+    assert cost == pytest.approx({"proposing": (2.0 + 4.0) / 2, "verifying": 4.0, "executing": (3.0 + 0.5) / 2})
+    assert cost_per_object([record("ycb/old", True)]) == {"proposing": None, "verifying": None, "executing": None}
