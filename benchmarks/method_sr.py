@@ -8,8 +8,9 @@ Per split and method: SR (95% CI) overall and per object source (procedural, ran
 ycb, which differ in difficulty and size), the fraction of executed grasps that held, the
 reasons, penetration at q, the diversity of the executed grasps, the share of pre-checked
 candidates that passed, core-seconds per object for proposing and for verifying (the
-method's cost; executing its G grasps is the benchmark's), and the paired SR difference to
-each of ``--baselines``; then the seen-unseen gap of each method; then robust SR (the
+method's cost; executing its G grasps is the benchmark's), for a refined method its critic's
+calibration on the executed grasps and how often the no-op was executed, and the paired SR
+difference to each of ``--baselines``; then the seen-unseen gap of each method; then robust SR (the
 six-direction disturbance test, `diagrams.runs.robustness`) of the ``--robust-rows`` methods
 with the highest SR on unseen objects, on both splits.
 
@@ -33,6 +34,7 @@ from diagrams.runs.metrics import (
     paired_difference,
 )
 from diagrams.runs.robustness import run_robustness
+from learned.classifier_metrics import expected_calibration_error, reliability, roc_auc
 from learned.shipped import shipped_holdout
 
 METHODS = ("heuristic", "force-closure", "diffusion-unanchored", "palm-diffusion", "tactile-refined",
@@ -63,6 +65,22 @@ def _difference_rows(method: str, baseline: str, records: list[dict], baseline_r
     paired = paired_difference(records, baseline_records)
     return ([f"{'':<7}{method} - {baseline}: {format_difference(paired)}"]
             + [f"{'':<9}{source:<20} {format_difference(by_source)}" for source, by_source in paired["by_source"].items()])
+
+
+def _critic_rows(split: str, method: str, records: list[dict]) -> list[str]:
+    """For a refined method (records with the critic's ``critic_mean``): the critic's ROC AUC,
+    ECE and reliability on the executed grasps against their outcome, and how often the
+    executed grasp is the no-op (the unrefined candidate)."""
+    rated = [r for r in records if (r.get("method_detail") or {}).get("critic_mean") is not None]
+    if not rated:
+        return []
+    mean = [r["method_detail"]["critic_mean"] for r in rated]
+    held = [r["success"] for r in rated]
+    no_op = sum(r["method_detail"]["refined"] == 0 for r in rated) / len(rated)
+    table = ", ".join(f"{p:.2f}->{f:.2f} ({n})" for p, f, n in reliability(mean, held))
+    return [f"{'':<7}{method} critic on its {len(rated)} executed verified grasps: ROC AUC {roc_auc(mean, held):.3f}, "
+            f"ECE {expected_calibration_error(mean, held):.3f}, no-op executed {100 * no_op:.1f}%; "
+            f"reliability (predicted->held (grasps)): {table}"]
 
 
 def _gap_rows(methods: list[str], summaries: dict) -> list[str]:
@@ -125,6 +143,7 @@ def main():
             records[split, method] = [json.loads(line) for line in (out / "grasps.jsonl").read_text().splitlines()]
         for method in args.methods:
             rows += _summary_rows(split, method, summaries[split, method], records[split, method])
+            rows += _critic_rows(split, method, records[split, method])
             rows += [row for baseline in args.baselines if baseline != method
                      for row in _difference_rows(method, baseline, records[split, method], records[split, baseline])]
     if len(args.splits) == 2:

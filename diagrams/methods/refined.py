@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -67,11 +68,16 @@ def load_refiner(directory: Path) -> tuple[TactileRefiner, TactileEncoder | None
 @dataclasses.dataclass
 class RefinementStats:
     """What the last `propose` did: candidates verified, refined candidates kept (not the
-    no-op), refined grasps that failed the pre-check and fell back."""
+    no-op), refined grasps that failed the pre-check and fell back; and the wall seconds of
+    its stages: the base method's proposal, the verification of its candidates, and the rest
+    (embedding, refinement, the refined grasps' pre-check, ranking)."""
 
     verified: int = 0
     moved: int = 0
     fell_back: int = 0
+    base_s: float = 0.0
+    verify_s: float = 0.0
+    refine_s: float = 0.0
 
 
 class TactileRefinedMethod(GraspMethod):
@@ -92,9 +98,12 @@ class TactileRefinedMethod(GraspMethod):
             raise ValueError(f"{self.base} + tactile refiner: needs a verifier (settle-close to read tactile); "
                              f"a cloud alone cannot be refined")
         refiner, encoder = load_refiner(self.weights)
+        start = time.perf_counter()
         candidates = make_method(self.base).propose(dataclasses.replace(request, num_grasps=request.num_candidates))
+        base_s = time.perf_counter() - start
         ranked, self.stats = refine_candidates(refiner, encoder, request.verifier, candidates.q, request.points_O,
                                                request.hand, request.num_grasps)
+        self.stats.base_s = base_s
         return ranked
 
 
@@ -103,9 +112,11 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
                       num_grasps: int) -> tuple[RankedGrasps, RefinementStats]:
     """Steps 1-4 of the module doc on candidates (n, 29) in the base method's order: the best
     ``num_grasps`` and what was done."""
+    start = time.perf_counter()
     verified = [_settle_close(verifier, q) for q in candidates]
+    verify_end = time.perf_counter()
     good = np.array([v is not None and v.precheck_failure is None for v in verified])
-    stats = RefinementStats(verified=int(good.sum()))
+    stats = RefinementStats(verified=int(good.sum()), verify_s=verify_end - start)
     rest = candidates[~good]
     if not good.any():
         kept = min(num_grasps, len(candidates))
@@ -134,6 +145,7 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     order = np.argsort(-score, kind="stable")
     q_all = np.concatenate([final[order], rest])
     scores = np.concatenate([score[order], np.full(len(rest), -np.inf)])
+    stats.refine_s = time.perf_counter() - verify_end
     unverified = np.full(len(rest), np.nan)
     details = {name: np.concatenate([column[order], unverified])[:num_grasps]
                for name, column in zip(DETAILS, (mean, std, moved.astype(float)))}

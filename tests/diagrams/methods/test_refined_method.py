@@ -40,6 +40,7 @@ def test_every_candidate_is_verified_once_and_g_grasps_come_back(hand, can, weig
     assert np.all(ranked.scores[: min(3, stats.verified)] > -np.inf)
     # The always-moving actor's steps were accepted somewhere (kept, or pre-checked and fallen back).
     assert stats.moved + stats.fell_back > 0
+    assert min(stats.base_s, stats.verify_s, stats.refine_s) > 0  # each stage's wall time is kept
     # Each returned grasp's details: the critic at it, and whether it is a refined grasp.
     verified = ranked.scores > -np.inf
     mean, std = ranked.details["critic_mean"], ranked.details["critic_std"]
