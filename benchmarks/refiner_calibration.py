@@ -7,11 +7,15 @@ For each shipped refiner (graph encoder, no tactile, MLP encoder): ROC AUC, expe
 calibration error and the reliability table of the ensemble mean on the generator's grasps
 of the held-out seen objects (the corpus objects the refiner was selected on, never trained
 on) and of the unseen build; the share of those grasps on which `refine` keeps the unrefined
-candidate (3 joint steps, then 3 pose steps, as the refined methods run it).
+candidate (3 joint steps, then 3 pose steps, as the refined methods run it); and the share
+held among each object's top ``--top`` grasps when ranked by the ensemble mean and by its
+lower confidence bound mean - std (`diagrams.methods.refined.RANKING`), beside the share
+held among all of them.
 """
 
 import argparse
 
+import numpy as np
 import torch
 
 from diagrams.methods.refined import load_refiner
@@ -29,6 +33,7 @@ def main():
     parser.add_argument("--corpus", nargs="+", default=["runs/tactile/seen"])
     parser.add_argument("--unseen", nargs="+", default=["runs/tactile/unseen"])
     parser.add_argument("--bins", type=int, default=10)
+    parser.add_argument("--top", type=int, default=8, help="grasps kept per object when comparing rankings")
     args = parser.parse_args()
     torch.set_num_threads(1)
     hand, library = HandSpec.load(), ObjectLibrary.default()
@@ -55,6 +60,27 @@ def main():
                   f"{float(refined.refused.float().mean()):.3f}")
             table = ", ".join(f"{p:.2f}->{o:.2f} ({n})" for p, o, n in reliability(value, y, args.bins))
             print(f"    reliability (predicted -> observed (grasps)): {table}")
+            with torch.no_grad():
+                members = torch.sigmoid(refiner.critic_logits(q, z_t, cloud))
+            by_score = {"mean": members.mean(0), "mean - std": members.mean(0) - members.std(0)}
+            held = {name: top_held(score.numpy(), y, rows.object_index[index].numpy(), args.top)
+                    for name, score in by_score.items()}
+            print(f"    held among each object's top {args.top}: " + ", ".join(
+                f"by {name} {value[0]:.3f}" for name, value in held.items())
+                + f"; among all its grasps {held['mean'][1]:.3f} ({held['mean'][2]} objects)")
+
+
+def top_held(score, held, object_index, top: int) -> tuple[float, float, int]:
+    """Mean over objects with more than ``top`` grasps of the share held among the ``top``
+    best by ``score``, the same among all of their grasps, and the number of such objects."""
+    tops, alls = [], []
+    for k in np.unique(object_index):
+        rows = np.flatnonzero(object_index == k)
+        if len(rows) > top:
+            best = rows[np.argsort(-score[rows], kind="stable")[:top]]
+            tops.append(held[best].mean())
+            alls.append(held[rows].mean())
+    return float(np.mean(tops)), float(np.mean(alls)), len(tops)
 
 
 if __name__ == "__main__":
