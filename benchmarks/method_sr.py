@@ -51,8 +51,8 @@ def _summary_rows(split: str, method: str, summary: dict, records: list[dict]) -
     held = sum(r["success"] for r in records) / max(1, len(records))
     cost = cost_per_object(records)
     line = (f"{split:<7}{method:<22} {format_rates(summary)}, grasps held {100 * held:.1f}%; "
-            f"core-s per object: proposing {_number(cost["proposing"], 1, 2)}, "
-            f"verifying {_number(cost["verifying"], 1, 2)} (executing G: {_number(cost['executing'], 1, 1)}); "
+            f"core-s per object: proposing {_number(cost['proposing'], 1, 2)}, "
+            f"verifying {_number(cost['verifying'], 1, 2)} (executing G: {_number(cost['executing'], 1, 1)}); "
             f"reasons {summary['reasons']}; object errors {summary['object_errors']}; penetration at q "
             f"median {_number(pen.get('median'), 1e3, 2)} p95 {_number(pen.get('p95'), 1e3, 2)} "
             f"max {_number(pen.get('max'), 1e3, 2)} mm; diversity: palm spread "
