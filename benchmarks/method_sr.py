@@ -1,7 +1,7 @@
 """Tables I and II side by side: every method on the same held-out seen and unseen objects.
 
     python benchmarks/method_sr.py [--methods ...] [--objects 100] [--grasps 8] [--candidates 64]
-        [--baselines palm-diffusion force-closure] [--robust-rows 3] [--splits seen unseen]
+        [--baselines palm-diffusion force-closure tactile-refined] [--robust-rows 3] [--splits seen unseen]
         [--out runs/method_sr] [--workers N]
 
 Per split and method: SR (95% CI) overall and per object source (procedural, random_urdfs,
@@ -122,8 +122,9 @@ def main():
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
-    parser.add_argument("--baselines", nargs="*", default=["palm-diffusion", "force-closure"],
-                        help="methods every other one is compared with, object by object")
+    parser.add_argument("--baselines", nargs="*", default=["palm-diffusion", "force-closure", "tactile-refined"],
+                        help="methods every other one is compared with, object by object (the full pipeline: "
+                             "Table II's ablation costs)")
     parser.add_argument("--robust-rows", type=int, default=3, help="how many of the best methods get robust SR")
     parser.add_argument("--splits", nargs="+", choices=["seen", "unseen"], default=["seen", "unseen"])
     parser.add_argument("--out", type=Path, default=Path("runs/method_sr"))
