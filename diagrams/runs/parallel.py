@@ -17,7 +17,6 @@ from __future__ import annotations
 import concurrent.futures
 import importlib
 import multiprocessing
-import queue
 import tempfile
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
@@ -64,7 +63,7 @@ def _pool_results(function, tasks: list, workers: int, on_lost) -> Iterator:
     """`run_tasks` in spawned processes: a pool over the tasks not yet done; after a worker
     died, its suspects (the tasks started and not finished) one at a time, then the rest."""
     context = multiprocessing.get_context("spawn")
-    started = context.Queue()
+    started = context.SimpleQueue()  # written before the task runs, so a killed worker's start is never lost
     todo, suspects, losses = list(range(len(tasks))), [], Counter()
     while todo or suspects:
         alone = bool(suspects)
@@ -86,8 +85,10 @@ def _pool_results(function, tasks: list, workers: int, on_lost) -> Iterator:
                 future.cancel()
             pool.shutdown(wait=True, cancel_futures=True)
         ran = _drain(started) & unfinished
-        if not alone:
-            ran = ran or unfinished  # a worker died before its start was heard: suspect them all
+        if alone:
+            ran = unfinished  # the one task did not come back: its worker died, heard or not
+        else:
+            ran = ran or unfinished  # no start heard: a worker died before its task began; suspect them all
             todo = sorted(unfinished - ran)
             suspects.extend(sorted(ran))
             continue
@@ -102,7 +103,7 @@ def _pool_results(function, tasks: list, workers: int, on_lost) -> Iterator:
                                         f"a crash in native code)")
 
 
-_STARTED: multiprocessing.Queue | None = None
+_STARTED: multiprocessing.SimpleQueue | None = None
 
 
 def _set_started_queue(started) -> None:
@@ -117,12 +118,11 @@ def _tracked(function, index: int, task):
 
 
 def _drain(started) -> set[int]:
+    """The task indices the workers reported started (all written before the pool ended)."""
     indices = set()
-    while True:
-        try:
-            indices.add(started.get(timeout=0.1))
-        except queue.Empty:
-            return indices
+    while not started.empty():
+        indices.add(started.get())
+    return indices
 
 
 def check_workers(workers: int | None) -> None:
