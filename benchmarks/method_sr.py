@@ -56,7 +56,8 @@ def _summary_rows(split: str, method: str, summary: dict, records: list[dict]) -
             f"reasons {summary['reasons']}; object errors {summary['object_errors']}; penetration at q "
             f"median {_number(pen.get('median'), 1e3, 2)} p95 {_number(pen.get('p95'), 1e3, 2)} "
             f"max {_number(pen.get('max'), 1e3, 2)} mm; diversity: palm spread "
-            f"{_number(summary['palm_spread_m'], 1e3, 1)} mm, joint spread {_number(summary['joint_spread_rad'], 1, 3)} rad; "
+            f"{_number(summary['palm_spread_m'], 1e3, 1)} mm, "
+            f"joint spread {_number(summary['joint_spread_rad'], 1, 3)} rad; "
             f"candidates passing the pre-check {format_precheck(summary)}")
     return [line] + [f"{'':<9}{source:<20} {format_rates(rates)}" for source, rates in summary["by_source"].items()]
 
@@ -64,7 +65,7 @@ def _summary_rows(split: str, method: str, summary: dict, records: list[dict]) -
 def _difference_rows(method: str, baseline: str, records: list[dict], baseline_records: list[dict]) -> list[str]:
     paired = paired_difference(records, baseline_records)
     return ([f"{'':<7}{method} - {baseline}: {format_difference(paired)}"]
-            + [f"{'':<9}{source:<20} {format_difference(by_source)}" for source, by_source in paired["by_source"].items()])
+            + [f"{'':<9}{source:<20} {format_difference(block)}" for source, block in paired["by_source"].items()])
 
 
 def _critic_rows(split: str, method: str, records: list[dict]) -> list[str]:

@@ -4,7 +4,8 @@ For one object, `TactileRefinedMethod` asks its base method (``palm-diffusion``,
 ``diffusion-unanchored``, ``force-closure``) for the whole candidate budget, ranked; then
 1. verifies every candidate that passes the pre-check (protocol phases 1-3 through the
    request's verifier: settle and close, no hold) and reads its settled signature, the joint
-   angles and taxel pressures a real hand reports;
+   angles and taxel pressures a real hand reports (a refiner without tactile input reads no
+   signature, so it only pre-checks them: nothing is settle-closed for it);
 2. embeds each signature with the frozen tactile encoder the refiner was trained on (z_t), and
    the cloud with the frozen object feature (`GraspDiffusion.object_feature` of the shipped
    unanchored model);
@@ -111,11 +112,15 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
                       candidates: np.ndarray, points_O: np.ndarray, hand: HandSpec,
                       num_grasps: int) -> tuple[RankedGrasps, RefinementStats]:
     """Steps 1-4 of the module doc on candidates (n, 29) in the base method's order: the best
-    ``num_grasps`` and what was done."""
+    ``num_grasps`` and what was done (``verified``: the candidates that passed the pre-check
+    and, with an encoder, settle-close)."""
     start = time.perf_counter()
-    verified = [_settle_close(verifier, q) for q in candidates]
+    if encoder is None:  # the critic reads q and the cloud only: the pre-check is all it needs
+        verified, good = None, verifier.penetration(candidates) <= MAX_PENETRATION
+    else:
+        verified = [_settle_close(verifier, q) for q in candidates]
+        good = np.array([v is not None and v.precheck_failure is None for v in verified])
     verify_end = time.perf_counter()
-    good = np.array([v is not None and v.precheck_failure is None for v in verified])
     stats = RefinementStats(verified=int(good.sum()), verify_s=verify_end - start)
     rest = candidates[~good]
     if not good.any():

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import torch
 from pydrake.systems.analysis import Simulator
 
 from diagrams.pipeline import MakeGraspPipeline, StartGrasp
@@ -12,7 +11,7 @@ from diagrams.runs.verifier import GraspVerifier
 from diagrams.station.config import load_station_config
 from diagrams.systems.grasp_refiner import GraspRefiner
 from diagrams.systems.point_cloud import make_point_cloud
-from learned.refiner import RefinerConfig, TactileRefiner
+from learned.refiner import REFINER_WEIGHTS
 
 CANDIDATES, GRASPS = 16, 4
 
@@ -72,12 +71,10 @@ def test_pipeline_grasp_has_the_runners_outcome(pipeline, context, can_runner):
     assert outcome.displacement == pytest.approx(expected.displacement, abs=1e-12)
 
 
-def test_the_refiner_slot_refines_every_ranked_candidate(hand, can, tmp_path):
-    torch.manual_seed(0)
-    weights = TactileRefiner(RefinerConfig(tactile=False, hidden=16, members=2)).save_pretrained(tmp_path / "r")
+def test_the_refiner_slot_refines_every_ranked_candidate(hand, can):
     config = load_station_config()
     verifier = GraspVerifier(hand, can, config)
-    refiner = GraspRefiner(weights, verifier, hand, GRASPS)
+    refiner = GraspRefiner(REFINER_WEIGHTS[0], verifier, hand, GRASPS)  # the shipped one, with tactile input
     pipeline = MakeGraspPipeline(config, hand, can, num_candidates=CANDIDATES, num_grasps=GRASPS, refiner=refiner)
     context = pipeline.CreateDefaultContext()
     pipeline.GetInputPort("object.cloud").FixValue(context, make_point_cloud(can.points_O, can.normals_O))

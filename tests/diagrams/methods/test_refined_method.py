@@ -6,17 +6,20 @@ import pytest
 import torch
 
 from diagrams.methods.interface import GraspRequest
-from diagrams.methods.refined import TactileRefinedMethod
+from diagrams.methods.refined import TactileRefinedMethod, load_refiner
 from diagrams.runs.propose import checked_proposal
 from diagrams.runs.verifier import GraspVerifier
 from diagrams.station.config import load_station_config
-from learned.refiner import RefinerConfig, TactileRefiner
+from learned.refiner import TactileRefiner, refiner_config_for
+from learned.tactile.encoder import GraphTactileEncoder
 
 
-@pytest.fixture(scope="module")
-def weights(tmp_path_factory):
+@pytest.fixture(scope="module", params=["tactile", "no tactile"])
+def weights(request, tmp_path_factory):
+    """Small refiners: one reading the shipped graph encoder's z_t, one without tactile input."""
     torch.manual_seed(0)
-    refiner = TactileRefiner(RefinerConfig(tactile=False, hidden=16, members=2))
+    encoder = GraphTactileEncoder.from_pretrained() if request.param == "tactile" else None
+    refiner = TactileRefiner(refiner_config_for(encoder, cloud_dim=256, hidden=16, members=2))
     with torch.no_grad():
         for p in refiner.actor.parameters():
             p.mul_(50)  # an actor that always moves: its steps are accepted wherever the critic rises
@@ -34,7 +37,9 @@ def test_every_candidate_is_verified_once_and_g_grasps_come_back(hand, can, weig
     ranked = checked_proposal(method, request)
     stats, counts = method.stats, verifier.counts
     assert ranked.q.shape == (3, 29) and np.all(np.diff(ranked.scores) <= 0)
-    assert counts["settle_close"] == 6  # each candidate once; refined grasps are pre-checked, not verified
+    # With tactile input each candidate is settle-closed once (refined grasps are pre-checked, not
+    # verified); a refiner that reads no signature settle-closes nothing.
+    assert counts["settle_close"] == (6 if load_refiner(weights)[0].config.tactile else 0)
     assert 0 < stats.verified <= 6 and stats.moved + stats.fell_back <= stats.verified
     assert counts["precheck"] >= 6 + stats.moved + stats.fell_back - (6 - stats.verified)
     assert np.all(ranked.scores[: min(3, stats.verified)] > -np.inf)
