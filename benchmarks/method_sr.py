@@ -79,7 +79,7 @@ def _critic_rows(split: str, method: str, records: list[dict]) -> list[str]:
     held = [r["success"] for r in rated]
     no_op = sum(r["method_detail"]["refined"] == 0 for r in rated) / len(rated)
     table = ", ".join(f"{p:.2f}->{f:.2f} ({n})" for p, f, n in reliability(mean, held))
-    return [f"{'':<7}{method} critic on its {len(rated)} executed verified grasps: ROC AUC {roc_auc(mean, held):.3f}, "
+    return [f"{'':<7}{method} critic on the {len(rated)} executed grasps it scored: ROC AUC {roc_auc(mean, held):.3f}, "
             f"ECE {expected_calibration_error(mean, held):.3f}, no-op executed {100 * no_op:.1f}%; "
             f"reliability (predicted->held (grasps)): {table}"]
 
