@@ -22,10 +22,10 @@ method and split is its own run under ``--out``), so a table can be filled acros
 """
 
 import argparse
-import json
 from pathlib import Path
 
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
+from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import (
     cost_per_object,
     format_difference,
@@ -142,7 +142,7 @@ def main():
             settings = EvalSettings(method, split, args.objects, args.grasps, args.candidates, disturbance=False,
                                     object_ids=seen_ids if split == "seen" else None)
             summaries[split, method] = run_evaluation(settings, out, workers=args.workers)
-            records[split, method] = [json.loads(line) for line in (out / "grasps.jsonl").read_text().splitlines()]
+            records[split, method] = read_jsonl(out / "grasps.jsonl")
         for method in args.methods:
             rows += _summary_rows(split, method, summaries[split, method], records[split, method])
             rows += _critic_rows(split, method, records[split, method])

@@ -51,8 +51,9 @@ def main():
                 keep &= torch.tensor([rows.object_ids[int(i)] in held_out for i in rows.object_index])
             index = torch.nonzero(keep).flatten()
             q, z_t, cloud = rows.features(index)
-            with torch.no_grad():
-                value = refiner.q_value(q, z_t, cloud).numpy()
+            with torch.no_grad():  # the members' success probabilities (members, B); q_value is their mean
+                members = torch.sigmoid(refiner.critic_logits(q, z_t, cloud))
+            value = members.mean(0).numpy()
             y = rows.success[index].numpy()
             refined = refine(refiner, q, z_t, cloud, hand.lower, hand.upper)
             print(f"  {name}: {len(index)} grasps, {y.mean():.3f} held; AUC {roc_auc(value, y):.3f}, "
@@ -60,13 +61,11 @@ def main():
                   f"{float(refined.refused.float().mean()):.3f}")
             table = ", ".join(f"{p:.2f}->{o:.2f} ({n})" for p, o, n in reliability(value, y, args.bins))
             print(f"    reliability (predicted -> observed (grasps)): {table}")
-            with torch.no_grad():
-                members = torch.sigmoid(refiner.critic_logits(q, z_t, cloud))
             by_score = {"mean": members.mean(0), "mean - std": members.mean(0) - members.std(0)}
-            held = {name: top_held(score.numpy(), y, rows.object_index[index].numpy(), args.top)
-                    for name, score in by_score.items()}
+            held = {ranking: top_held(score.numpy(), y, rows.object_index[index].numpy(), args.top)
+                    for ranking, score in by_score.items()}
             print(f"    held among each object's top {args.top}: " + ", ".join(
-                f"by {name} {value[0]:.3f}" for name, value in held.items())
+                f"by {ranking} {shares[0]:.3f}" for ranking, shares in held.items())
                 + f"; among all its grasps {held['mean'][1]:.3f} ({held['mean'][2]} objects)")
 
 

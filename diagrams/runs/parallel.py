@@ -84,11 +84,11 @@ def _pool_results(function, tasks: list, workers: int, on_lost) -> Iterator:
             for future in futures:
                 future.cancel()
             pool.shutdown(wait=True, cancel_futures=True)
-        ran = _drain(started) & unfinished
+        heard = _drain(started) & unfinished  # drained after every pool, so no start carries over
         if alone:
             ran = unfinished  # the one task did not come back: its worker died, heard or not
         else:
-            ran = ran or unfinished  # no start heard: a worker died before its task began; suspect them all
+            ran = heard or unfinished  # no start heard: a worker died before its task began; suspect them all
             todo = sorted(unfinished - ran)
             suspects.extend(sorted(ran))
             continue
