@@ -2,7 +2,7 @@
 
     python benchmarks/method_sr.py [--methods ...] [--objects 100] [--grasps 8] [--candidates 64]
         [--baselines palm-diffusion force-closure tactile-refined] [--robust-rows 3] [--splits seen unseen]
-        [--out runs/method_sr] [--workers N]
+        [--out results/tables] [--workers N]
 
 Per split and method: SR (95% CI) overall and per object source (procedural, random_urdfs,
 ycb, which differ in difficulty and size), the fraction of executed grasps that held, the
@@ -19,6 +19,9 @@ objects are the first ``--objects`` of the frozen report holdout (`object_models
 refused if any shipped weights trained or were selected on one; the unseen ones a seeded
 choice of the unseen split. Resumable: the same command continues an interrupted run (each
 method and split is its own run under ``--out``), so a table can be filled across sessions.
+The per-grasp records behind the README's tables are committed in ``results/tables`` (the
+default ``--out``): there this command reprints every finished run without simulating and
+continues the unfinished ones.
 """
 
 import argparse
@@ -117,6 +120,13 @@ def _robust_rows(methods: list[str], splits: list[str], count: int, summaries: d
     return rows
 
 
+def table_settings(method: str, split: str, objects: int = 100, grasps: int = 8, candidates: int = 64) -> EvalSettings:
+    """A table run's settings: the seen split's objects are the first ``objects`` of the report
+    holdout, the unseen split's a seeded choice; no disturbance test (robust SR comes after)."""
+    seen_ids = shipped_holdout("report", objects) if split == "seen" else None
+    return EvalSettings(method, split, objects, grasps, candidates, disturbance=False, object_ids=seen_ids)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
@@ -128,19 +138,17 @@ def main():
                              "Table II's ablation costs)")
     parser.add_argument("--robust-rows", type=int, default=3, help="how many of the best methods get robust SR")
     parser.add_argument("--splits", nargs="+", choices=["seen", "unseen"], default=["seen", "unseen"])
-    parser.add_argument("--out", type=Path, default=Path("runs/method_sr"))
+    parser.add_argument("--out", type=Path, default=Path("results/tables"))
     parser.add_argument("--workers", type=int, default=None)
     args = parser.parse_args()
     missing = [b for b in args.baselines if b not in args.methods]
     if missing:
         parser.error(f"--baselines {' '.join(missing)}: not among --methods")
     rows, records, summaries = [], {}, {}
-    seen_ids = shipped_holdout("report", args.objects)
     for split in args.splits:
         for method in args.methods:
             out = args.out / split / method
-            settings = EvalSettings(method, split, args.objects, args.grasps, args.candidates, disturbance=False,
-                                    object_ids=seen_ids if split == "seen" else None)
+            settings = table_settings(method, split, args.objects, args.grasps, args.candidates)
             summaries[split, method] = run_evaluation(settings, out, workers=args.workers)
             records[split, method] = read_jsonl(out / "grasps.jsonl")
         for method in args.methods:

@@ -206,14 +206,9 @@ def _lost_object(task: _ObjectTask, reason: str) -> _ObjectResult:
     return _ObjectResult(task.object_id, [], {}, reason)
 
 
-def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None,
-                   progress: bool = True, ray_address: str | None = None) -> dict:
-    """Runs (or resumes) an evaluation into ``out`` and returns its summary; objects go to
-    ``workers`` processes here, or to the Ray cluster at ``ray_address`` (see `run_tasks`).
-    Every run-wide setting is checked before anything is written."""
-    check_workers(workers)
-    method = method_class(settings.method)
-    method()  # a method that cannot even be built fails the run here, not per object
+def run_manifest(settings: EvalSettings) -> tuple[EvalSettings, dict]:
+    """The settings with their object list resolved, and their run's manifest (``run.json``),
+    which a resumed run must match."""
     user_meshes = UserMeshes(Path(settings.objects_dir)) if settings.objects_dir is not None else None
     if user_meshes is not None:
         object_ids = user_meshes.ids()
@@ -222,11 +217,25 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     else:
         object_ids = select_objects(ObjectLibrary.default(), settings.split, settings.objects, settings.seed)
     settings = dataclasses.replace(settings, object_ids=tuple(object_ids), objects=len(object_ids))
-    label, differences = settings.protocol
     wanted = dataclasses.asdict(settings)
-    wanted.update(object_ids=list(object_ids), config_sha256=settings.config_sha256, protocol_version=label)
+    wanted.update(object_ids=list(object_ids), config_sha256=settings.config_sha256,
+                  protocol_version=settings.protocol[0])
     if user_meshes is not None:  # a resume refuses a folder whose files changed
         wanted["objects_dir_files"] = user_meshes.files
+    return settings, wanted
+
+
+def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None,
+                   progress: bool = True, ray_address: str | None = None) -> dict:
+    """Runs (or resumes) an evaluation into ``out`` and returns its summary; objects go to
+    ``workers`` processes here, or to the Ray cluster at ``ray_address`` (see `run_tasks`).
+    Every run-wide setting is checked before anything is written."""
+    check_workers(workers)
+    method = method_class(settings.method)
+    method()  # a method that cannot even be built fails the run here, not per object
+    settings, wanted = run_manifest(settings)
+    object_ids = settings.object_ids
+    label, differences = settings.protocol
     out = Path(out)
     claim_manifest(out / "run.json", wanted, "a different run")
     grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
