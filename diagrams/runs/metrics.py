@@ -53,11 +53,12 @@ def by_source(records: list[dict]) -> dict[str, list[dict]]:
 
 
 def per_object_rate(records: list[dict], key: str) -> dict[str, float]:
-    """Per object id, the fraction of its records whose ``key`` is true."""
+    """Per object id, the fraction of its records whose ``key`` is true, ids sorted (so that a
+    bootstrap over the rates does not depend on the order in which workers finished)."""
     by_object = collections.defaultdict(list)
     for record in records:
         by_object[record["object_id"]].append(bool(record[key]))
-    return {object_id: float(np.mean(values)) for object_id, values in by_object.items()}
+    return {object_id: float(np.mean(by_object[object_id])) for object_id in sorted(by_object)}
 
 
 def bootstrap_interval(values: np.ndarray, seed: int = 0, resamples: int = 2000) -> tuple[float, float]:

@@ -51,6 +51,15 @@ def test_sr_interval_resamples_objects_not_grasps():
     assert over_grasps[1] < 0.5 < low
 
 
+def test_summary_does_not_depend_on_the_order_of_the_records():
+    """Workers finish objects in any order; the intervals of the same records must not change with it."""
+    rng = np.random.default_rng(3)
+    records = [record(f"random_urdfs/{i:03d}", bool(held)) for i in range(40) for held in rng.random(3 + i) < 0.7]
+    shuffled = [records[i] for i in rng.permutation(len(records))]
+    assert summarize(shuffled, disturbance=False) == summarize(records, disturbance=False)
+    assert summarize(records[::-1], disturbance=False)["sr_ci95"] == summarize(records, disturbance=False)["sr_ci95"]
+
+
 def test_sr_per_source_beside_the_overall_sr():
     records = one_heavy_failure_and_many_single_successes() + [
         record("ycb/011_banana", True, robust=True), record("ycb/011_banana", False, robust=None),
