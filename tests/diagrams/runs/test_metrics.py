@@ -133,10 +133,14 @@ def test_bootstrap_interval_narrows_with_more_objects():
         bootstrap_interval(np.array([]))
 
 
+def grasp_vector(x, theta):
+    """A 29-D grasp vector with palm x and every joint at theta."""
+    return [x, 0.0, 0.0] + [0.0] * 6 + [theta] * 20
+
+
 def test_diversity_is_the_per_object_spread_of_palms_and_joints():
-    q = lambda x, theta: [x, 0.0, 0.0] + [0.0] * 6 + [theta] * 20
-    records = [{"object_id": "a", "q": q(0.0, 0.0)}, {"object_id": "a", "q": q(0.02, 0.2)},
-               {"object_id": "b", "q": q(0.5, 1.0)}, {"object_id": "b", "q": q(0.5, 1.0)}]
+    records = [{"object_id": "a", "q": grasp_vector(0.0, 0.0)}, {"object_id": "a", "q": grasp_vector(0.02, 0.2)},
+               {"object_id": "b", "q": grasp_vector(0.5, 1.0)}, {"object_id": "b", "q": grasp_vector(0.5, 1.0)}]
     found = diversity(records)
     assert abs(found["palm_spread_m"] - 0.005) < 1e-12  # object a: 0.01 m, object b: 0
     assert abs(found["joint_spread_rad"] - 0.05) < 1e-12  # object a: 0.1 rad, object b: 0
