@@ -1,6 +1,10 @@
-"""Session fixtures: a private asset cache; torch on one thread in every test."""
+"""Session fixtures: a private asset cache; torch on one thread in every test; a loader of
+the benchmark scripts."""
 
+import functools
+import importlib.util
 import os
+from pathlib import Path
 
 import pytest
 
@@ -26,3 +30,19 @@ def one_torch_thread():
     the other cores to the worker processes some tests start."""
     with torch_threads(1):
         yield
+
+
+@pytest.fixture(scope="session")
+def load_benchmark():
+    """``load(name)``: the module of ``benchmarks/<name>`` (scripts, not a package), imported
+    once per session; importing runs nothing, since each guards ``main`` by ``__name__``."""
+
+    @functools.cache
+    def load(name: str):
+        path = Path(__file__).parents[1] / "benchmarks" / name
+        spec = importlib.util.spec_from_file_location(f"benchmark_{path.stem}", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load

@@ -2,7 +2,6 @@
 ``benchmarks/method_sr.py`` would run today: the same objects, budget and station config. A
 change to any of them makes these fail, and the tables must then be run again."""
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -16,21 +15,14 @@ ROOT = Path(__file__).parents[1]
 RUNS = sorted(manifest.parent for manifest in (ROOT / "results" / "tables").glob("*/*/run.json"))
 
 
-def _method_sr():
-    spec = importlib.util.spec_from_file_location("benchmark_method_sr", ROOT / "benchmarks" / "method_sr.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_there_are_committed_table_runs():
     assert RUNS, "results/tables holds no run"
 
 
 @pytest.mark.parametrize("run", RUNS, ids=lambda run: f"{run.parent.name}/{run.name}")
-def test_committed_run_is_what_method_sr_runs_now(run):
+def test_committed_run_is_what_method_sr_runs_now(run, load_benchmark):
     split, method = run.parent.name, run.name
-    _, wanted = run_manifest(_method_sr().table_settings(method, split))
+    _, wanted = run_manifest(load_benchmark("method_sr.py").table_settings(method, split))
     assert json.loads((run / "run.json").read_text()) == wanted
     records = read_jsonl(run / "grasps.jsonl")
     assert {r["config_sha256"] for r in records} <= {wanted["config_sha256"]}
