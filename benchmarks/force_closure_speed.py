@@ -52,7 +52,8 @@ def main():
         phi = sdf.query(candidates.positions(X_OL, result.contact_index)).abs()
         terms = ", ".join(f"{t} {v.median().item():.3g}" for t, v in result.terms.items())
         print(f"{object_id}: {args.candidates} grasps in {cpu:.2f} core-s ({wall:.2f} s wall), "
-              f"{args.candidates / cpu:.1f} grasps/core-s; median |phi| at contacts {1e3 * phi.median().item():.1f} mm, "
+              f"{args.candidates / cpu:.1f} grasps/core-s; "
+              f"median |phi| at contacts {1e3 * phi.median().item():.1f} mm, "
               f"median energy {energy.median().item():.2f} ({terms})")
     print(f"force-closure optimiser: {total_grasps / total_cpu:.1f} grasps per core-second "
           f"({config.iterations} iterations, {args.candidates} candidates, {args.threads} thread(s), {args.device})")

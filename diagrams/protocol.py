@@ -52,7 +52,8 @@ def AddProtocol(builder: DiagramBuilder, station, hand: HandSpec, config: Statio
     if object_mass is None:
         raise ValueError("AddProtocol: the hold load needs the object's mass")
     world = station if world is None else world
-    plant = (world if world.HasSubsystemNamed("plant") else world.GetSubsystemByName("station")).GetSubsystemByName("plant")
+    owner = world if world.HasSubsystemNamed("plant") else world.GetSubsystemByName("station")
+    plant = owner.GetSubsystemByName("plant")
     object_body = plant.GetBodyByName(OBJECT_INSTANCE).index()
     load = builder.AddNamedSystem("hold_load", HoldLoad(object_body, object_mass * config.protocol.gravity))
     judge = builder.AddNamedSystem("judge", GraspJudge(object_body, config.protocol))

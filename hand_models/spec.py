@@ -12,8 +12,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import yaml
@@ -335,7 +335,7 @@ def _parse_urdf(path: Path) -> dict:
     children = [j.child for j in joints]
     if len(set(children)) != len(children):
         raise ValueError(f"{src}: a link is the child of more than one joint")
-    roots = [l for l in link_names if l not in children]
+    roots = [name for name in link_names if name not in children]
     if len(roots) != 1:
         raise ValueError(f"{src}: expected one root link, got {roots}")
 

@@ -2,9 +2,10 @@
 
 `config_from_dict(Config, data, source)` builds nested dataclasses from dicts: lists become the
 annotated tuples or lists, ints pass for floats, and an unknown key, a value of the wrong type,
-or a missing key (any, with ``complete=True``; else one without a default) is one ValueError naming the source, the dotted key
-and the dataclass. Missing keys otherwise keep the dataclass's defaults, so a YAML file of
-overrides is a partial dict. `config_to_dict` is the inverse (tuples as lists).
+or a missing key (any, with ``complete=True``; else one without a default) is one ValueError
+naming the source, the dotted key and the dataclass. Missing keys otherwise keep the
+dataclass's defaults, so a YAML file of overrides is a partial dict. `config_to_dict` is the
+inverse (tuples as lists).
 """
 
 from __future__ import annotations

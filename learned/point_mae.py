@@ -39,7 +39,8 @@ class Encoder(nn.Module):
     def __init__(self, encoder_channel: int, hidden: tuple[int, int, int] = (128, 256, 512)):
         super().__init__()
         h1, h2, h3 = hidden
-        self.first_conv = nn.Sequential(nn.Conv1d(3, h1, 1), nn.BatchNorm1d(h1), nn.ReLU(inplace=True), nn.Conv1d(h1, h2, 1))
+        self.first_conv = nn.Sequential(nn.Conv1d(3, h1, 1), nn.BatchNorm1d(h1), nn.ReLU(inplace=True),
+                                        nn.Conv1d(h1, h2, 1))
         self.second_conv = nn.Sequential(nn.Conv1d(2 * h2, h3, 1), nn.BatchNorm1d(h3), nn.ReLU(inplace=True),
                                          nn.Conv1d(h3, encoder_channel, 1))
 

@@ -38,7 +38,8 @@ def gather_points(p: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
 
 
 def knn(query: torch.Tensor, p: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """The k nearest points of p (B, N, 3) to each query (B, M, 3): (squared distances, indices), (B, M, k), nearest first."""
+    """The k nearest points of p (B, N, 3) to each query (B, M, 3): (squared distances, indices),
+    each (B, M, k), nearest first."""
     if k > p.shape[1]:
         raise ValueError(f"knn: k = {k} exceeds the {p.shape[1]} points")
     d2 = torch.cdist(query, p).square()
@@ -67,7 +68,8 @@ def group(p: torch.Tensor, num_groups: int, group_size: int,
 
 def interpolate(query: torch.Tensor, p: torch.Tensor, features: torch.Tensor, k: int = 3,
                 eps: float = 1e-8) -> torch.Tensor:
-    """Inverse-distance interpolation of features (B, M, C) at points p (B, M, 3) to query (B, N, 3) from the k nearest."""
+    """Inverse-distance interpolation of features (B, M, C) at points p (B, M, 3) to query (B, N, 3)
+    from the k nearest."""
     d2, index = knn(query, p, min(k, p.shape[1]))
     w = 1.0 / (d2.clamp_min(0.0).sqrt() + eps)
     w = w / w.sum(-1, keepdim=True)
@@ -75,6 +77,7 @@ def interpolate(query: torch.Tensor, p: torch.Tensor, features: torch.Tensor, k:
 
 
 def chamfer_l2(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Symmetric Chamfer distance (mean squared nearest distance both ways) of point sets a (..., n, 3), b (..., m, 3), averaged."""
+    """Symmetric Chamfer distance (mean squared nearest distance both ways) of point sets
+    a (..., n, 3), b (..., m, 3), averaged."""
     d2 = ((a[..., :, None, :] - b[..., None, :, :]) ** 2).sum(-1)
     return d2.min(-1).values.mean() + d2.min(-2).values.mean()

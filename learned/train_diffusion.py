@@ -174,7 +174,10 @@ def make_batch(objects: list[TrainingObject], config: DiffusionTrainConfig, rng:
         object_index.append(np.full(c.grasps_per_object, slot))
     q = np.concatenate(q)
     palm = q[:, :3] + rng.normal(scale=c.palm_jitter, size=(len(q), 3))
-    as_tensor = lambda a, dtype=torch.float32: torch.as_tensor(np.asarray(a), dtype=dtype, device=device)
+
+    def as_tensor(a, dtype=torch.float32):
+        return torch.as_tensor(np.asarray(a), dtype=dtype, device=device)
+
     return {"points": as_tensor(np.stack(points)), "scores": as_tensor(np.stack(scores)),
             "object_index": as_tensor(np.concatenate(object_index), torch.long), "q": as_tensor(q),
             "anchor_p": as_tensor(np.concatenate(anchor_p)), "anchor_n": as_tensor(np.concatenate(anchor_n)),

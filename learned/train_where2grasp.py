@@ -93,8 +93,8 @@ def build_targets(ids: list[str], scales: list[float], cache_file: Path, library
             if list(data["scales"]) == list(scales):
                 done = {str(i): k for k, i in enumerate(data["ids"])}
                 if all(i in done for i in ids):
-                    return [ObjectTargets(i, data["points"][done[i]], data["normals"][done[i]], data["targets"][done[i]],
-                                          data["masks"][done[i]]) for i in ids]
+                    return [ObjectTargets(i, data["points"][done[i]], data["normals"][done[i]],
+                                          data["targets"][done[i]], data["masks"][done[i]]) for i in ids]
     if library is None:
         from object_models import ObjectLibrary
         library = ObjectLibrary.default()
@@ -128,7 +128,10 @@ def make_batch(objects: list[ObjectTargets], config: TrainConfig, rng: np.random
         P.append(p)
         T.append(o.targets[k][index])
         M.append(o.masks[k][index])
-    as_t = lambda a, dt: torch.as_tensor(np.stack(a), dtype=dt, device=config.device)
+
+    def as_t(a, dt):
+        return torch.as_tensor(np.stack(a), dtype=dt, device=config.device)
+
     return as_t(P, torch.float32), as_t(T, torch.float32), as_t(M, torch.bool)
 
 
@@ -140,7 +143,8 @@ def _optimizer(config: TrainConfig, phase: str, model: Where2Grasp, mae: PointMA
         ids = {id(p) for p in enc}
         rest = [p for p in model.parameters() if id(p) not in ids]
         lr_enc = config.lr * config.encoder_lr_factor
-        groups = [{"params": enc, "lr": lr_enc, "base_lr": lr_enc}, {"params": rest, "lr": config.lr, "base_lr": config.lr}]
+        groups = [{"params": enc, "lr": lr_enc, "base_lr": lr_enc},
+                  {"params": rest, "lr": config.lr, "base_lr": config.lr}]
     return torch.optim.AdamW(groups, weight_decay=config.weight_decay)
 
 
@@ -189,7 +193,10 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
     gen = torch.Generator(device=config.device).manual_seed(config.seed)
     total_epochs = config.pretrain_epochs + config.epochs
     start = 0
-    phase_of = lambda e: "pretrain" if e < config.pretrain_epochs else "supervised"
+
+    def phase_of(epoch: int) -> str:
+        return "pretrain" if epoch < config.pretrain_epochs else "supervised"
+
     opt_phase = phase_of(0)
     opt = _optimizer(config, opt_phase, model, mae)
     resumed = run.resume(rng, gen)

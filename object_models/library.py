@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from object_models import processing, split as split_file
+from object_models import processing
+from object_models import split as split_file
 from object_models.asset import ObjectAsset
 from object_models.cache import AssetCache, default_cache_root
 from object_models.errors import ObjectError

@@ -16,7 +16,6 @@ import torch.nn.functional as F
 
 from object_models.sdf import SdfGrid
 
-
 # The centre and its six neighbours one spacing away: +x, +y, +z, -x, -y, -z.
 _STENCIL = torch.cat([torch.zeros(1, 3), torch.eye(3), -torch.eye(3)]).double()
 

@@ -234,7 +234,8 @@ class RolloutRunner:
         X_OH, theta = grasp_to_rigid_transform(q)
         violated = self.hand.check_theta(theta, tol=self.config.protocol.joint_limit_tolerance)
         if violated:
-            return GraspOutcome(False, INVALID, detail=f"joints outside their limits: {', '.join(violated)}"), float("nan")
+            detail = f"joints outside their limits: {', '.join(violated)}"
+            return GraspOutcome(False, INVALID, detail=detail), float("nan")
         depth = self._penetration(X_OH, theta)
         if depth > self.config.protocol.max_penetration:
             return GraspOutcome(False, PENETRATION, detail=f"penetration {depth * 1e3:.1f} mm at q"), depth

@@ -9,9 +9,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from diagrams.station.config import ProtocolConfig
 from diagrams.systems.hand_closer import Phase
+from diagrams.systems.outcome import DROPPED, PENDING, SLIPPED, SUCCESS, GraspOutcome
 
 _CLOSED = int(Phase.CLOSED)
-from diagrams.systems.outcome import DROPPED, PENDING, SLIPPED, SUCCESS, GraspOutcome
 
 # The judge's discrete state: p_WO sampled at its last update before the hold (3), p_WO at the
 # start of the hold (3), whether the hold has started, the verdict (an index into VERDICTS,

@@ -2,7 +2,8 @@
 
 Timesteps are integers t = 0 .. T-1, with
 
-    alpha_bar(tau) = cos^2(pi/2 (tau + s) / (1 + s)),    beta_t = min(1 - alpha_bar((t+1)/T) / alpha_bar(t/T), max_beta),
+    alpha_bar(tau) = cos^2(pi/2 (tau + s) / (1 + s)),
+    beta_t = min(1 - alpha_bar((t+1)/T) / alpha_bar(t/T), max_beta),
     alpha_t = 1 - beta_t,    alpha_bar_t = prod_{u <= t} alpha_u,
 
 so alpha_bar_t decreases in (0, 1); clipping beta_t at max_beta keeps alpha_bar_{T-1} > 0.

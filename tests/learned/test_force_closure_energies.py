@@ -38,7 +38,8 @@ def can():
 def link_poses(spec, theta, p_OH=(0.0, 0.0, 0.0)):
     X_OH = torch.eye(4)
     X_OH[:3, 3] = torch.tensor(p_OH)
-    return HandKinematics(spec, dtype=torch.float32).link_poses(X_OH[None], torch.tensor(np.array(theta), dtype=torch.float32)[None])
+    theta = torch.tensor(np.array(theta), dtype=torch.float32)
+    return HandKinematics(spec, dtype=torch.float32).link_poses(X_OH[None], theta[None])
 
 
 def test_box_distance_is_exact_inside_on_faces_and_at_corners():

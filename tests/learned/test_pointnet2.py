@@ -85,6 +85,7 @@ def test_wrong_inputs_raise_naming_the_shapes():
 
 def test_config_round_trips_through_json():
     config = PointNet2Config(extra_channels=1, sa_mlps=((16, 32), (32, 64)), global_mlp=(64, 128))
-    assert config_from_dict(PointNet2Config, json.loads(json.dumps(config_to_dict(config))), "c", complete=True) == config
+    round_trip = json.loads(json.dumps(config_to_dict(config)))
+    assert config_from_dict(PointNet2Config, round_trip, "c", complete=True) == config
     with pytest.raises(ValueError, match=r"c: key 'radii\[1\]' expected float, got str"):
         config_from_dict(PointNet2Config, {"radii": [0.02, "x"]}, "c")

@@ -87,6 +87,7 @@ def test_history_is_strict_json_with_non_finite_values_named(tmp_path):
 
     def refuse(constant):
         raise ValueError(constant)
-    lines = [json.loads(line, parse_constant=refuse) for line in (tmp_path / "run" / "history.jsonl").read_text().splitlines()]
+    history = (tmp_path / "run" / "history.jsonl").read_text().splitlines()
+    lines = [json.loads(line, parse_constant=refuse) for line in history]
     assert lines == [{"step": 1, "loss": 0.5, "val_loss": None, "non_finite": ["val_loss"]},
                      {"step": 2, "loss": None, "val_loss": 0.25, "non_finite": ["loss"]}]

@@ -5,12 +5,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hand_models import HandSpec
 from learned.grasp_dataset import shard_paths
 from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 from learned.grasp_shards import read_shard, shard_name, write_shard
-from hand_models import HandSpec
-from learned.train_diffusion import (DiffusionTrainConfig, TrainingObject, augmentation, draw_weights, make_batch,
-                                     train, training_objects)
+from learned.train_diffusion import (
+    DiffusionTrainConfig,
+    TrainingObject,
+    augmentation,
+    draw_weights,
+    make_batch,
+    train,
+    training_objects,
+)
 from object_models import ObjectLibrary
 from object_models.holdout import seen_holdout
 

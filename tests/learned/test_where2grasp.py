@@ -3,8 +3,13 @@ import pytest
 import torch
 
 from learned.point_mae import MAEHeadConfig, PointMAEConfig, PointMAEEncoder, PointMAEPretrainer
-from learned.where2grasp import (Where2Grasp, Where2GraspConfig, anchor_probabilities, load_point_mae_checkpoint,
-                                 sample_anchors)
+from learned.where2grasp import (
+    Where2Grasp,
+    Where2GraspConfig,
+    anchor_probabilities,
+    load_point_mae_checkpoint,
+    sample_anchors,
+)
 
 TINY = Where2GraspConfig(encoder=PointMAEConfig(num_groups=16, group_size=8, width=32, depth=1, heads=2,
                                                 token_hidden=(16, 32, 64)), point_width=16, head_hidden=(32,))

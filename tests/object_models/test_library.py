@@ -40,7 +40,8 @@ def test_the_split_file_puts_every_category_in_one_split(split_file):
     assert unseen == set(split_file["unseen_categories"])
     assert {o["source"] for o in objects if o["split"] == "unseen"} == {"procedural", "random_urdfs", "ycb"}
     assert dict(Counter(f"{o['source']}/{o['split']}" for o in objects)) == split_file["counts"]
-    assert len({o["id"] for o in objects}) == len(objects) and not {o["id"] for o in objects} & set(split_file["excluded"])
+    ids = {o["id"] for o in objects}
+    assert len(ids) == len(objects) and not ids & set(split_file["excluded"])
 
 
 def test_no_training_list_holds_an_unseen_category(lib, split_file):

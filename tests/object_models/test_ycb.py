@@ -12,7 +12,8 @@ def test_every_ycb_mesh_has_a_category():
     assert set(ycb.categories()) == set(names)
 
 
-@pytest.mark.parametrize(("name", "length"), [("011_banana", 0.19), ("002_master_chef_can", 0.14), ("058_golf_ball", 0.043)])
+@pytest.mark.parametrize(("name", "length"),
+                         [("011_banana", 0.19), ("002_master_chef_can", 0.14), ("058_golf_ball", 0.043)])
 def test_scans_are_in_metres(name, length):
     assert ycb.load_scan(name).extents.max() == pytest.approx(length, rel=0.1)
 

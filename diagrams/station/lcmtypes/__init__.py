@@ -5,7 +5,8 @@ by hand). To regenerate it, with the ``lcm-gen`` of the PyPI ``lcm==1.5.3`` whee
 dependency of palmgrasp)::
 
     pip install --target /tmp/lcmgen lcm==1.5.3
-    cd diagrams/station/lcmtypes && rm -rf palmgrasp_lcm && /tmp/lcmgen/bin/lcm-gen -p --ppath . lcmt_palmhand_tactile.lcm
+    cd diagrams/station/lcmtypes && rm -rf palmgrasp_lcm
+    /tmp/lcmgen/bin/lcm-gen -p --ppath . lcmt_palmhand_tactile.lcm
 
 lcm-gen 1.5.3 writes the package's ``__init__.py`` with relative imports, so it imports as
 ``diagrams.station.lcmtypes.palmgrasp_lcm`` with nothing to fix; the message's LCM package

@@ -264,7 +264,8 @@ def test_training_pool_builds_take_pool_objects_only(tmp_path, capsys):
     assert object_id.startswith("procedural/") and object_id in training_pool(ObjectLibrary.default())
     capsys.readouterr()
     for extra, message in [(["--split", "unseen", "--training-pool"], "needs --split seen"),
-                           (["--split", "seen", "--sources", "ycb", "--objects", "1"], "--sources: only with --training-pool"),
+                           (["--split", "seen", "--sources", "ycb", "--objects", "1"],
+                            "--sources: only with --training-pool"),
                            (["--split", "seen"], "--objects is required"),
                            (["--split", "seen", "--training-pool", "--objects", "100000"], "the training pool has"),
                            (["--split", "seen", "--training-pool", "--sources", "cad"], "sources \\['cad'\\]")]:

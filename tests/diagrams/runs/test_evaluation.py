@@ -119,7 +119,8 @@ def test_tactile_period_needs_store_tactile():
 def test_run_records_the_config_contents_not_a_path(complete_run, tmp_path):
     out, _ = complete_run
     manifest = json.loads((out / "run.json").read_text())
-    assert "time_step: 0.002" in manifest["station_config"] and "success_displacement: 0.02" in manifest["station_config"]
+    assert "time_step: 0.002" in manifest["station_config"]
+    assert "success_displacement: 0.02" in manifest["station_config"]
     edited = tmp_path / "station.yaml"
     edited.write_text("protocol:\n  hold_duration: 1.0\n")
     from diagrams.station.config import resolve_station_yaml
