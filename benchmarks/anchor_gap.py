@@ -10,14 +10,13 @@ trained or selected on, or with --split unseen the final report of the shipped w
 """
 
 import argparse
-import concurrent.futures
-import multiprocessing
 import os
 
 import numpy as np
 
 from diagrams.methods.registry import make_method
 from diagrams.runs.metrics import bootstrap_interval
+from diagrams.runs.parallel import run_tasks
 from diagrams.runs.propose import grasp_request
 from diagrams.runs.rollout import RolloutRunner
 from hand_models import HandSpec
@@ -55,8 +54,7 @@ def main():
     model = Where2Grasp.from_pretrained(args.weights)
     object_ids = evaluation_ids(ObjectLibrary.default(), args.split, [model], [DEFAULT_WEIGHTS], args.objects, seed=0)
     tasks = [(object_id, args.grasps, args.weights) for object_id in object_ids]
-    with concurrent.futures.ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        results = dict(pool.map(_object_rates, tasks))
+    results = dict(run_tasks(_object_rates, tasks, args.workers))
     rates = np.array([results[object_id] for object_id in object_ids])
     top, bottom = rates[:, 0], rates[:, 1]
     for name, values in (("top-decile anchors", top), ("bottom-decile anchors", bottom)):
