@@ -110,7 +110,7 @@ def _robust_rows(methods: list[str], splits: list[str], count: int, summaries: d
     """Robust SR of the ``count`` methods with the highest SR on unseen objects (or on the one split run)."""
     ranking_split = "unseen" if "unseen" in splits else splits[0]
     best = sorted(methods, key=lambda m: -(summaries[ranking_split, m]["sr"] or 0.0))[:count]
-    rows = [f"robust SR (six hold directions) of the {count} methods with the highest SR on {ranking_split} objects:"]
+    rows = [f"robust SR (six hold directions), the best {count} by SR on {ranking_split} objects:"]
     for method in best:
         for split in splits:
             robust = run_robustness(out / split / method, workers=workers)
