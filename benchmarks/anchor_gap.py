@@ -15,13 +15,13 @@ import os
 import numpy as np
 
 from diagrams.methods.registry import make_method
+from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.metrics import bootstrap_interval
 from diagrams.runs.parallel import run_tasks
 from diagrams.runs.propose import grasp_request
-from diagrams.runs.rollout import RolloutRunner
 from hand_models import HandSpec
 from learned.provenance import evaluation_ids
-from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
+from learned.where2grasp.model import DEFAULT_WEIGHTS, Where2Grasp
 from object_models import ObjectLibrary
 
 DECILE = 0.1

@@ -7,7 +7,7 @@ the sampling speed (candidates per core-second, projection included, pre-check e
 
 Every (weights, projection steps, distance) combination samples the same objects with the same
 seeds. ``--objects``: a frozen seen holdout set (`object_models.holdout`) or a seeded pick of
-the unseen split. The pre-check is the station's geometry-only probe (`PenetrationProbe`).
+the unseen split. The pre-check is protocol v1 phase 1 on a geometry-only station (`PreCheck.of_object`).
 """
 
 import argparse
@@ -19,14 +19,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diagrams.methods.diffusion import MAX_PENETRATION, PROJECTION, sample_candidates
+from diagrams.methods.diffusion import PROJECTION, sample_candidates
+from diagrams.methods.grasp_projection import GraspProjection, cloud_projection
+from diagrams.protocol.precheck import PreCheck, passes_penetration
 from diagrams.runs.objects import object_rng
 from diagrams.station.config import load_station_config
-from diagrams.station.probe import PenetrationProbe
 from hand_models import HandSpec
-from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
-from learned.grasp_projection import GraspProjection, cloud_projection
-from learned.where2grasp import Where2Grasp
+from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.where2grasp.model import Where2Grasp
 from object_models import ObjectLibrary
 from object_models.holdout import HOLDOUT_SETS, seen_holdout
 from object_models.library import seeded_pick
@@ -65,10 +65,10 @@ def main():
     where2grasp = Where2Grasp.from_pretrained()
     ids = _object_ids(library, args.objects, args.count, args.seed)
     assets = [library.load(i) for i in ids]
-    probes = [PenetrationProbe(hand, asset, config) for asset in assets]
+    probes = [PreCheck.of_object(hand, asset, config) for asset in assets]
     scores = [where2grasp.predict(asset.points_O) for asset in assets]
     print(f"{len(ids)} objects ({args.objects}), {args.candidates} candidates each; pass: pre-check depth <= "
-          f"{1e3 * MAX_PENETRATION:.0f} mm and joints within limits")
+          f"{1e3 * config.protocol.max_penetration:.0f} mm and joints within limits")
     for weights in args.weights:
         model = GraspDiffusion.from_pretrained(weights)
         for steps in args.projection_steps:
@@ -83,7 +83,7 @@ def main():
                                                    projection)
                     core += time.process_time() - t0
                     depth = probe.depths(candidates.q)
-                    ok = int(np.sum(depth <= MAX_PENETRATION))  # NaN (joints outside limits) fails
+                    ok = int(np.sum(passes_penetration(depth, config.protocol)))  # NaN (joints outside limits) fails
                     passed += ok
                     row = by_source[library.info(asset.id).source]
                     row[0] += ok

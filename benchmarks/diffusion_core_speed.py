@@ -15,7 +15,7 @@ import time
 import torch
 
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, sample
-from learned.pointnet2 import PointNet2Config, PointNet2Encoder
+from learned.points.pointnet2 import PointNet2Config, PointNet2Encoder
 
 
 def best_seconds(call, repeats: int) -> float:

@@ -15,10 +15,10 @@ import numpy as np
 import torch
 
 from diagrams.methods.diffusion import GRASPS_PER_ANCHOR, PROJECTION, sample_candidates
+from diagrams.methods.grasp_projection import cloud_projection
 from hand_models import HandSpec
-from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
-from learned.grasp_projection import cloud_projection
-from learned.where2grasp import Where2Grasp
+from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.where2grasp.model import Where2Grasp
 from object_models import ObjectLibrary
 
 

@@ -12,8 +12,8 @@ import time
 
 import torch
 
+from diagrams.methods.force_closure import ContactCandidates, ForceClosureConfig, optimize_grasps
 from hand_models import HandKinematics, HandSpec, grasp_to_transform
-from learned.force_closure import ContactCandidates, ForceClosureConfig, optimize_grasps
 from object_models import ObjectLibrary
 from object_models.sdf_torch import TorchSdf
 

@@ -23,17 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.cloud_grasps import grasps_from_cloud
 from diagrams.runs.evaluation import method_error_record
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
 from diagrams.runs.metrics import format_rates, summarize
 from diagrams.runs.objects import object_rng, select_objects, worker_context
 from diagrams.runs.parallel import run_tasks
-from diagrams.runs.rollout import RolloutRunner
 from diagrams.station.cameras import capture_views
 from diagrams.station.config import load_station_config
 from diagrams.station.station import MakeGraspStation
-from learned.augment import random_direction
+from learned.points.augment import random_direction
 from learned.threads import torch_threads
 from object_models import ObjectLibrary
 

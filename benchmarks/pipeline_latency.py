@@ -7,7 +7,7 @@ the ensemble's ranking) and selection.
 
     python benchmarks/pipeline_latency.py [--objects 5] [--candidates 64] [--grasps 8] [--threads 1]
 
-It runs the pipeline diagram (`diagrams.pipeline.MakeGraspPipeline` with a `GraspRefiner` in
+It runs the pipeline diagram (`diagrams.pipeline.diagram.MakeGraspPipeline` with a `GraspRefiner` in
 its refiner slot) on the first unseen objects of the seeded selection, reading each stage's
 output port in turn (each system's output is cached, so a port's time is its own stage's),
 after one warm-up object; wall-clock seconds, median and mean over the objects. Building a
@@ -21,11 +21,11 @@ import numpy as np
 import torch
 
 from diagrams.methods.refined import REFINER_WEIGHTS
-from diagrams.pipeline import MakeGraspPipeline
+from diagrams.pipeline.diagram import MakeGraspPipeline
+from diagrams.pipeline.grasp_refiner import GraspRefiner
+from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.objects import select_objects
-from diagrams.runs.verifier import GraspVerifier
 from diagrams.station.config import load_station_config
-from diagrams.systems.grasp_refiner import GraspRefiner
 from diagrams.systems.point_cloud import make_point_cloud
 from hand_models import HandSpec
 from object_models import ObjectLibrary

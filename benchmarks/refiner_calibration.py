@@ -21,10 +21,10 @@ import torch
 from diagrams.methods.refined import load_refiner
 from hand_models import HandSpec
 from learned.classifier_metrics import expected_calibration_error, reliability, roc_auc
-from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.diffusion.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import check_held_out
-from learned.refiner import REFINER_WEIGHTS, refine
-from learned.train_refiner import cloud_features, refiner_rows
+from learned.refiner.model import REFINER_WEIGHTS, refine
+from learned.refiner.rows import cloud_features, refiner_rows
 from object_models import ObjectLibrary
 
 

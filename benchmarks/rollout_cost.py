@@ -28,8 +28,8 @@ PRECHECK = ("penetration", "invalid")
 
 def measure(object_id: str, grasps: int) -> dict:
     """Core-seconds of each grasp's rollout, verification and disturbance test on one object."""
+    from diagrams.protocol.rollout import RolloutRunner
     from diagrams.runs.propose import propose_grasps
-    from diagrams.runs.rollout import RolloutRunner
     from diagrams.station.config import load_station_config
     from hand_models import HandSpec
     from object_models import ObjectLibrary
@@ -93,8 +93,8 @@ def _print(columns: dict[str, dict]) -> None:
 
 def _profile(object_ids: list[str], grasps: int) -> None:
     """cProfile of the rollouts alone: Drake's C++ (AdvanceTo's own time) against our Python."""
+    from diagrams.protocol.rollout import RolloutRunner
     from diagrams.runs.propose import propose_grasps
-    from diagrams.runs.rollout import RolloutRunner
     from diagrams.station.config import load_station_config
     from hand_models import HandSpec
     from object_models import ObjectLibrary

@@ -27,12 +27,12 @@ import numpy as np
 import torch
 
 from learned.classifier_metrics import roc_auc
-from learned.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.diffusion.grasp_diffusion import UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import check_held_out
+from learned.refiner.rows import cloud_features
+from learned.tactile.corpus import Signatures, read_signatures
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder, TactileEncoder
 from learned.tactile.pretraining import wrench_r2
-from learned.train_refiner import cloud_features
-from learned.train_tactile_encoder import Signatures, read_signatures
 from object_models import ObjectLibrary
 
 

@@ -19,11 +19,11 @@ import torch
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 
-from diagrams.runs.rollout import RolloutRunner
+from diagrams.protocol.rollout import RolloutRunner
+from diagrams.systems.skin_field import tactile_from_poses
 from diagrams.systems.tactile_sensor import TactileSensor
 from hand_models import HandSpec, rigid_transform_to_grasp
 from hand_models.tactile_layout import TactileLayout
-from learned.tactile.field import tactile_from_poses
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 from object_models.sdf_torch import TorchSdf
 

@@ -21,10 +21,10 @@ import numpy as np
 from scipy.stats import spearmanr
 from tqdm import tqdm
 
-from learned.anchor_target import HandGeometry, asset_target
-from learned.augment import partial_view
+from learned.points.augment import partial_view
 from learned.provenance import evaluation_ids
-from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
+from learned.where2grasp.model import DEFAULT_WEIGHTS, Where2Grasp
+from learned.where2grasp.target import HandGeometry, asset_target
 from object_models import ObjectError, ObjectLibrary
 
 

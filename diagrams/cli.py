@@ -10,8 +10,8 @@ import sys
 from pathlib import Path
 
 # ``palmgrasp train MODEL``: the module whose ``main(argv)`` trains it.
-TRAINERS = {"where2grasp": "learned.train_where2grasp", "diffusion": "learned.train_diffusion",
-            "tactile-encoder": "learned.train_tactile_encoder", "refiner": "learned.train_refiner"}
+TRAINERS = {"where2grasp": "learned.training.where2grasp", "diffusion": "learned.training.diffusion",
+            "tactile-encoder": "learned.training.tactile_encoder", "refiner": "learned.training.refiner"}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -98,19 +98,18 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    from diagrams.methods.registry import DEFAULT_METHOD
     try:
         if args.command == "demo":
-            from diagrams.demo import DEFAULT_METHOD, run_demo
+            from diagrams.demo import run_demo
             from object_models import DEFAULT_OBJECT_ID
             run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
                      method=args.method or DEFAULT_METHOD)
         elif args.command == "grasp" and args.cloud is not None:
-            from diagrams.demo import DEFAULT_METHOD
             from diagrams.runs.cloud_grasps import grasp_cloud_file
             grasp_cloud_file(args.cloud, args.method or DEFAULT_METHOD, grasps=args.grasps, candidates=args.candidates,
                              seed=args.seed, out=args.out)
         elif args.command == "grasp":
-            from diagrams.demo import DEFAULT_METHOD
             from diagrams.runs.own_object import grasp_own_object
             grasp_own_object(args.mesh, args.scale, args.method or DEFAULT_METHOD, grasps=args.grasps,
                              candidates=args.candidates, seed=args.seed, out=args.out, sim=not args.no_sim)

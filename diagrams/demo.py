@@ -12,13 +12,12 @@ from pathlib import Path
 
 from diagrams.figures.anchors import render_asset_anchors
 from diagrams.figures.tactile import render_tactile_png
+from diagrams.methods.registry import DEFAULT_METHOD
 from diagrams.runs.propose import propose_grasps
 from diagrams.runs.replay import RecordedRollouts, outcome_line
 from diagrams.station.config import load_station_config
 from hand_models import HandSpec
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
-
-DEFAULT_METHOD = "palm-diffusion"
 
 
 def run_demo(out: Path, object_id: str = DEFAULT_OBJECT_ID, grasps: int = 8, candidates: int = 64,

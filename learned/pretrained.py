@@ -26,6 +26,7 @@ from learned.provenance import Provenance
 from learned.tensor_files import file_sha256, load_state_checked, read_tensors
 
 WEIGHTS_FILE, CONFIG_FILE = "model.safetensors", "config.json"
+SHIPPED_WEIGHTS = Path(__file__).with_name("weights")  # one folder per shipped model
 CONFIG_KEYS = ("model", "config", "weights_sha256", "provenance")
 
 

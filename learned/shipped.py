@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import Provenance, check_held_out
-from learned.refiner import REFINER_WEIGHTS, TactileRefiner
+from learned.refiner.model import REFINER_WEIGHTS, TactileRefiner
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder
-from learned.where2grasp import Where2Grasp
+from learned.where2grasp.model import Where2Grasp
 from object_models.holdout import seen_holdout
 
 

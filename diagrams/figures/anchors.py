@@ -59,7 +59,7 @@ def render_asset_anchors(path, assets, model=None, beta: float = 10.0, k: int = 
     with Pr(i) ∝ exp(beta s_i) (`model` defaults to the shipped weights)."""
     import torch
 
-    from learned.where2grasp import Where2Grasp, sample_anchors
+    from learned.where2grasp.model import Where2Grasp, sample_anchors
 
     model = model if model is not None else Where2Grasp.from_pretrained()
     generator = torch.Generator().manual_seed(seed)

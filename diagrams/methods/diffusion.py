@@ -7,7 +7,7 @@
   (DexDiffuser-like); score = -w_pen depth - [depth > 5 mm].
 
 Both project every sampled grasp out of the object before ranking it
-(`learned.grasp_projection`, `PROJECTION`): a few gradient steps on the penetration of the
+(`diagrams.methods.grasp_projection`, `PROJECTION`): a few gradient steps on the penetration of the
 hand into the object, whose signed distance they take from the cloud alone (`CloudDistance`),
 as a real camera's cloud allows.
 
@@ -26,14 +26,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from diagrams.methods.grasp_projection import GraspProjection, ProjectionConfig, cloud_projection
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
-from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
-from learned.grasp_projection import GraspProjection, ProjectionConfig, cloud_projection
-from learned.where2grasp import Where2Grasp
+from diagrams.protocol.precheck import passes_penetration
+from diagrams.station.config import ProtocolConfig
+from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.where2grasp.model import Where2Grasp
 
 GRASPS_PER_ANCHOR = 8  # M
 PENETRATION_WEIGHT = 10.0  # per metre
-MAX_PENETRATION = 0.005  # m, the protocol's pre-check bound
 PROJECTION = ProjectionConfig()
 
 
@@ -68,10 +69,12 @@ def sample_candidates(model: GraspDiffusion, points_O, normals_O, scores, num_ca
     return GraspCandidates(q.double().cpu().numpy(), samples.anchor_index[:num_candidates].cpu().numpy())
 
 
-def rank_candidates(candidates: GraspCandidates, scores, depth: np.ndarray, num_grasps: int) -> RankedGrasps:
-    """The best ``num_grasps`` by score = s_anchor - w_pen depth - [depth > 5 mm] (anchored;
-    ``scores`` None: the same without s_anchor), stable among equal scores."""
-    rank = -PENETRATION_WEIGHT * depth - (depth > MAX_PENETRATION)
+def rank_candidates(candidates: GraspCandidates, scores, depth: np.ndarray, passed: np.ndarray,
+                    num_grasps: int) -> RankedGrasps:
+    """The best ``num_grasps`` by score = s_anchor - w_pen depth - [not passed] (anchored;
+    ``scores`` None: the same without s_anchor), stable among equal scores; ``passed`` says
+    which depths are within the pre-check's bound (`diagrams.protocol.precheck`)."""
+    rank = -PENETRATION_WEIGHT * depth - ~np.asarray(passed, dtype=bool)
     if scores is not None:
         rank = rank + np.asarray(scores)[candidates.anchor_index]
     order = np.argsort(-rank, kind="stable")[:num_grasps]
@@ -100,9 +103,11 @@ class DiffusionMethod(GraspMethod):
                                        generator, projection)
         if request.verifier is not None:
             depth = request.verifier.penetration(candidates.q)
+            passed = request.verifier.passes(depth)
         else:
             depth = projection.deepest(torch.as_tensor(candidates.q).to(projection.points_O)).double().numpy()
-        return rank_candidates(candidates, scores, depth, request.num_grasps)
+            passed = passes_penetration(depth, ProtocolConfig())  # protocol v1's bound on the stand-in
+        return rank_candidates(candidates, scores, depth, passed, request.num_grasps)
 
 
 class PalmDiffusionMethod(DiffusionMethod):

@@ -3,7 +3,7 @@
 A method receives what protocol v1's fair-comparison rule allows and nothing more
 (``docs/protocol.md``): the object's point cloud (points and outward normals in O), the
 candidate budget, G, a seeded generator, the hand, and a verifier that runs phases 1-3 only
-(`diagrams.runs.verifier.GraspVerifier`: the pre-check and settle-close in verification
+(`diagrams.protocol.verifier.GraspVerifier`: the pre-check and settle-close in verification
 mode, no hold, no outcome; it counts what it ran). A method that optimises against the
 object's shape declares ``needs_geometry = True`` and then also gets `ObjectGeometry`, the
 signed-distance grid alone: no mass, category, split, id or hold. The runner executes
@@ -20,16 +20,13 @@ from __future__ import annotations
 
 import abc
 import dataclasses
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from diagrams.protocol.verifier import GraspVerifier
 from hand_models import GRASP_DIM, HandSpec
-from learned.cloud_checks import check_cloud
+from learned.points.cloud_checks import check_cloud
 from object_models.sdf import SdfGrid
-
-if TYPE_CHECKING:
-    from diagrams.runs.verifier import GraspVerifier
 
 
 @dataclasses.dataclass(frozen=True)

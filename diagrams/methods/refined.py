@@ -9,7 +9,7 @@ For one object, `TactileRefinedMethod` asks its base method (``palm-diffusion``,
 2. embeds each signature with the frozen tactile encoder the refiner was trained on (z_t), and
    the cloud with the frozen object feature (`GraspDiffusion.object_feature` of the shipped
    unanchored model);
-3. refines each verified candidate (`learned.refiner.refine`: joints, then pose; a step is
+3. refines each verified candidate (`learned.refiner.model.refine`: joints, then pose; a step is
    kept only if it strictly raises the ensemble mean critic; the unrefined candidate is the
    no-op) and pre-checks the refined grasps (phase 1): one that fails falls back to its
    unrefined candidate. A refined q' is not verified again (that would double the settle-close
@@ -32,7 +32,6 @@ import dataclasses
 import functools
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -40,16 +39,13 @@ import torch
 from diagrams.methods.diffusion import shipped_model
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method
+from diagrams.protocol.verifier import GraspVerifier
 from hand_models import HandSpec
-from learned.refiner import REFINER_WEIGHTS, TactileRefiner, refine
+from learned.refiner.model import REFINER_WEIGHTS, TactileRefiner, refine
 from learned.tactile.encoder import ENCODERS, TactileEncoder
-
-if TYPE_CHECKING:
-    from diagrams.runs.verifier import GraspVerifier  # runs import methods and systems, not back
 
 RANKING = "lcb"  # or "mean": the ensemble mean alone
 JOINT_STEPS, POSE_STEPS = 3, 3
-MAX_PENETRATION = 0.005  # m, the protocol's pre-check bound
 DETAILS = ("critic_mean", "critic_std", "refined")  # per returned grasp (`RankedGrasps.details`)
 
 
@@ -116,7 +112,7 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     and, with an encoder, settle-close)."""
     start = time.perf_counter()
     if encoder is None:  # the critic reads q and the cloud only: the pre-check is all it needs
-        verified, good = None, verifier.penetration(candidates) <= MAX_PENETRATION
+        verified, good = None, verifier.passes(verifier.penetration(candidates))
     else:
         verified = [_settle_close(verifier, q) for q in candidates]
         good = np.array([v is not None and v.precheck_failure is None for v in verified])
@@ -139,7 +135,7 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     final = refined.q.double().numpy()
     moved = ~refined.refused.numpy()
     if moved.any():
-        back = np.flatnonzero(moved)[~(verifier.penetration(final[moved]) <= MAX_PENETRATION)]
+        back = np.flatnonzero(moved)[~verifier.passes(verifier.penetration(final[moved]))]
         final[back], moved[back] = start[back], False
         stats.fell_back = len(back)
     stats.moved = int(moved.sum())

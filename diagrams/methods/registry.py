@@ -12,9 +12,11 @@ from typing import Callable
 
 from diagrams.methods.interface import GraspMethod
 
+DEFAULT_METHOD = "palm-diffusion"  # what the demo, `palmgrasp grasp` and the notebooks run unless told
+
 BUILTIN_METHODS = {
     "heuristic": "diagrams.methods.heuristic:NormalStandoffHeuristic",
-    "force-closure": "diagrams.methods.force_closure:ForceClosureMethod",
+    "force-closure": "diagrams.methods.force_closure.method:ForceClosureMethod",
     "palm-diffusion": "diagrams.methods.diffusion:PalmDiffusionMethod",
     "diffusion-unanchored": "diagrams.methods.diffusion:UnanchoredDiffusionMethod",
     "tactile-refined": "diagrams.methods.refined:TactileRefined",

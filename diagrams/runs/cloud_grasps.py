@@ -28,7 +28,7 @@ from diagrams.runs.own_object import grasp_record
 from diagrams.runs.propose import checked_proposal
 from diagrams.station.cameras import cloud_frame, estimate_normals
 from hand_models import HandSpec
-from learned.cloud_checks import check_cloud
+from learned.points.cloud_checks import check_cloud
 
 CLOUD_SUFFIXES = (".ply", ".npz")
 

@@ -1,6 +1,6 @@
 """``palmgrasp dataset build``: any registered grasp method's candidates, each run through
 settle-close-hold (protocol v1, no disturbance test), labelled with the outcome and the
-settled tactile signature, written as one HDF5 shard per object (`learned.grasp_shards`).
+settled tactile signature, written as one HDF5 shard per object (`learned.datasets.grasp_shards`).
 
 Files in the output directory:
 - ``build.json``: the build's settings; a resumed build must match them, and a directory
@@ -10,7 +10,7 @@ Files in the output directory:
   whose worker process died, e.g. killed, is retried first; see `run_tasks`).
 
 With ``perturbed_grasps`` k > 0, k of each object's grasps (a seeded pick over all ranks) are
-also run after one ``joints`` and one ``pose`` perturbation each (`learned.grasp_perturbation`,
+also run after one ``joints`` and one ``pose`` perturbation each (`learned.refiner.perturbation`,
 at the refiner's step bound), stored after the generator's grasps with their own outcome
 and signature.
 
@@ -38,19 +38,19 @@ from tqdm import tqdm
 
 from diagrams.methods.interface import GraspMethod
 from diagrams.methods.registry import method_class
+from diagrams.protocol.outcome import INVALID, GraspOutcome
+from diagrams.protocol.rollout import RolloutResult, RolloutRunner
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, directory_kind, resolve_station_config
 from diagrams.runs.objects import object_seed, select_objects, worker_context
 from diagrams.runs.parallel import check_workers, run_tasks
 from diagrams.runs.propose import propose_grasps
-from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import protocol_label, station_config_from_yaml
-from diagrams.systems.outcome import INVALID, GraspOutcome
 from hand_models import NUM_TACTILE, HandSpec
 from hand_models.tactile_layout import TactileLayout
-from learned.grasp_dataset import SHARD_DIR, shard_paths
-from learned.grasp_perturbation import KINDS, STEP, StepBound, perturb
-from learned.grasp_shards import NO_PERTURBATION, Shard, read_shard, shard_name, write_shard
+from learned.datasets.grasp_dataset import SHARD_DIR, shard_paths
+from learned.datasets.grasp_shards import NO_PERTURBATION, Shard, read_shard, shard_name, write_shard
+from learned.refiner.perturbation import KINDS, STEP, StepBound, perturb
 from object_models import ObjectLibrary
 
 PERTURBATION_STREAM = 1  # the perturbations' draws: a stream of the object's seed apart from the generator's

@@ -42,15 +42,15 @@ from tqdm import tqdm
 
 from diagrams.methods.interface import GraspMethod
 from diagrams.methods.registry import method_class
+from diagrams.protocol.outcome import INVALID, METHOD_ERROR, GraspOutcome
+from diagrams.protocol.rollout import RolloutResult, RolloutRunner
 from diagrams.runs.jsonl import append_jsonl, read_jsonl, write_json
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.metrics import summarize
 from diagrams.runs.objects import select_objects, worker_context
 from diagrams.runs.parallel import check_workers, run_tasks
 from diagrams.runs.propose import propose_grasps
-from diagrams.runs.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import protocol_label, station_config_digest, station_config_from_yaml
-from diagrams.systems.outcome import INVALID, METHOD_ERROR, GraspOutcome
 from object_models import ObjectLibrary
 from object_models.user_mesh import SPLIT as USER_SPLIT
 from object_models.user_mesh import UserMeshes

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diagrams.demo import DEFAULT_METHOD
+from diagrams.methods.registry import DEFAULT_METHOD
 from diagrams.figures.grasp_png import render_grasp_png
 from diagrams.runs.jsonl import write_json
 from diagrams.runs.propose import propose_grasps

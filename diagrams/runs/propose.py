@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, ObjectGeometry, RankedGrasps
 from diagrams.methods.registry import make_method
+from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.objects import object_rng
-from diagrams.runs.verifier import GraspVerifier
 from diagrams.station.config import StationConfig
 from hand_models import HandSpec
 from learned.threads import torch_threads

@@ -11,7 +11,7 @@ from pydrake.geometry import StartMeshcat
 
 from diagrams.figures.grasp_png import render_grasp_png
 from diagrams.figures.taxels import TAXEL_PATH, show_taxels
-from diagrams.runs.rollout import RolloutResult, RolloutRunner
+from diagrams.protocol.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import StationConfig
 from hand_models import HandSpec, grasp_to_rigid_transform
 from hand_models.tactile_layout import TactileLayout

@@ -27,13 +27,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from diagrams.protocol.outcome import SUCCESS
+from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
 from diagrams.runs.metrics import summarize
 from diagrams.runs.objects import worker_context
 from diagrams.runs.parallel import check_workers, run_tasks
-from diagrams.runs.rollout import RolloutRunner
 from diagrams.station.config import station_config_from_yaml
-from diagrams.systems.outcome import SUCCESS
 
 ROBUST_FILE = "robust.jsonl"
 

@@ -26,7 +26,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.perception import BaseField, DepthImageToPointCloud, Fields, PointCloud
 from pydrake.systems.sensors import CameraConfig, PixelType, RgbdSensor
 
-from learned.point_ops import farthest_point_sample
+from learned.points.ops import farthest_point_sample
 
 CLOUD_POINTS = 1024
 NORMAL_RADIUS = 0.01  # m, the neighbourhood of Drake's normal estimate
@@ -88,7 +88,7 @@ class PartialCloud:
 def estimate_normals(points: np.ndarray, toward: np.ndarray | None = None) -> np.ndarray:
     """Unit normals (N, 3) of a cloud from Drake's estimate, turned toward the point ``toward``
     (a camera) or, without one, away from the cloud's centroid; a point with too few
-    neighbours gets a zero normal (which `learned.cloud_checks.check_cloud` refuses)."""
+    neighbours gets a zero normal (which `learned.points.cloud_checks.check_cloud` refuses)."""
     points = np.asarray(points, float)
     cloud = PointCloud(len(points), Fields(BaseField.kXYZs | BaseField.kNormals))
     cloud.mutable_xyzs()[:] = points.T

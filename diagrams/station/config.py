@@ -20,7 +20,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.sensors import CameraConfig
 
 from diagrams.station.cameras import check_camera
-from learned.tactile.field import TactileConfig
+from diagrams.systems.skin_field import TactileConfig
 
 PROTOCOL_VERSION = "v1"
 MODIFIED_SUFFIX = "-modified"

@@ -27,7 +27,7 @@ protocol:
   control_period: 0.004        # s; the protocol systems' update period (a multiple of time_step)
   contact_pressure: 2.0        # N/cm^2; a taxel above it is a contact (the skin reading at zero distance)
   contact_tracking_error: 0.3  # rad; a joint lagging its target by more is blocked (free motion lags 0.12 rad)
-tactile:                       # the skin model of the read-only sensors (learned/tactile/field.py)
+tactile:                       # the skin model of the read-only sensors (diagrams/systems/skin_field.py)
   skin_thickness: 0.002        # m
   stiffness: 1000.0            # N/cm^2 per m of skin compression
   device: cpu

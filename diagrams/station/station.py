@@ -6,7 +6,7 @@ MultibodyPlant + SceneGraph, the hand from its model file, the object from its p
 asset, the read-only tactile sensors and optional Meshcat; with ``hardware=True`` the LCM
 interface to a hand. Both export the hand's ports under the same names
 (``<instance>.<signal>``); the protocol's systems (closer, hold load, judge) live outside
-(`diagrams.protocol`).
+(`diagrams.protocol.diagram`).
 
 Frames: the hand's palm frame H is welded at the world origin (X_WH = I); a grasp q places
 the object at X_WO = X_OH^-1. The plant's gravity field is zero: the hand base is fixed and

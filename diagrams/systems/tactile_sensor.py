@@ -1,5 +1,5 @@
 """The whole-hand tactile sensor: a read-only LeafSystem over the force field of
-`learned.tactile.field`, one reading of all 16 sensors per evaluation."""
+`diagrams.systems.skin_field`, one reading of all 16 sensors per evaluation."""
 
 from __future__ import annotations
 
@@ -11,9 +11,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
+from diagrams.systems.skin_field import TactileConfig, pressure_from_poses, tactile_from_poses
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
-from learned.tactile import TactileConfig, TactileReading, pressure_from_poses, tactile_from_poses
+from learned.tactile.reading import TactileReading
 from object_models import SdfGrid
 from object_models.sdf_torch import TorchSdf
 

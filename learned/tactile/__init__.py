@@ -1,9 +1,4 @@
-"""The whole-hand tactile skin: the force field every taxel reads (`field`) and one reading of
-all taxels (`reading`). Plain torch and numpy, so training, the encoder and the Drake sensor
-share one model of the skin."""
-
-from learned.tactile.field import TactileConfig, pressure_from_poses, skin_pressure, tactile_from_poses, taxel_positions
-from learned.tactile.reading import TactileReading
-
-__all__ = ["TactileConfig", "TactileReading", "pressure_from_poses", "skin_pressure", "tactile_from_poses",
-           "taxel_positions"]
+"""The tactile side of the learned models: one reading of all taxels (`reading`), the graph and
+MLP encoders of a settled signature (`encoder`), their pretraining objectives (`pretraining`)
+and the corpus of signatures they are trained on (`corpus`). The skin model that produces a
+reading in simulation is the station's (`diagrams.systems.skin_field`)."""

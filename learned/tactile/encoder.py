@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -32,9 +31,8 @@ from torch import nn
 
 from hand_models import HandKinematics, HandSpec, matrix_to_rotation_6d
 from hand_models.tactile_layout import TactileLayout
-from learned.pretrained import PretrainedModel
+from learned.pretrained import SHIPPED_WEIGHTS, PretrainedModel
 
-WEIGHTS = Path(__file__).parents[1] / "weights"
 POSE_FEATURES = 9  # p_HL (3) and the 6-D rotation of R_HL
 
 
@@ -225,7 +223,7 @@ class GraphTactileEncoder(TactileEncoder):
     """Link tokens with message passing along the kinematic tree (see the module doc)."""
 
     model_name = "tactile-graph-encoder"
-    default_weights = WEIGHTS / "tactile_graph_encoder"
+    default_weights = SHIPPED_WEIGHTS / "tactile_graph_encoder"
 
     def __init__(self, config: TactileEncoderConfig, hand: HandSpec | None = None):
         super().__init__(config, hand)
@@ -260,7 +258,7 @@ class MlpTactileEncoder(TactileEncoder):
     (all zero outside pretraining): the ablation's plain encoder."""
 
     model_name = "tactile-mlp-encoder"
-    default_weights = WEIGHTS / "tactile_mlp_encoder"
+    default_weights = SHIPPED_WEIGHTS / "tactile_mlp_encoder"
 
     def __init__(self, config: TactileEncoderConfig, hand: HandSpec | None = None):
         super().__init__(config, hand)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from diagrams.runs.rollout import RolloutRunner
+from diagrams.protocol.rollout import RolloutRunner
 from hand_models import HandSpec, rigid_transform_to_grasp
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 

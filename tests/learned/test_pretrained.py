@@ -8,13 +8,13 @@ from safetensors.torch import load_file, save_file
 
 from hand_models import HandSpec
 from learned.diffusion import DenoiserConfig
-from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
-from learned.point_mae import PointMAEConfig
-from learned.pointnet2 import PointNet2Config
+from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+from learned.points.point_mae import PointMAEConfig
+from learned.points.pointnet2 import PointNet2Config
 from learned.pretrained import CONFIG_FILE, WEIGHTS_FILE
 from learned.provenance import Provenance
 from learned.tensor_files import file_sha256
-from learned.where2grasp import Where2Grasp, Where2GraspConfig
+from learned.where2grasp.model import Where2Grasp, Where2GraspConfig
 
 PROVENANCE = Provenance(trained_on=("procedural/can_01", "procedural/box_02"), selected_on=("procedural/can_03",))
 

@@ -2,10 +2,10 @@
 
 import pytest
 
-from learned.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
-from learned.refiner import REFINER_WEIGHTS, TactileRefiner
+from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
+from learned.refiner.model import REFINER_WEIGHTS, TactileRefiner
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder
-from learned.where2grasp import DEFAULT_WEIGHTS, Where2Grasp
+from learned.where2grasp.model import DEFAULT_WEIGHTS, Where2Grasp
 from object_models import ObjectLibrary
 
 

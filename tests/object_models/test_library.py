@@ -4,8 +4,8 @@ from pathlib import Path
 
 import pytest
 
-from learned.grasp_dataset import GraspDataset
-from learned.train_where2grasp import TrainConfig, pick_objects
+from learned.datasets.grasp_dataset import GraspDataset
+from learned.training.where2grasp import TrainConfig, pick_objects
 from object_models import DEFAULT_OBJECT_ID, ObjectError, ObjectLibrary
 from object_models import split as split_module
 

@@ -6,7 +6,7 @@ from diagrams.methods.diffusion import DiffusionMethod
 from diagrams.methods.registry import method_names
 from diagrams.runs.propose import grasp_request
 from diagrams.station.config import load_station_config
-from learned.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 
 
 @pytest.mark.parametrize("anchored", [True, False])

@@ -4,8 +4,8 @@ inside the joint limits that pass the protocol's pre-check on the default object
 import numpy as np
 
 from diagrams.methods.registry import make_method, method_names
+from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.propose import grasp_request
-from diagrams.runs.rollout import RolloutRunner
 from diagrams.station.config import load_station_config
 
 

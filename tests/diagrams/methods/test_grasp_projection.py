@@ -3,9 +3,9 @@ import pytest
 import torch
 from pydrake.math import RigidTransform, RotationMatrix
 
-from diagrams.station.probe import PenetrationProbe
+from diagrams.methods.grasp_projection import CloudDistance, GraspProjection, ProjectionConfig, cloud_projection
+from diagrams.protocol.precheck import PreCheck
 from hand_models import rigid_transform_to_grasp
-from learned.grasp_projection import CloudDistance, GraspProjection, ProjectionConfig, cloud_projection
 from object_models.sdf_torch import TorchSdf
 
 
@@ -46,7 +46,7 @@ def test_projection_lowers_the_precheck_penetration_and_keeps_rotations_and_limi
         points = torch.as_tensor(can.points_O, dtype=torch.float64)
         projection = GraspProjection(hand, points, TorchSdf.from_grid(can.sdf, dtype=torch.float64))
     projected = projection(torch.as_tensor(q)).numpy()
-    probe = PenetrationProbe(hand, can)
+    probe = PreCheck.of_object(hand, can)
     before, after = probe.depths(q), probe.depths(projected)
     assert np.median(before) > 0.005 and np.all(after < before) and np.median(after) < 0.005
     R = projected[:, 3:9].reshape(-1, 2, 3)

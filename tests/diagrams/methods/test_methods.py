@@ -5,7 +5,7 @@ import torch
 from diagrams.methods.heuristic import CLEARANCE
 from diagrams.methods.interface import GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method, method_names
-from diagrams.runs.verifier import GraspVerifier
+from diagrams.protocol.verifier import GraspVerifier
 from diagrams.station.config import load_station_config
 from hand_models import grasp_to_transform
 from hand_models.palm_anchor import PALM_ANCHOR_TOWARD_FINGERS as ANCHOR_TOWARD_FINGERS

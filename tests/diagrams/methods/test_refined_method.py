@@ -7,10 +7,10 @@ import torch
 
 from diagrams.methods.interface import GraspRequest
 from diagrams.methods.refined import TactileRefinedMethod, load_refiner
+from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.propose import checked_proposal
-from diagrams.runs.verifier import GraspVerifier
 from diagrams.station.config import load_station_config
-from learned.refiner import TactileRefiner, refiner_config_for
+from learned.refiner.model import TactileRefiner, refiner_config_for
 from learned.tactile.encoder import GraphTactileEncoder
 
 

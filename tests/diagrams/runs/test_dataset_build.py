@@ -13,9 +13,9 @@ import pytest
 from diagrams.cli import main
 from diagrams.runs import dataset_build
 from diagrams.runs.dataset_build import BuildSettings, build_dataset, dataset_info
-from learned.grasp_dataset import GraspDataset, shard_paths
-from learned.grasp_perturbation import STEP
-from learned.grasp_shards import FIELDS, TIMING_FIELDS, read_shard
+from learned.datasets.grasp_dataset import GraspDataset, shard_paths
+from learned.datasets.grasp_shards import FIELDS, TIMING_FIELDS, read_shard
+from learned.refiner.perturbation import STEP
 from object_models import ObjectLibrary
 from object_models.holdout import training_pool
 

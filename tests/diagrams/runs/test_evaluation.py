@@ -4,8 +4,8 @@ import json
 import numpy as np
 import pytest
 
+from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
-from diagrams.runs.rollout import RolloutRunner
 from object_models import ObjectLibrary
 
 TIMINGS = ("wall_s", "cpu_s", "propose_cpu_s")

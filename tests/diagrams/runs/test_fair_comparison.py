@@ -9,9 +9,9 @@ import pytest
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method, register_method
+from diagrams.protocol.rollout import RolloutRunner
+from diagrams.protocol.verifier import VerifiedGrasp
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
-from diagrams.runs.rollout import RolloutRunner
-from diagrams.runs.verifier import VerifiedGrasp
 from object_models import ObjectLibrary
 
 G = 2

@@ -19,7 +19,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from diagrams.runs.rollout import RolloutRunner
+from diagrams.protocol.rollout import RolloutRunner
 from diagrams.station.config import LcmHandDriver, StationConfig
 from diagrams.station.hand_sim import MakeHandSim
 from diagrams.station.hardware import MakeHandHardwareInterface
@@ -394,8 +394,8 @@ def test_a_grasp_over_lcm_matches_the_simulated_station(hand, can, power_grasp, 
     """The power grasp run by the protocol's closer on the hardware-mode station against the
     hand-sim (hold load and judge on the hand-sim's world) and by the simulated station: the
     same settled joint angles within SETTLED_TOLERANCE and the same outcome."""
-    from diagrams.protocol import AddProtocol
-    from diagrams.systems.hand_closer import Phase
+    from diagrams.protocol.closer import Phase
+    from diagrams.protocol.diagram import AddProtocol
 
     builder, config, X_OH, theta, sim, station = sim_and_station(hand, can, power_grasp)
     protocol = AddProtocol(builder, station, hand, config, can.mass, world=sim)

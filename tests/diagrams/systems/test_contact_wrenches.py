@@ -1,6 +1,6 @@
 import numpy as np
 
-from diagrams.runs.rollout import RolloutRunner
+from diagrams.protocol.rollout import RolloutRunner
 
 
 def test_link_wrenches_balance_the_contact_forces_on_the_object(hand, can, power_grasp):

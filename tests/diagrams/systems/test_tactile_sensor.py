@@ -16,9 +16,9 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.figures.tactile import render_tactile_png
 from diagrams.systems.body_pose import BodyPoseSelector
+from diagrams.systems.skin_field import TactileConfig, pressure_from_poses, tactile_from_poses
 from diagrams.systems.tactile_sensor import TactileSensor
 from hand_models.tactile_layout import TactileLayout
-from learned.tactile.field import TactileConfig, pressure_from_poses, tactile_from_poses
 from learned.tactile.reading import TactileReading
 from object_models import SdfGrid
 from object_models.sdf_torch import TorchSdf

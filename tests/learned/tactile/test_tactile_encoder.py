@@ -7,7 +7,7 @@ import torch
 
 from hand_models import HandSpec
 from hand_models.spec import DEFAULT_YAML
-from learned.grasp_dataset import GraspDataset
+from learned.datasets.grasp_dataset import GraspDataset
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder, TactileEncoderConfig, tactile_tree_edges
 
 SAMPLE = Path(__file__).parents[2] / "data" / "grasp_sample"

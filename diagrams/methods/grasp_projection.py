@@ -1,0 +1,120 @@
+"""Penetration-aware projection of sampled grasps: a few gradient steps on q that push the hand
+out of the object while staying near the sample (issue 14; the diffusion sampler's last step).
+
+The energy per grasp is the force-closure optimiser's penetration term
+(`diagrams.methods.force_closure.energies.penetration_energy`: the object's cloud points inside the
+hand's primitives, plus the hand's capsule spheres inside the object) plus a proximity term
+w_prox ||(q' - q) / scale||^2, so a grasp that does not penetrate is left where it is.
+
+The object's signed distance comes from either
+- its SDF grid (`object_models.sdf_torch.TorchSdf`), where the object model is known, or
+- `CloudDistance`, a proxy from the cloud alone (points and outward normals, what a camera
+  gives): the distance to the nearest cloud point, negative where the point lies behind that
+  point's tangent plane.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from diagrams.methods.force_closure.energies import penetration_energy
+from diagrams.methods.force_closure.hand_geometry import HandGeometry
+from hand_models import HandKinematics, HandSpec, grasp_to_transform, matrix_to_rotation_6d, rotation_6d_to_matrix
+
+
+class CloudDistance:
+    """A signed distance proxy from a cloud: phi(p) = sign((p - c) . n_c) ||p - c||, c the
+    nearest cloud point and n_c its outward normal. ``query`` has `TorchSdf.query`'s signature."""
+
+    def __init__(self, points_O: torch.Tensor, normals_O: torch.Tensor):
+        self.points_O = points_O
+        self.normals_O = torch.nn.functional.normalize(normals_O, dim=-1)
+
+    def query(self, p_OQ: torch.Tensor) -> torch.Tensor:
+        """phi (B, N) at points p_OQ (B, N, 3)."""
+        with torch.no_grad():
+            nearest = torch.cdist(p_OQ.reshape(-1, 3), self.points_O).argmin(dim=-1).reshape(p_OQ.shape[:-1])
+        offset = p_OQ - self.points_O[nearest]
+        side = torch.sign((offset * self.normals_O[nearest]).sum(-1)).detach()
+        return torch.where(side < 0, -1.0, 1.0) * offset.norm(dim=-1)
+
+
+@dataclasses.dataclass(frozen=True)
+class ProjectionConfig:
+    """``steps`` of Adam at ``lr`` on the unit-scale q (position / ``position_scale``, the 6-D
+    rotation / ``rotation_scale``, joints / ``joint_scale``); ``w_prox`` weighs the proximity to the sample;
+    ``object_points`` of the cloud enter the penetration term. ``steps`` 0: no projection."""
+
+    steps: int = 30
+    lr: float = 0.1  # chosen on the selection holdout: 75.9% of candidates pass at 0.1, 71.5% at 0.05
+    w_prox: float = 1e-3
+    position_scale: float = 0.01  # m
+    rotation_scale: float = 0.1
+    joint_scale: float = 0.1  # rad
+    object_points: int = 1024
+
+
+class GraspProjection:
+    """Projects grasps on one object, given as its cloud and a signed distance (`CloudDistance`
+    or a `TorchSdf`); tensors on the cloud's device and dtype."""
+
+    def __init__(self, hand: HandSpec, points_O: torch.Tensor, distance, config: ProjectionConfig | None = None):
+        self.config = c = config if config is not None else ProjectionConfig()
+        dtype, device = points_O.dtype, points_O.device
+        self.kinematics = HandKinematics(hand, dtype=dtype, device=device)
+        self.geometry = HandGeometry(hand, dtype=dtype, device=device)
+        stride = max(1, len(points_O) // c.object_points)
+        self.points_O = points_O[::stride][: c.object_points]
+        self.distance = distance
+        self.lower = torch.tensor(hand.lower, dtype=dtype, device=device)
+        self.upper = torch.tensor(hand.upper, dtype=dtype, device=device)
+        self.scale = torch.tensor([c.position_scale] * 3 + [c.rotation_scale] * 6 + [c.joint_scale] * len(hand.lower),
+                                  dtype=dtype, device=device)
+
+    def penetration(self, q: torch.Tensor) -> torch.Tensor:
+        """The penetration energy (B,) of grasps q (B, 29), in m."""
+        X_OL, points = self._link_poses_and_points(q)
+        return penetration_energy(self.geometry.penetration(X_OL, points),
+                                  self.distance.query(self.geometry.sphere_centres(X_OL)),
+                                  self.geometry.sphere_radius.to(q))
+
+    @torch.no_grad()
+    def deepest(self, q: torch.Tensor) -> torch.Tensor:
+        """The deepest penetration (B,) of each grasp q (B, 29) by the same two measures, in m: a
+        cloud-based stand-in for the pre-check's penetration where no object model is known."""
+        X_OL, points = self._link_poses_and_points(q)
+        spheres = self.geometry.sphere_radius.to(q) - self.distance.query(self.geometry.sphere_centres(X_OL))
+        return torch.maximum(self.geometry.penetration(X_OL, points, deepest=True), spheres.amax(-1).clamp(min=0.0))
+
+    def _link_poses_and_points(self, q: torch.Tensor):
+        X_OH, theta = grasp_to_transform(q)
+        return self.kinematics.link_poses(X_OH, theta), self.points_O.expand(len(q), -1, -1)
+
+    def __call__(self, q: torch.Tensor) -> torch.Tensor:
+        """The projected grasps (B, 29): rotation re-orthonormalised, joints within their limits."""
+        c = self.config
+        if c.steps == 0:
+            return q
+        z0 = (q / self.scale).detach()
+        z = z0.clone().requires_grad_(True)
+        optimizer = torch.optim.Adam([z], lr=c.lr)
+        with torch.enable_grad():
+            for _ in range(c.steps):
+                energy = self.penetration(z * self.scale) + c.w_prox * ((z - z0) ** 2).sum(-1)
+                optimizer.zero_grad(set_to_none=True)
+                energy.sum().backward()
+                optimizer.step()
+        q = (z * self.scale).detach()
+        rotation = matrix_to_rotation_6d(rotation_6d_to_matrix(q[:, 3:9]))
+        return torch.cat([q[:, :3], rotation, torch.maximum(torch.minimum(q[:, 9:], self.upper), self.lower)], -1)
+
+
+def cloud_projection(hand: HandSpec, points_O, normals_O, config: ProjectionConfig | None = None,
+                     dtype: torch.dtype = torch.float32, device=None) -> GraspProjection:
+    """A `GraspProjection` that knows only the cloud (`CloudDistance`)."""
+    points = torch.as_tensor(np.asarray(points_O), dtype=dtype, device=device)
+    normals = torch.as_tensor(np.asarray(normals_O), dtype=dtype, device=device)
+    return GraspProjection(hand, points, CloudDistance(points, normals), config)

@@ -1,0 +1,90 @@
+"""Ranks candidate grasps as the diffusion methods do, and picks the one to execute."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from diagrams.methods.diffusion import GraspCandidates, rank_candidates
+from diagrams.methods.interface import RankedGrasps
+from diagrams.protocol.precheck import PreCheck, passes_penetration
+from hand_models import GRASP_DIM
+
+
+class GraspRanker(LeafSystem):
+    """The best ``num_grasps`` candidates by the score of the diffusion methods
+    (`rank_candidates`: anchor score, pre-check penetration from a geometry-only probe).
+
+    .. pydrake_system::
+
+        name: GraspRanker
+        input_ports:
+        - grasp.candidates
+        - object.anchor_scores (optional: unconnected for the unanchored model)
+        output_ports:
+        - grasp.ranked
+
+    ``grasp.candidates`` is a `GraspCandidates`; ``grasp.ranked`` a `RankedGrasps`, best first.
+    ``precheck`` is the object's `PreCheck` (its geometry, as the methods' phase-1
+    pre-check reads it). The output depends on the inputs only.
+    """
+
+    def __init__(self, precheck: PreCheck, num_grasps: int):
+        super().__init__()
+        if num_grasps <= 0:
+            raise ValueError(f"GraspRanker: num_grasps must be positive, got {num_grasps}")
+        self._precheck, self._num_grasps = precheck, int(num_grasps)
+        empty = GraspCandidates(np.zeros((0, GRASP_DIM)), np.zeros(0, dtype=np.int64))
+        self.DeclareAbstractInputPort("grasp.candidates", AbstractValue.Make(empty))
+        self.DeclareAbstractInputPort("object.anchor_scores", AbstractValue.Make(np.zeros(0)))
+        self.DeclareAbstractOutputPort(
+            "grasp.ranked", lambda: AbstractValue.Make(RankedGrasps(np.zeros((0, GRASP_DIM)), np.zeros(0))),
+            self._calc, {self.all_input_ports_ticket()})
+
+    def _calc(self, context, output):
+        candidates = self.GetInputPort("grasp.candidates").Eval(context)
+        scores_port = self.GetInputPort("object.anchor_scores")
+        scores = scores_port.Eval(context) if scores_port.HasValue(context) else None
+        depth = self._precheck.depths(candidates.q)
+        output.set_value(rank_candidates(candidates, scores, depth, passes_penetration(depth, self._precheck.protocol),
+                                         self._num_grasps))
+
+
+class GraspSelector(LeafSystem):
+    """The grasp to execute: entry ``rank`` (0: the best) of a ranked list.
+
+    .. pydrake_system::
+
+        name: GraspSelector
+        input_ports:
+        - grasp.ranked
+        output_ports:
+        - grasp.q
+        - hand.preshape
+
+    ``grasp.ranked`` is a `RankedGrasps` (from `GraspRanker`, or from a refiner in the
+    pipeline's refiner slot); ``grasp.q`` the selected q (29) = (p_OH, 6-D rotation, theta)
+    and ``hand.preshape`` its joint angles theta (20), for the `HandCloser`. Fewer ranked
+    grasps than ``rank + 1`` is a ValueError naming the port.
+    """
+
+    def __init__(self, rank: int = 0, num_joints: int = GRASP_DIM - 9):
+        super().__init__()
+        self._rank = int(rank)
+        self.DeclareAbstractInputPort("grasp.ranked", AbstractValue.Make(
+            RankedGrasps(np.zeros((0, GRASP_DIM)), np.zeros(0))))
+        self.DeclareVectorOutputPort("grasp.q", GRASP_DIM, self._calc_q, {self.all_input_ports_ticket()})
+        self.DeclareVectorOutputPort("hand.preshape", num_joints, self._calc_preshape, {self.all_input_ports_ticket()})
+
+    def selected(self, context) -> np.ndarray:
+        ranked = self.get_input_port().Eval(context)
+        if len(ranked.q) <= self._rank:
+            raise ValueError(f"GraspSelector grasp.ranked: {len(ranked.q)} grasps, none at rank {self._rank}")
+        return ranked.q[self._rank]
+
+    def _calc_q(self, context, output):
+        output.SetFromVector(self.selected(context))
+
+    def _calc_preshape(self, context, output):
+        output.SetFromVector(self.selected(context)[9:])

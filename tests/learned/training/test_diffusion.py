@@ -1,0 +1,104 @@
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hand_models import HandSpec
+from learned.datasets.grasp_dataset import shard_paths
+from learned.datasets.grasp_shards import read_shard, shard_name, write_shard
+from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+from learned.training.diffusion import (
+    DiffusionTrainConfig,
+    TrainingObject,
+    augmentation,
+    draw_weights,
+    make_batch,
+    train,
+    training_objects,
+)
+from object_models import ObjectLibrary
+from object_models.holdout import seen_holdout
+
+SAMPLE = Path(__file__).parents[2] / "data" / "grasp_sample" / "heuristic"
+
+
+def tiny(anchored=True, **overrides) -> DiffusionTrainConfig:
+    small = GraspDiffusionConfig(anchored=anchored, num_points=256)
+    settings = dict(corpus=(str(SAMPLE),), model=small, steps=4, steps_per_epoch=2, objects_per_batch=2,
+                    grasps_per_object=2, val_fraction=0.0, warmup_steps=1)
+    return DiffusionTrainConfig(**{**settings, **overrides})
+
+
+@pytest.mark.parametrize("anchored", [True, False])
+def test_training_lowers_the_loss_and_resumes_exactly(tmp_path, assert_resumes_exactly, anchored):
+    config = tiny(anchored, steps=8, lr=3e-3)
+    complete = train(config, tmp_path / "complete")
+    history = [json.loads(line) for line in (tmp_path / "complete" / "history.jsonl").read_text().splitlines()]
+    assert history[-1]["loss"] < history[0]["loss"]
+    assert_resumes_exactly(train, config, tmp_path / "complete")
+    model = GraspDiffusion.from_pretrained(complete)
+    assert model.config.anchored == anchored and len(model.config.joint_lower) == 20
+
+
+def test_a_different_config_is_refused(tmp_path):
+    train(tiny(), tmp_path)
+    with pytest.raises(ValueError, match="different config"):
+        train(dataclasses.replace(tiny(), lr=5e-4), tmp_path)
+
+
+@pytest.mark.parametrize("foreign", ["unseen", "report", "selection"])
+def test_unseen_and_holdout_objects_never_enter_training(tmp_path, foreign):
+    object_id = ObjectLibrary.default().ids(split="unseen")[0] if foreign == "unseen" else seen_holdout(foreign)[0]
+    shard = read_shard(shard_paths(SAMPLE)[0])
+    shard.attrs.update(object_id=object_id, split="seen")  # a mislabelled shard must not slip through
+    corpus = tmp_path / "corpus"
+    write_shard(corpus / "shards" / shard_name(object_id), shard)
+    with pytest.raises(ValueError, match="outside the training pool"):
+        train(dataclasses.replace(tiny(), corpus=(str(corpus),)), tmp_path / "out")
+
+
+def _object(source, category, index):
+    return TrainingObject(f"{source}/{category}_{index}", source, category, *(np.zeros(0),) * 5)
+
+
+def test_balanced_draws_give_each_source_then_each_category_an_equal_share():
+    objects = ([_object("random_urdfs", "cluster_00", i) for i in range(30)]
+               + [_object("random_urdfs", "cluster_01", i) for i in range(10)]
+               + [_object("procedural", "mug", i) for i in range(4)])
+    weights = draw_weights(objects, balance=True)
+    assert weights[:30].sum() == pytest.approx(0.25) and weights[30:40].sum() == pytest.approx(0.25)
+    assert weights[40:].sum() == pytest.approx(0.5) and np.allclose(weights[40:], 0.125)
+    assert np.allclose(draw_weights(objects, balance=False), 1 / 44)
+
+
+def test_augmentation_tilts_within_its_bound_and_scales_within_its_range():
+    config = DiffusionTrainConfig(tilt_max=0.26, scale_range=(0.85, 1.15))
+    rng = np.random.default_rng(0)
+    draws = [augmentation(config, rng) for _ in range(500)]
+    for R, _ in draws:
+        assert np.allclose(R @ R.T, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
+    tilts = np.array([np.arccos(np.clip(R[2, 2], -1, 1)) for R, _ in draws])
+    scales = np.array([s for _, s in draws])
+    assert tilts.max() <= 0.26 + 1e-9 and tilts.max() > 0.2
+    assert 0.85 <= scales.min() < 0.9 and 1.1 < scales.max() <= 1.15
+    upright = DiffusionTrainConfig(tilt_max=0.0, scale_range=(1.0, 1.0))
+    R, s = augmentation(upright, rng)
+    assert R[2, 2] == pytest.approx(1.0) and s == 1.0
+
+
+def test_a_batch_scales_the_cloud_and_the_palm_but_not_the_joints():
+    hand = HandSpec.load()
+    fc = dataclasses.replace(tiny(), corpus=(str(SAMPLE.with_name("force-closure")),))  # joints differ per grasp
+    objects = training_objects(fc, hand)
+    config = dataclasses.replace(fc, tilt_max=0.0, rotate_about_z=False, scale_range=(1.1, 1.1), palm_jitter=0.0,
+                                 objects_per_batch=1)
+    batch = make_batch(objects[:1], config, np.random.default_rng(0), "cpu")
+    o = objects[0]
+    picked = [np.flatnonzero(np.all(np.isclose(o.q[:, 9:], row[9:].numpy(), atol=1e-6), axis=1))
+              for row in batch["q"]]
+    assert all(len(p) for p in picked)  # joints unchanged
+    for row, p in zip(batch["q"].numpy(), picked):
+        assert np.allclose(row[:3], 1.1 * o.q[p[0], :3], atol=1e-6)
+    assert np.abs(batch["points"].numpy()).max() == pytest.approx(1.1 * np.abs(o.points_O).max(), rel=0.05)
