@@ -22,7 +22,7 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--object", default=None,
                       help="object id (palmgrasp list objects; default: the bundled procedural can)")
     demo.add_argument("--grasps", type=int, default=8)
-    demo.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: palm-diffusion)")
+    demo.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: tactile-refined)")
     grasp = commands.add_parser("grasp", help="a method's grasps on your own mesh (STL, OBJ, PLY) or point cloud")
     source = grasp.add_mutually_exclusive_group(required=True)
     source.add_argument("--mesh", type=Path, help="the object's mesh file, z up")
@@ -30,7 +30,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="a point cloud file, z up, metres (PLY, or NPZ with points [normals] [viewpoint]); "
                              "methods that work from a cloud alone only, no simulation")
     grasp.add_argument("--scale", type=float, default=1.0, help="metres per file unit (0.001 for millimetres)")
-    grasp.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: palm-diffusion)")
+    grasp.add_argument("--method", default=None,
+                       help="grasp method (palmgrasp list methods; default: tactile-refined, from a cloud palm-diffusion)")
     grasp.add_argument("--grasps", type=int, default=8)
     grasp.add_argument("--candidates", type=int, default=64, help="candidate budget")
     grasp.add_argument("--seed", type=int, default=0)
@@ -98,7 +99,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from diagrams.methods.registry import DEFAULT_METHOD
+    from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD
     try:
         if args.command == "demo":
             from diagrams.demo import run_demo
@@ -107,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
                      method=args.method or DEFAULT_METHOD)
         elif args.command == "grasp" and args.cloud is not None:
             from diagrams.runs.cloud_grasps import grasp_cloud_file
-            grasp_cloud_file(args.cloud, args.method or DEFAULT_METHOD, grasps=args.grasps, candidates=args.candidates,
+            grasp_cloud_file(args.cloud, args.method or DEFAULT_CLOUD_METHOD, grasps=args.grasps, candidates=args.candidates,
                              seed=args.seed, out=args.out)
         elif args.command == "grasp":
             from diagrams.runs.own_object import grasp_own_object

@@ -12,7 +12,11 @@ from typing import Callable
 
 from diagrams.methods.interface import GraspMethod
 
-DEFAULT_METHOD = "palm-diffusion"  # what the demo, `palmgrasp grasp` and the notebooks run unless told
+# What the demo, `palmgrasp grasp` and the notebooks run unless told: the full pipeline (the best
+# SR of Tables I/II); from a cloud alone, without an object model to verify against, the best
+# method that plans from a cloud.
+DEFAULT_METHOD = "tactile-refined"
+DEFAULT_CLOUD_METHOD = "palm-diffusion"
 
 BUILTIN_METHODS = {
     "heuristic": "diagrams.methods.heuristic:NormalStandoffHeuristic",
