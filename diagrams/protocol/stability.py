@@ -6,10 +6,13 @@ the first step grow through the contact events of the closing. A grasp is *stabl
 each of ``count`` perturbed starts gives the outcome reason of the unperturbed one. The
 perturbations (`StabilityConfig`) move the palm by ``position`` along a random direction,
 turn it by ``angle`` about a random axis and offset every joint by up to ``joint`` (kept in
-its limits): 50 um and 0.5 mrad by default, about 1e11 times floating-point noise at these
-magnitudes and far below anything physical (a real hand repeats a pose to about a
-millimetre, and the pre-check tolerates 5 mm of overlap). An outcome that survives them is
-far from a bifurcation, so a test or a figure built on it does not depend on the machine.
+its limits): 0.5 mm and 5 mrad by default. That is some 1e12 times floating-point noise, and
+it has to be: a difference of 1e-16 grows through the contact events of the closing, and
+perturbations of 50 um were seen to leave a grasp that flips between machines with one
+outcome on every start. It is still below anything physical: a real hand repeats a pose to
+about a millimetre, and the pre-check tolerates 5 mm of overlap. An outcome that survives
+them is far from a bifurcation, so a test or a figure built on it does not depend on the
+machine.
 """
 
 from __future__ import annotations
@@ -29,10 +32,10 @@ class StabilityConfig:
     """The perturbations of a grasp's start: palm ``position`` (m) and ``angle`` (rad), each
     joint uniformly within +-``joint`` (rad), ``count`` of them drawn with ``seed``."""
 
-    position: float = 5e-5
-    angle: float = 5e-4
-    joint: float = 5e-4
-    count: int = 6
+    position: float = 5e-4
+    angle: float = 5e-3
+    joint: float = 5e-3
+    count: int = 8
     seed: int = 0
 
     def __post_init__(self):

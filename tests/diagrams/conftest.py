@@ -33,7 +33,11 @@ def grasp_at(hand):
 
 @pytest.fixture(scope="session")
 def power_grasp(hand, can, grasp_at):
-    """The can lying across the palm near the finger bases, 1 cm above the palmar face."""
+    """The can lying across the palm near the finger bases (4 cm toward them from the palm's
+    centre), 7 mm above the palmar face. It holds with about 5 mm of displacement, a quarter of
+    the bound, under every perturbation of `StabilityConfig()` (test_stability.py asserts it),
+    so its outcome does not depend on the machine. (At 3 cm and 1 cm above the palm it held
+    with 7.8 mm on one CPU and dropped with 22.3 mm on another.)"""
     (_, _, palm_size), = hand.collision_primitives()[hand.palm_link]
     radius = np.ptp(can.trimesh().bounds[:, 0]) / 2
-    return grasp_at([0.03, 0.0, palm_size[2] / 2 + radius + 0.01])
+    return grasp_at([0.04, 0.0, palm_size[2] / 2 + radius + 0.007])
