@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -44,10 +45,13 @@ class GraspVerifier:
     ``counts``: how many grasps each has been asked for, how many of the pre-checked ones
     passed (``precheck_passed``: within the protocol's penetration bound and joint limits), and
     ``cpu_s``, the core-seconds both spent (this process's CPU time, models built on first use).
+    ``on_settle_close(1)`` is called after each settle-close (a run's progress report).
     """
 
-    def __init__(self, hand: HandSpec, asset: ObjectAsset, config: StationConfig):
+    def __init__(self, hand: HandSpec, asset: ObjectAsset, config: StationConfig,
+                 on_settle_close: Callable[[int], None] | None = None):
         self.__hand, self.__asset, self.__config = hand, asset, config
+        self.__on_settle_close = on_settle_close
         self.__precheck: PreCheck | None = None
         self.__runner: RolloutRunner | None = None
         self.__counts = {"precheck": 0, "precheck_passed": 0, "settle_close": 0, "cpu_s": 0.0}
@@ -78,6 +82,8 @@ class GraspVerifier:
         self.__counts["settle_close"] += 1
         settled = self.__runner.verify(q)
         self.__counts["cpu_s"] += time.process_time() - cpu0
+        if self.__on_settle_close is not None:
+            self.__on_settle_close(1)
         reading = None if settled.signature is None else settled.signature.reading
         return VerifiedGrasp(settled.q, settled.penetration, settled.precheck_failure, settled.theta,
                              None if reading is None else np.array(reading.pressure), settled.closed_at)

@@ -26,7 +26,6 @@ import dataclasses
 import hashlib
 import importlib.metadata
 import json
-import os
 import subprocess
 import time
 from collections import defaultdict
@@ -34,16 +33,16 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from diagrams.methods.interface import GraspMethod
 from diagrams.methods.registry import method_class
 from diagrams.protocol.outcome import INVALID, GraspOutcome
 from diagrams.protocol.rollout import RolloutResult, RolloutRunner
-from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, directory_kind, resolve_station_config
+from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks
 from diagrams.runs.objects import object_seed, select_objects, worker_context
-from diagrams.runs.parallel import check_workers, run_tasks
+from diagrams.runs.parallel import check_workers
 from diagrams.runs.propose import propose_grasps
 from diagrams.station.config import protocol_label, station_config_from_yaml
 from hand_models import NUM_TACTILE, HandSpec
@@ -116,30 +115,29 @@ def code_version() -> str:
 
 
 @dataclasses.dataclass(frozen=True)
-class _ObjectTask:
-    """One object's work; ``generator`` is the method's class, pickled by reference (see
+class _ObjectWork:
+    """An object task's payload; ``generator`` is the method's class, pickled by reference (see
     `diagrams.runs.evaluation`)."""
 
-    object_id: str
     settings: BuildSettings
     generator: Callable[[], GraspMethod]
     code_version: str
 
 
-def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
-    """One object's shard, built in a worker: (id, shard or None, error reason or None). What
-    every object needs (library, hand, station config) is loaded outside the per-object
-    error record: its failure is the whole build's and stops it."""
-    settings = task.settings
+def _build_object(task: ObjectTask) -> ObjectResult:
+    """One object's shard (the result's value), built in a worker. What every object needs
+    (library, hand, station config) is loaded outside the per-object error record: its failure
+    is the whole build's and stops it."""
+    settings = task.payload.settings
     library, hand = worker_context()
     config = station_config_from_yaml(settings.station_config, "build.json station_config")
     try:
         asset = library.load(task.object_id)
-        ranked, _ = propose_grasps(task.generator(), asset, hand, config, settings.budget,
+        ranked, _ = propose_grasps(task.payload.generator(), asset, hand, config, settings.budget,
                                    settings.grasps_per_object, settings.seed)
         runner = RolloutRunner(hand, asset, config)
     except Exception as error:  # one bad object is recorded and the build goes on
-        return task.object_id, None, f"{type(error).__name__}: {error}"
+        return ObjectResult(task.object_id, units=settings.rows_per_object, error=f"{type(error).__name__}: {error}")
     rows = [(q, i, NO_PERTURBATION) for i, q in enumerate(ranked.q)]
     rows += _perturbations(ranked.q, settings, hand, asset.id)
     results = [_run(runner, q) for q, _, _ in rows]
@@ -147,13 +145,8 @@ def _build_object(task: _ObjectTask) -> tuple[str, Shard | None, str | None]:
     attrs = {"build_id": settings.build_id(), "object_id": asset.id, "category": asset.category,
              "split": asset.split, "generator": settings.generator, "seed": settings.seed,
              "object_seed": np.asarray(object_seed(settings.seed, asset.id), np.int64),
-             "code_version": task.code_version, "protocol_version": protocol_label(config)[0]}
-    return task.object_id, Shard(attrs, arrays), None
-
-
-def _lost_object(task: _ObjectTask, reason: str) -> tuple[str, None, str]:
-    """The result of an object whose worker process kept dying (`run_tasks`)."""
-    return task.object_id, None, reason
+             "code_version": task.payload.code_version, "protocol_version": protocol_label(config)[0]}
+    return ObjectResult(task.object_id, Shard(attrs, arrays), settings.rows_per_object)
 
 
 def _perturbations(grasps: np.ndarray, settings: BuildSettings, hand: HandSpec,
@@ -250,21 +243,20 @@ def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None
     errors_path = out / "errors.jsonl"
     failed = {e["object_id"] for e in read_jsonl(errors_path)}
     version = code_version()
-    tasks = [_ObjectTask(oid, settings, method_class(settings.generator), version) for oid in settings.object_ids
-             if oid not in done and oid not in failed]
-    bar = tqdm(total=len(settings.object_ids) * settings.rows_per_object, disable=not progress,
-               initial=len(done) * settings.rows_per_object, unit="grasp", desc=settings.generator)
-    workers = max(1, min(workers or os.cpu_count() or 1, len(tasks) or 1))
+    work = _ObjectWork(settings, method_class(settings.generator), version)
+    tasks = [ObjectTask(oid, work) for oid in settings.object_ids if oid not in done and oid not in failed]
     wall0, built = time.perf_counter(), 0
-    for object_id, shard, error in run_tasks(_build_object, tasks, workers, ray_address, on_lost=_lost_object):
-        if error is not None:
-            append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
-            bar.write(f"object '{object_id}' skipped: {error}")
-        else:
-            write_shard(out / SHARD_DIR / shard_name(object_id), shard)
-            built += shard.num_grasps
-        bar.update(settings.rows_per_object)
-    bar.close()
+
+    def write(result: ObjectResult) -> None:
+        nonlocal built
+        if result.error is None:
+            write_shard(out / SHARD_DIR / shard_name(result.object_id), result.value)
+            built += result.value.num_grasps
+
+    workers = run_object_tasks(_build_object, tasks, write, workers=workers,
+                               total=len(settings.object_ids) * settings.rows_per_object,
+                               done=len(done) * settings.rows_per_object, unit="grasp", desc=settings.generator,
+                               errors_path=errors_path, ray_address=ray_address, progress=progress)
     wall = time.perf_counter() - wall0
     info = dataset_info(out)
     info["this_run"] = {"labelled_grasps": built, "wall_s": wall, "workers": workers,

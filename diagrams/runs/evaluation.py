@@ -38,7 +38,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from diagrams.methods.interface import GraspMethod
 from diagrams.methods.registry import method_class
@@ -47,8 +46,9 @@ from diagrams.protocol.rollout import RolloutResult, RolloutRunner
 from diagrams.runs.jsonl import append_jsonl, read_jsonl, write_json
 from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
 from diagrams.runs.metrics import summarize
+from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks
 from diagrams.runs.objects import select_objects, worker_context
-from diagrams.runs.parallel import check_workers, run_tasks
+from diagrams.runs.parallel import check_workers
 from diagrams.runs.propose import propose_grasps
 from diagrams.station.config import protocol_label, station_config_digest, station_config_from_yaml
 from object_models import ObjectLibrary
@@ -98,55 +98,54 @@ class EvalSettings:
 
 
 @dataclasses.dataclass(frozen=True)
-class _ObjectTask:
-    """One object's work. ``method`` is the method's class, pickled by reference, so a worker
-    process imports the module that defines (and registers) it: a method of one's own must
-    live in an importable module to run in worker processes."""
+class _ObjectWork:
+    """An object task's payload. ``method`` is the method's class, pickled by reference, so a
+    worker process imports the module that defines (and registers) it: a method of one's own
+    must live in an importable module to run in worker processes. ``skip``: the grasp indices
+    a resumed run already holds."""
 
-    object_id: str
     settings: EvalSettings
     method: Callable[[], GraspMethod]
     skip: frozenset[int]
 
 
 @dataclasses.dataclass
-class _ObjectResult:
-    """What a worker sends back: the records, the tactile arrays of each stored grasp index
-    (written by the driver), or the reason the object could not be evaluated at all."""
+class _Graded:
+    """An evaluated object's records and the tactile arrays of each stored grasp index
+    (written by the driver)."""
 
-    object_id: str
     records: list[dict]
     tactile: dict[int, dict[str, np.ndarray]]
-    error: str | None = None
 
 
-def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
+def _evaluate_object(task: ObjectTask) -> ObjectResult:
     """Runs one object's G grasps in a worker."""
-    settings = task.settings
+    settings, work = task.payload.settings, task.payload
     try:
         objects, hand = worker_context(settings.objects_dir)
         asset = objects.load(task.object_id)
         config = station_config_from_yaml(settings.station_config)
         runner = RolloutRunner(hand, asset, config, record_period=settings.tactile_period)
     except Exception as error:  # one bad object is recorded and the run goes on
-        return _ObjectResult(task.object_id, [], {}, f"{type(error).__name__}: {error}")
+        return ObjectResult(task.object_id, error=f"{type(error).__name__}: {error}")
     label, _ = protocol_label(config)
     common = {"object_id": asset.id, "category": asset.category, "split": asset.split,
               "source": asset.source, "protocol_version": label,
               "config_sha256": settings.config_sha256}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        ranked, counts = propose_grasps(task.method(), asset, hand, config, settings.candidates, settings.grasps,
+        ranked, counts = propose_grasps(work.method(), asset, hand, config, settings.candidates, settings.grasps,
                                         settings.seed)
     except Exception as error:  # the method failed on this object: G failed grasps, and the run goes on
         failed = method_error_record(f"{type(error).__name__}: {error}", settings.disturbance,
                                       time.perf_counter() - wall0, time.process_time() - cpu0)
-        return _ObjectResult(task.object_id, [{**common, "grasp_index": index, **failed}
-                                              for index in range(settings.grasps) if index not in task.skip], {})
+        records = [{**common, "grasp_index": index, **failed} for index in range(settings.grasps)
+                   if index not in work.skip]
+        return ObjectResult(task.object_id, _Graded(records, {}), len(records))
     propose_cpu_s = time.process_time() - cpu0
     records, tactile = [], {}
     for index, q in enumerate(ranked.q):
-        if index in task.skip:
+        if index in work.skip:
             continue
         try:
             result = runner.run(q, disturbance=settings.disturbance)
@@ -160,7 +159,7 @@ def _evaluate_object(task: _ObjectTask) -> _ObjectResult:
                 tactile[index].update(result.series.arrays())
             record["tactile_file"] = str(_tactile_path(asset.id, index))
         records.append(record)
-    return _ObjectResult(task.object_id, records, tactile)
+    return ObjectResult(task.object_id, _Graded(records, tactile), len(records))
 
 
 def _finite(value) -> float | None:
@@ -199,11 +198,6 @@ def _check_records(records: list[dict], path: Path, settings: EvalSettings) -> N
                              f"(config_sha256 {record.get('config_sha256')}, this run {settings.config_sha256})")
         if record.get("object_id") not in wanted:
             raise ValueError(f"{path} line {line}: object '{record.get('object_id')}' is not one of this run's")
-
-
-def _lost_object(task: _ObjectTask, reason: str) -> _ObjectResult:
-    """The result of an object whose worker process kept dying (`run_tasks`)."""
-    return _ObjectResult(task.object_id, [], {}, reason)
 
 
 def run_manifest(settings: EvalSettings) -> tuple[EvalSettings, dict]:
@@ -246,23 +240,23 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     for record in records:
         done.setdefault(record["object_id"], set()).add(record["grasp_index"])
     failed = {e["object_id"] for e in errors}
-    tasks = [_ObjectTask(oid, settings, method, frozenset(done.get(oid, ())))
+    tasks = [ObjectTask(oid, _ObjectWork(settings, method, frozenset(done.get(oid, ()))))
              for oid in object_ids if oid not in failed and len(done.get(oid, ())) < settings.grasps]
-    total = len(object_ids) * settings.grasps
-    bar = tqdm(total=total, initial=len(records), unit="grasp", disable=not progress, desc=settings.method)
-    workers = min(workers or os.cpu_count() or 1, len(tasks) or 1)
-    for result in run_tasks(_evaluate_object, tasks, workers, ray_address, on_lost=_lost_object):
+
+    def write(result: ObjectResult) -> None:
         if result.error is not None:
-            append_jsonl(errors_path, [{"object_id": result.object_id, "reason": result.error}])
             errors.append({"object_id": result.object_id, "reason": result.error})
-            bar.write(f"object '{result.object_id}' skipped: {result.error}")
-        for record in result.records:
-            if record["grasp_index"] in result.tactile:
-                _write_tactile(out, record["tactile_file"], result.tactile[record["grasp_index"]])
-        append_jsonl(grasps_path, result.records)
-        records.extend(result.records)
-        bar.update(len(result.records))
-    bar.close()
+            return
+        graded = result.value
+        for record in graded.records:
+            if record["grasp_index"] in graded.tactile:
+                _write_tactile(out, record["tactile_file"], graded.tactile[record["grasp_index"]])
+        append_jsonl(grasps_path, graded.records)
+        records.extend(graded.records)
+
+    run_object_tasks(_evaluate_object, tasks, write, workers=workers, total=len(object_ids) * settings.grasps,
+                     done=len(records), unit="grasp", desc=settings.method, errors_path=errors_path,
+                     ray_address=ray_address, progress=progress, progress_label="verified")
     summary = summarize(records, settings.disturbance, seed=settings.seed)
     summary.update(protocol_version=label, protocol_differences=differences, config_sha256=settings.config_sha256,
                    method=settings.method, split=settings.split, object_errors=len(errors),

@@ -9,7 +9,8 @@ produced (records, arrays) and the driver writes every file, since a worker's di
 another machine's. A task that raises ends the iteration with its error, and the tasks not
 yet started are cancelled. A task whose worker process dies (killed, out of memory, a crash
 in native code) is run again, alone, up to ``RETRIES`` times; then ``on_lost`` gives its
-result, so one such task does not end the run.
+result, so one such task does not end the run. A task may call `report_progress` while it
+works; with ``on_progress`` the driver hears it (here and in a local pool, not from Ray).
 """
 
 from __future__ import annotations
@@ -29,11 +30,13 @@ Result = TypeVar("Result")
 
 PACKAGES = ("hand_models", "object_models", "learned", "diagrams")
 RETRIES = 3  # reruns of a task lost with its worker process (here or on Ray)
+PROGRESS_PERIOD = 0.25  # s: how often a pool's driver forwards its workers' progress reports
 
 
 def run_tasks(function: Callable[[Task], Result], tasks: Iterable[Task], workers: int = 1,
               ray_address: str | None = None,
-              on_lost: Callable[[Task, str], Result] | None = None) -> Iterator[Result]:
+              on_lost: Callable[[Task, str], Result] | None = None,
+              on_progress: Callable[[int], None] | None = None) -> Iterator[Result]:
     """``function(task)`` for every task, yielded as each completes.
 
     ``ray_address``: None runs ``workers`` spawned processes (one: in this process); an
@@ -48,32 +51,54 @@ def run_tasks(function: Callable[[Task], Result], tasks: Iterable[Task], workers
     that ``function`` raises is not retried. In a pool here, the tasks that were running
     when a worker died are rerun one at a time, so the one that kills its worker is known;
     once it has been lost ``RETRIES + 1`` times, ``on_lost(task, reason)`` is its result
-    (without ``on_lost``: a RuntimeError naming it ends the run).
+    (without ``on_lost``: a RuntimeError naming it ends the run). ``on_progress(units)``
+    hears the tasks' `report_progress` calls (in this process, or forwarded from a pool).
     """
     tasks = list(tasks)
     if ray_address is not None:
         yield from _ray_results(function, tasks, workers, ray_address, on_lost)
     elif workers <= 1:
-        yield from map(function, tasks)
+        yield from _in_process(function, tasks, on_progress)
     else:
-        yield from _pool_results(function, tasks, workers, on_lost)
+        yield from _pool_results(function, tasks, workers, on_lost, on_progress)
 
 
-def _pool_results(function, tasks: list, workers: int, on_lost) -> Iterator:
+_REPORT: Callable[[int], None] | None = None  # where `report_progress` goes in this process
+
+
+def report_progress(units: int = 1) -> None:
+    """Tells the driver of the running task (if it listens) that ``units`` more of its work are done."""
+    if _REPORT is not None:
+        _REPORT(units)
+
+
+def _in_process(function, tasks: list, on_progress) -> Iterator:
+    global _REPORT
+    for task in tasks:
+        previous, _REPORT = _REPORT, on_progress
+        try:
+            result = function(task)
+        finally:
+            _REPORT = previous
+        yield result
+
+
+def _pool_results(function, tasks: list, workers: int, on_lost, on_progress) -> Iterator:
     """`run_tasks` in spawned processes: a pool over the tasks not yet done; after a worker
     died, its suspects (the tasks started and not finished) one at a time, then the rest."""
     context = multiprocessing.get_context("spawn")
     started = context.SimpleQueue()  # written before the task runs, so a killed worker's start is never lost
+    reports = context.SimpleQueue() if on_progress is not None else None
     todo, suspects, losses = list(range(len(tasks))), [], Counter()
     while todo or suspects:
         alone = bool(suspects)
         batch = [suspects.pop(0)] if alone else todo
         unfinished = set(batch)
         pool = concurrent.futures.ProcessPoolExecutor(1 if alone else min(workers, len(batch)), mp_context=context,
-                                                      initializer=_set_started_queue, initargs=(started,))
+                                                      initializer=_set_queues, initargs=(started, reports))
         futures = {pool.submit(_tracked, function, i, tasks[i]): i for i in batch}
         try:
-            for future in concurrent.futures.as_completed(futures):
+            for future in _completed(futures, reports, on_progress):
                 try:
                     result = future.result()
                 except BrokenProcessPool:
@@ -103,12 +128,26 @@ def _pool_results(function, tasks: list, workers: int, on_lost) -> Iterator:
                                         f"a crash in native code)")
 
 
+def _completed(futures, reports, on_progress) -> Iterator:
+    """The futures as they complete, forwarding the workers' progress reports meanwhile."""
+    pending = set(futures)
+    while pending:
+        finished, pending = concurrent.futures.wait(pending, timeout=PROGRESS_PERIOD if reports is not None else None,
+                                                    return_when=concurrent.futures.FIRST_COMPLETED)
+        if reports is not None:
+            units = sum(_drain_all(reports))
+            if units:
+                on_progress(units)
+        yield from finished
+
+
 _STARTED: multiprocessing.SimpleQueue | None = None
 
 
-def _set_started_queue(started) -> None:
-    global _STARTED
+def _set_queues(started, reports) -> None:
+    global _STARTED, _REPORT
     _STARTED = started
+    _REPORT = reports.put if reports is not None else None
 
 
 def _tracked(function, index: int, task):
@@ -119,10 +158,14 @@ def _tracked(function, index: int, task):
 
 def _drain(started) -> set[int]:
     """The task indices the workers reported started (all written before the pool ended)."""
-    indices = set()
-    while not started.empty():
-        indices.add(started.get())
-    return indices
+    return set(_drain_all(started))
+
+
+def _drain_all(queue) -> list:
+    items = []
+    while not queue.empty():
+        items.append(queue.get())
+    return items
 
 
 def check_workers(workers: int | None) -> None:

@@ -7,6 +7,7 @@ from diagrams.methods.interface import GraspMethod, GraspRequest, ObjectGeometry
 from diagrams.methods.registry import make_method
 from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.objects import object_rng
+from diagrams.runs.parallel import report_progress
 from diagrams.station.config import StationConfig
 from hand_models import HandSpec
 from learned.threads import torch_threads
@@ -17,10 +18,11 @@ def grasp_request(method: GraspMethod, asset: ObjectAsset, hand: HandSpec, confi
                   candidates: int, grasps: int, seed: int) -> GraspRequest:
     """The request ``method`` gets for one object: its cloud, the budget, G, the object's own
     generator (`object_rng`, so a run and its resume propose the same grasps), a phase 1-3
-    verifier, and the SDF only when the method declares ``needs_geometry``."""
+    verifier (whose settle-closes are reported as the running task's progress), and the SDF only
+    when the method declares ``needs_geometry``."""
     geometry = ObjectGeometry(asset.sdf) if method.needs_geometry else None
     return GraspRequest(asset.points_O, asset.normals_O, hand, candidates, grasps, object_rng(seed, asset.id),
-                        GraspVerifier(hand, asset, config), geometry)
+                        GraspVerifier(hand, asset, config, report_progress), geometry)
 
 
 def propose_grasps(method: str | GraspMethod, asset: ObjectAsset, hand: HandSpec, config: StationConfig,

@@ -22,51 +22,51 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from pathlib import Path
-
-from tqdm import tqdm
 
 from diagrams.protocol.outcome import SUCCESS
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.jsonl import append_jsonl, read_jsonl
 from diagrams.runs.metrics import summarize
+from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks
 from diagrams.runs.objects import worker_context
-from diagrams.runs.parallel import check_workers, run_tasks
+from diagrams.runs.parallel import check_workers
 from diagrams.station.config import station_config_from_yaml
 
 ROBUST_FILE = "robust.jsonl"
 
 
 @dataclasses.dataclass(frozen=True)
-class _ObjectGrasps:
-    """One object's held grasps to re-execute: (grasp index, q) each."""
+class _HeldGrasps:
+    """An object task's payload: the run's station config and objects folder, and the object's
+    held grasps to re-execute, (grasp index, q) each."""
 
-    object_id: str
     station_config: str
     objects_dir: str | None
     grasps: tuple[tuple[int, tuple[float, ...]], ...]
 
 
-def _disturb_object(task: _ObjectGrasps) -> list[dict]:
-    """Re-executes one object's grasps with the disturbance test (in a worker)."""
-    objects, hand = worker_context(task.objects_dir)
-    runner = RolloutRunner(hand, objects.load(task.object_id), station_config_from_yaml(task.station_config))
+def _disturb_object(task: ObjectTask) -> ObjectResult:
+    """Re-executes one object's grasps with the disturbance test (in a worker); a lost
+    object's grasps are not robust (`_lost`)."""
+    held = task.payload
+    objects, hand = worker_context(held.objects_dir)
+    runner = RolloutRunner(hand, objects.load(task.object_id), station_config_from_yaml(held.station_config))
     records = []
-    for index, q in task.grasps:
+    for index, q in held.grasps:
         result = runner.run(q, disturbance=True)
         record = {"object_id": task.object_id, "grasp_index": index, "robust": bool(result.robust),
                   "disturbance": result.disturbance, "cpu_s": result.cpu_s}
         if result.outcome.reason != SUCCESS:
             record.update(robust=False, mismatch=f"re-executed as '{result.outcome.reason}', stored '{SUCCESS}'")
         records.append(record)
-    return records
+    return ObjectResult(task.object_id, records, len(records))
 
 
-def _lost(task: _ObjectGrasps, reason: str) -> list[dict]:
+def _lost(object_id: str, held: _HeldGrasps, reason: str) -> list[dict]:
     """The records of an object whose worker kept dying: its grasps are not robust."""
-    return [{"object_id": task.object_id, "grasp_index": index, "robust": False, "disturbance": None,
-             "cpu_s": None, "mismatch": f"the worker process was lost: {reason}"} for index, _ in task.grasps]
+    return [{"object_id": object_id, "grasp_index": index, "robust": False, "disturbance": None,
+             "cpu_s": None, "mismatch": f"the worker process was lost: {reason}"} for index, _ in held.grasps]
 
 
 def run_robustness(run_dir: Path, workers: int | None = None, progress: bool = True) -> dict:
@@ -91,15 +91,18 @@ def run_robustness(run_dir: Path, workers: int | None = None, progress: bool = T
     for record in untested:
         if record["reason"] == SUCCESS:
             held.setdefault(record["object_id"], []).append((record["grasp_index"], tuple(record["q"])))
-    tasks = [_ObjectGrasps(oid, settings["station_config"], settings["objects_dir"], tuple(grasps))
-             for oid, grasps in held.items()]
-    bar = tqdm(total=len(records), initial=len(tested), unit="grasp", disable=not progress, desc="disturbance")
-    workers = min(workers or os.cpu_count() or 1, len(tasks) or 1)
-    for result in run_tasks(_disturb_object, tasks, workers, on_lost=_lost):
-        append_jsonl(robust_path, result)
-        tested.update({(r["object_id"], r["grasp_index"]): r for r in result})
-        bar.update(len(result))
-    bar.close()
+    tasks = {oid: _HeldGrasps(settings["station_config"], settings["objects_dir"], tuple(grasps))
+             for oid, grasps in held.items()}
+
+    def write(result: ObjectResult) -> None:
+        found = result.value if result.error is None else _lost(result.object_id, tasks[result.object_id],
+                                                                  result.error)
+        append_jsonl(robust_path, found)
+        tested.update({(r["object_id"], r["grasp_index"]): r for r in found})
+
+    run_object_tasks(_disturb_object, [ObjectTask(oid, work) for oid, work in tasks.items()], write,
+                     workers=workers, total=len(records), done=len(tested), unit="grasp", desc="disturbance",
+                     progress=progress)
     merged = [dict(r, **{k: tested[r["object_id"], r["grasp_index"]][k] for k in ("robust", "disturbance")})
               for r in records]
     summary = summarize(merged, disturbance=True, seed=settings["seed"])

@@ -1,0 +1,59 @@
+"""diagrams/runs/object_tasks.py and run_tasks' progress reports: the shared loop of evaluation,
+dataset build and the disturbance test records a failed object and goes on, and a worker's
+progress reports reach the driver, in this process and from a pool."""
+
+import json
+import textwrap
+
+import pytest
+
+from diagrams.runs.object_tasks import ObjectTask, run_object_tasks, worker_count
+from diagrams.runs.parallel import run_tasks
+
+
+@pytest.fixture
+def probe_module(tmp_path, monkeypatch):
+    """A module of task functions that spawned workers can import (they get this sys.path)."""
+    (tmp_path / "object_task_probe.py").write_text(textwrap.dedent('''
+        from diagrams.runs.object_tasks import ObjectResult
+        from diagrams.runs.parallel import report_progress
+
+        def count(n):
+            for _ in range(n):
+                report_progress(1)
+            return n
+
+        def work(task):
+            if task.payload < 0:
+                return ObjectResult(task.object_id, error=f"payload {task.payload} is negative")
+            report_progress(task.payload)
+            return ObjectResult(task.object_id, value=task.payload * 10, units=1)
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import object_task_probe
+    return object_task_probe
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_progress_reports_reach_the_driver(probe_module, workers):
+    heard = []
+    results = sorted(run_tasks(probe_module.count, [3, 4], workers, on_progress=heard.append))
+    assert results == [3, 4] and sum(heard) == 7
+
+
+def test_a_failed_object_is_recorded_and_the_others_go_on(probe_module, tmp_path):
+    errors_path = tmp_path / "errors.jsonl"
+    seen = []
+    tasks = [ObjectTask("a", 2), ObjectTask("bad", -1), ObjectTask("c", 5)]
+    used = run_object_tasks(probe_module.work, tasks, seen.append, workers=1, total=3, done=0, unit="object",
+                            desc="probe", errors_path=errors_path, progress=False, progress_label="verified")
+    assert used == 1
+    assert [(r.object_id, r.value, r.error) for r in seen] == [("a", 20, None), ("bad", None, "payload -1 is negative"),
+                                                                ("c", 50, None)]
+    assert [json.loads(line) for line in errors_path.read_text().splitlines()] == \
+        [{"object_id": "bad", "reason": "payload -1 is negative"}]
+
+
+def test_worker_count_is_one_per_task_at_most():
+    assert worker_count(None, 0) == 1 and worker_count(8, 3) == 3 and worker_count(2, 10) == 2
+
