@@ -4,8 +4,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
+import logging
+import os
 import sys
 from pathlib import Path
 
@@ -30,8 +33,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="a point cloud file, z up, metres (PLY, or NPZ with points [normals] [viewpoint]); "
                              "methods that work from a cloud alone only, no simulation")
     grasp.add_argument("--scale", type=float, default=1.0, help="metres per file unit (0.001 for millimetres)")
-    grasp.add_argument("--method", default=None,
-                       help="grasp method (palmgrasp list methods; default: tactile-refined, from a cloud palm-diffusion)")
+    grasp.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: "
+                                                      "tactile-refined, from a cloud palm-diffusion)")
     grasp.add_argument("--grasps", type=int, default=8)
     grasp.add_argument("--candidates", type=int, default=64, help="candidate budget")
     grasp.add_argument("--seed", type=int, default=0)
@@ -97,50 +100,84 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+# The exit status of a command whose stdout was closed early: a shell's for a SIGPIPE (128 + 13).
+BROKEN_PIPE_STATUS = 141
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Runs ``palmgrasp`` on ``argv``; its exit status (2: an error it names, `BROKEN_PIPE_STATUS`:
+    stdout was closed before the command ended)."""
     args = _parser().parse_args(argv)
-    from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD
     try:
-        if args.command == "demo":
-            from diagrams.demo import run_demo
-            from object_models import DEFAULT_OBJECT_ID
-            run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
-                     method=args.method or DEFAULT_METHOD)
-        elif args.command == "grasp" and args.cloud is not None:
-            from diagrams.runs.cloud_grasps import grasp_cloud_file
-            grasp_cloud_file(args.cloud, args.method or DEFAULT_CLOUD_METHOD, grasps=args.grasps, candidates=args.candidates,
-                             seed=args.seed, out=args.out)
-        elif args.command == "grasp":
-            from diagrams.runs.own_object import grasp_own_object
-            grasp_own_object(args.mesh, args.scale, args.method or DEFAULT_METHOD, grasps=args.grasps,
-                             candidates=args.candidates, seed=args.seed, out=args.out, sim=not args.no_sim)
-        elif args.command == "hand-sim":
-            from diagrams.station.hand_sim import run_hand_sim
-            run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config)
-        elif args.command == "dataset":
-            _dataset(args)
-        elif args.command == "list":
-            _list(args)
-        elif args.command == "train":
-            importlib.import_module(TRAINERS[args.model]).main(args.options)
-        else:
-            from diagrams.runs.evaluation import EvalSettings, run_evaluation
-            from diagrams.station.config import resolve_station_yaml
-            split, objects = _eval_objects(args)
-            settings = EvalSettings(args.method, split, objects, args.grasps, args.candidates,
-                                    seed=args.seed, disturbance=not args.no_disturbance,
-                                    station_config=resolve_station_yaml(args.config, args.time_step),
-                                    store_tactile=args.store_tactile, tactile_period=args.tactile_period,
-                                    objects_dir=None if args.objects_dir is None else str(args.objects_dir))
-            summary = run_evaluation(settings, args.out, workers=args.workers, ray_address=args.ray_address)
-            print(json.dumps(summary, indent=2))
-            if summary["grasps"] == 0:
-                print(f"palmgrasp eval: error: no grasp was executed ({summary['object_errors']} object errors in "
-                      f"{args.out / 'errors.jsonl'})", file=sys.stderr)
-                return 1
+        with _without_meshcat_url():
+            status = _run(args)
+        sys.stdout.flush()  # a closed stdout raises here, not at the interpreter's exit
+    except BrokenPipeError:  # `palmgrasp list objects | head`: the reader is gone, end quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # what is still buffered goes nowhere
+        return BROKEN_PIPE_STATUS
     except (ValueError, KeyError, FileNotFoundError) as error:
         print(f"palmgrasp {args.command}: error: {error}", file=sys.stderr)
         return 2
+    return status
+
+
+@contextlib.contextmanager
+def _without_meshcat_url():
+    """Drops Drake's log line "Meshcat listening for connections at URL" while a command runs:
+    every command's Meshcat ends with its process, so the URL would be dead when read (the
+    replays are HTML files in --out)."""
+    drake = logging.getLogger("drake")
+    drake.addFilter(_not_meshcat_url)
+    try:
+        yield
+    finally:
+        drake.removeFilter(_not_meshcat_url)
+
+
+def _not_meshcat_url(record: logging.LogRecord) -> bool:
+    return not record.getMessage().startswith("Meshcat listening for connections")
+
+
+def _run(args) -> int:
+    """Runs the parsed command; its exit status."""
+    from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD
+    if args.command == "demo":
+        from diagrams.demo import run_demo
+        from object_models import DEFAULT_OBJECT_ID
+        run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
+                 method=args.method or DEFAULT_METHOD)
+    elif args.command == "grasp" and args.cloud is not None:
+        from diagrams.runs.cloud_grasps import grasp_cloud_file
+        grasp_cloud_file(args.cloud, args.method or DEFAULT_CLOUD_METHOD, grasps=args.grasps,
+                         candidates=args.candidates, seed=args.seed, out=args.out)
+    elif args.command == "grasp":
+        from diagrams.runs.own_object import grasp_own_object
+        grasp_own_object(args.mesh, args.scale, args.method or DEFAULT_METHOD, grasps=args.grasps,
+                         candidates=args.candidates, seed=args.seed, out=args.out, sim=not args.no_sim)
+    elif args.command == "hand-sim":
+        from diagrams.station.hand_sim import run_hand_sim
+        run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config)
+    elif args.command == "dataset":
+        _dataset(args)
+    elif args.command == "list":
+        _list(args)
+    elif args.command == "train":
+        importlib.import_module(TRAINERS[args.model]).main(args.options)
+    else:
+        from diagrams.runs.evaluation import EvalSettings, run_evaluation
+        from diagrams.station.config import resolve_station_yaml
+        split, objects = _eval_objects(args)
+        settings = EvalSettings(args.method, split, objects, args.grasps, args.candidates,
+                                seed=args.seed, disturbance=not args.no_disturbance,
+                                station_config=resolve_station_yaml(args.config, args.time_step),
+                                store_tactile=args.store_tactile, tactile_period=args.tactile_period,
+                                objects_dir=None if args.objects_dir is None else str(args.objects_dir))
+        summary = run_evaluation(settings, args.out, workers=args.workers, ray_address=args.ray_address)
+        print(json.dumps(summary, indent=2))
+        if summary["grasps"] == 0:
+            print(f"palmgrasp eval: error: no grasp was executed ({summary['object_errors']} object errors in "
+                  f"{args.out / 'errors.jsonl'})", file=sys.stderr)
+            return 1
     return 0
 
 
@@ -160,14 +197,29 @@ def _eval_objects(args) -> tuple[str, int]:
 
 def _list(args) -> None:
     if args.what == "methods":
-        from diagrams.methods.registry import method_names
-        print("\n".join(method_names()))
+        print("\n".join(method_rows()))
         return
     from object_models import ObjectLibrary
     library = ObjectLibrary.default()
     for object_id in library.ids(split=args.split):
         info = library.info(object_id)
         print(f"{object_id:<36}{info.category:<28}{info.split}")
+
+
+def method_rows() -> list[str]:
+    """``palmgrasp list methods``: a legend, a header and one row per registered method with
+    what it needs (yes or -) and its description, the defaults marked."""
+    from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD, method_info, method_names
+    defaults = {DEFAULT_METHOD: " (the default)", DEFAULT_CLOUD_METHOD: " (the default from a cloud)"}
+    rows = ["model: needs the object's model (a mesh); cloud: works from a point cloud alone; "
+            "tactile: reads the hand's tactile signatures",
+            f"{'method':<24}{'model':<7}{'cloud':<7}{'tactile':<9}description"]
+    for name in method_names():
+        info = method_info(name)
+        needs = "".join(f"{'yes' if need else '-':<{width}}" for need, width in
+                        ((info.needs_model, 7), (info.from_cloud, 7), (info.tactile, 9)))
+        rows.append(f"{name:<24}{needs}{info.description}{defaults.get(name, '')}")
+    return rows
 
 
 def _build_objects(args) -> tuple[int, tuple[str, ...] | None]:

@@ -4,15 +4,19 @@ The mesh is scaled (metres = file units * scale), repaired with the YCB scans' r
 with `processing.validate_mesh`, cut into convex pieces by the same coacd settings, and written
 by `processing.process` into the asset cache. The entry is keyed by the file's sha256 and the
 scale (`user/<name>-<digest>`), so a second call with the same file and scale only reads it.
+Processing takes seconds to about half a minute (mostly the convex decomposition); while it
+runs, a progress bar on stderr names each of its stages (`load_user_mesh(progress=False)`: none).
 The asset has id `user/<name>`, source, category and split `user`: never 'seen' or 'unseen'.
 """
 
+import contextlib
 import hashlib
 import json
 from pathlib import Path
 
 import numpy as np
 import trimesh
+from tqdm import tqdm
 
 from object_models import processing, ycb
 from object_models.asset import ObjectAsset
@@ -25,6 +29,7 @@ SUFFIXES = (".stl", ".obj", ".ply")
 MIN_EXTENT, MAX_EXTENT = 0.01, 0.5  # m: the largest extent of a hand-held object
 TYPICAL_EXTENT = 0.1  # m: of the units that give a plausible extent, the hint names the one nearest this
 UNITS = ((1e-3, "millimetres"), (1e-2, "centimetres"))
+BAR_FORMAT = "{l_bar}{bar}| {n_fmt}/{total_fmt} stages [{elapsed}{postfix}]"  # the stage named in the postfix
 
 
 def mesh_digest(path: Path, scale: float) -> str:
@@ -79,9 +84,10 @@ def user_object_id(path: Path) -> str:
 
 
 def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None, category: str = SOURCE,
-                   cache: AssetCache | None = None) -> ObjectAsset:
+                   cache: AssetCache | None = None, progress: bool = True) -> ObjectAsset:
     """The processed asset of a mesh file (id `object_id`, default `user/<stem>`), from the cache
-    when the same file and scale were processed before; ObjectError naming the file otherwise."""
+    when the same file and scale were processed before; ObjectError naming the file otherwise.
+    ``progress``: a bar over the processing stages while the file is processed (not when cached)."""
     path = Path(path)
     object_id = object_id or user_object_id(path)
     cache = cache or AssetCache(default_cache_root())
@@ -91,17 +97,30 @@ def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None,
     key = f"{object_id}-{digest[:16]}"
 
     def build(folder: Path) -> None:
-        mesh = ycb.repair(read_mesh(path, scale))
-        try:
-            processing.validate_mesh(object_id, mesh)
-            raw = processing.RawObject(mesh, ycb.decompose(mesh, preprocess=False),
-                                       {"file": str(path), "sha256": digest, "scale": scale})
-            processing.process(object_id, raw, folder)
-        except (ObjectError, RuntimeError, ValueError) as error:
-            raise ObjectError(f"mesh file '{path}': {error}") from error
+        # a bar over the three stages below
+        with tqdm(total=3, desc=f"processing '{path.name}'", bar_format=BAR_FORMAT, disable=not progress) as bar:
+            with _stage(bar, "repair"):
+                mesh = ycb.repair(read_mesh(path, scale))
+            try:
+                processing.validate_mesh(object_id, mesh)
+                with _stage(bar, "convex pieces"):
+                    pieces = ycb.decompose(mesh, preprocess=False)
+                with _stage(bar, "SDF grid, point cloud, files"):
+                    raw = processing.RawObject(mesh, pieces, {"file": str(path), "sha256": digest, "scale": scale})
+                    processing.process(object_id, raw, folder)
+            except (ObjectError, RuntimeError, ValueError) as error:
+                raise ObjectError(f"mesh file '{path}': {error}") from error
 
     entry = cache.get_or_build(key, digest, build)
     return ObjectAsset.read(entry, object_id, category, SPLIT)
+
+
+@contextlib.contextmanager
+def _stage(bar: tqdm, name: str):
+    """Shows ``name`` on ``bar`` while the stage runs and counts it when it is done."""
+    bar.set_postfix_str(name)
+    yield
+    bar.update()
 
 
 class UserMeshes:
@@ -138,4 +157,5 @@ class UserMeshes:
         """The processed asset of one of the folder's objects (cached as `load_user_mesh` does)."""
         if object_id not in self._paths:
             raise ObjectError(f"object '{object_id}': not a mesh file of --objects-dir '{self.directory}'")
-        return load_user_mesh(self._paths[object_id], object_id=object_id, category=self.category(object_id))
+        return load_user_mesh(self._paths[object_id], object_id=object_id, category=self.category(object_id),
+                              progress=False)

@@ -111,8 +111,10 @@ class DiffusionMethod(GraspMethod):
 
 
 class PalmDiffusionMethod(DiffusionMethod):
+    description = "Where2Grasp palm anchors, then palm and hand diffusion; ranked by the pre-check's depth"
     weights = ANCHORED_WEIGHTS
 
 
 class UnanchoredDiffusionMethod(DiffusionMethod):
+    description = "ablation: one-stage grasp diffusion without Where2Grasp anchors"
     weights = UNANCHORED_WEIGHTS

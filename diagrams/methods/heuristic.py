@@ -37,6 +37,8 @@ def _longest_axis(points_O: np.ndarray) -> np.ndarray:
 class NormalStandoffHeuristic(GraspMethod):
     """Palm along a surface normal at a standoff, facing the surface, random roll, open pre-shape."""
 
+    description = "analytic baseline: the open palm on a surface normal, ranked by COM distance and wrap"
+
     def propose(self, request: GraspRequest) -> RankedGrasps:
         return self.propose_at(request, np.arange(len(request.points_O)))
 

@@ -165,28 +165,33 @@ def _settle_close(verifier: GraspVerifier, q):
 class TactileRefined(TactileRefinedMethod):
     """The full pipeline: palm-diffusion, the graph encoder, the refiner."""
 
+    description = "the full pipeline: palm-diffusion candidates settle-closed, refined on their tactile signatures"
     base, weights = "palm-diffusion", REFINER_WEIGHTS[0]
 
 
 class RefinedWithoutTactile(TactileRefinedMethod):
     """Ablation: the critic on q and the cloud only."""
 
+    description = "ablation: the refiner's critic on q and the cloud only, no tactile input"
     base, weights = "palm-diffusion", REFINER_WEIGHTS[1]
 
 
 class RefinedWithMlpEncoder(TactileRefinedMethod):
     """Ablation: the MLP tactile encoder in place of the graph encoder."""
 
+    description = "ablation: the MLP tactile encoder in place of the graph encoder"
     base, weights = "palm-diffusion", REFINER_WEIGHTS[2]
 
 
 class RefinedUnanchored(TactileRefinedMethod):
     """Ablation: without Where2Grasp (unanchored diffusion candidates), the same refiner."""
 
+    description = "ablation: the tactile refiner on unanchored diffusion candidates (no Where2Grasp)"
     base, weights = "diffusion-unanchored", REFINER_WEIGHTS[0]
 
 
 class RefinedForceClosure(TactileRefinedMethod):
     """The refiner on force-closure candidates."""
 
+    description = "the tactile refiner on force-closure candidates"
     base, weights = "force-closure", REFINER_WEIGHTS[0]

@@ -1,4 +1,5 @@
-"""The registry of grasp methods by name, for ``palmgrasp eval`` and ``palmgrasp dataset build``.
+"""The registry of grasp methods by name, for ``palmgrasp eval`` and ``palmgrasp dataset build``,
+and what each is and needs (`method_info`, for ``palmgrasp list methods``).
 
 The built-in methods are listed here by module and class and imported when first asked for;
 a method of one's own registers with ``@register_method("name")``. Neither the interface nor
@@ -7,6 +8,7 @@ the methods import this module's table of built-ins, so there is no import circl
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from typing import Callable
 
@@ -46,6 +48,40 @@ def register_method(name: str):
 
 def method_names() -> list[str]:
     return sorted([*BUILTIN_METHODS, *_REGISTERED])
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodInfo:
+    """A method as ``palmgrasp list methods`` shows it: its class's one-line ``description``,
+    ``from_cloud`` (it proposes from a point cloud alone) and ``tactile`` (it reads the settled
+    tactile signatures of its candidates: a refiner with a tactile encoder)."""
+
+    name: str
+    description: str
+    from_cloud: bool
+    tactile: bool
+
+    @property
+    def needs_model(self) -> bool:
+        """It needs the object's model at inference (a verifier or its geometry), not a cloud alone."""
+        return not self.from_cloud
+
+
+def method_info(name: str) -> MethodInfo:
+    """What the method ``name`` is and needs, read from its class and saved configs: no model is loaded."""
+    factory = method_class(name)
+    return MethodInfo(name, getattr(factory, "description", ""), factory.from_cloud, _reads_tactile(factory))
+
+
+def _reads_tactile(factory) -> bool:
+    """Whether ``factory`` is a tactile refiner whose saved config names a tactile encoder."""
+    from diagrams.methods.refined import TactileRefinedMethod  # imported here: refined imports this module
+    from learned.pretrained import read_model_config
+    from learned.refiner.model import TactileRefiner
+    if not (isinstance(factory, type) and issubclass(factory, TactileRefinedMethod)):
+        return False
+    config, _ = read_model_config(factory.weights, TactileRefiner.model_name, TactileRefiner.config_class)
+    return config.tactile
 
 
 def method_class(name: str) -> Callable[[], GraspMethod]:

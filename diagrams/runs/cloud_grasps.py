@@ -24,7 +24,7 @@ import trimesh
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method, method_class, method_names
 from diagrams.runs.jsonl import write_json
-from diagrams.runs.own_object import grasp_record
+from diagrams.runs.own_object import grasp_record, score_line
 from diagrams.runs.propose import checked_proposal
 from diagrams.station.cameras import cloud_frame, estimate_normals
 from hand_models import HandSpec
@@ -113,6 +113,8 @@ def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int =
     ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, f"cloud file '{path}'")
     records = [grasp_record(index, q, score, hand, frame="F") for index, (q, score) in
                enumerate(zip(ranked.q, ranked.scores))]
+    for index, score in enumerate(ranked.scores):
+        print(score_line(index, score))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "grasps.json", {"cloud": str(path), "points": len(points), "method": method, "seed": seed,

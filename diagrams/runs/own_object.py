@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diagrams.methods.registry import DEFAULT_METHOD
 from diagrams.figures.grasp_png import render_grasp_png
+from diagrams.methods.registry import DEFAULT_METHOD
 from diagrams.runs.jsonl import write_json
 from diagrams.runs.propose import propose_grasps
 from diagrams.runs.replay import RecordedRollouts, outcome_line
@@ -54,13 +54,19 @@ def grasp_own_object(path: Path, scale: float = 1.0, method: str = DEFAULT_METHO
             print(outcome_line(index, result))
         else:
             record["png"] = str(_pregrasp_png(out / f"grasp_{index}_pregrasp.png", hand, asset, q, index))
-            print(f"grasp {index}: score {record['score']}")
+            print(score_line(index, score))
         records.append(record)
     write_json(out / "grasps.json", {"object_id": asset.id, "mesh": str(path), "scale": scale, "method": method,
                                      "seed": seed, "candidates": candidates, "simulated": sim, "grasps": records})
     held = f"{sum(r['success'] for r in records)}/{len(records)} grasps held; " if sim else ""
-    print(f"{asset.id}, {method}: {held}files in {out} ({time.perf_counter() - start:.1f} s)")
+    files = "Meshcat replays grasp_<i>_replay.html (open in a browser), PNGs" if sim else "PNGs"
+    print(f"{asset.id}, {method}: {held}{files} and grasps.json in {out} ({time.perf_counter() - start:.1f} s)")
     return records
+
+
+def score_line(index: int, score: float) -> str:
+    """One printed line of a ranked grasp: its method's score to 3 decimals."""
+    return f"grasp {index}: score {score:.3f}"
 
 
 def grasp_record(index: int, q: np.ndarray, score: float, hand: HandSpec, frame: str = "O") -> dict:

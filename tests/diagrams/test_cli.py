@@ -1,9 +1,22 @@
 import base64
+import json
+import logging
+import os
 import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
+import trimesh
+from pydrake.geometry import Meshcat
 
-from diagrams.cli import main
+from diagrams.cli import BROKEN_PIPE_STATUS, TRAINERS, main
+
+ROOT = Path(__file__).parents[2]
+MESHCAT_URL = "Meshcat listening for connections"
 
 
 def test_unknown_method_exits_with_a_named_error(tmp_path, capsys):
@@ -12,8 +25,10 @@ def test_unknown_method_exits_with_a_named_error(tmp_path, capsys):
     assert "--method 'nope': unknown" in capsys.readouterr().err
 
 
-def test_demo_writes_replay_and_picture(tmp_path, capsys):
+def test_demo_writes_replay_and_picture(tmp_path, capsys, caplog):
+    caplog.set_level(logging.INFO, logger="drake")
     assert main(["demo", "--out", str(tmp_path), "--grasps", "2"]) == 0
+    assert MESHCAT_URL not in caplog.text, "the demo exits: its Meshcat URL would be dead"
     assert (tmp_path / "grasp_0_final.png").stat().st_size > 10_000
     html = (tmp_path / "grasp_0_replay.html").read_text()
     assert "meshcat" in html.lower() and len(html) > 100_000
@@ -52,12 +67,99 @@ def test_an_out_that_is_a_file_is_named(tmp_path, capsys):
     assert (tmp_path / "taken").read_text() == "not a directory"
 
 
-def test_list_names_the_methods_and_the_objects(capsys):
-    from diagrams.methods.registry import method_names
-    assert main(["list", "methods"]) == 0
-    assert capsys.readouterr().out.split() == method_names()
+def test_list_objects_names_the_objects_with_category_and_split(capsys):
     assert main(["list", "objects", "--split", "unseen"]) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines()]
     assert len(rows) == 200 and {row[-1] for row in rows} == {"unseen"}
     assert main(["list", "objects"]) == 0
     assert "procedural/can_00" in capsys.readouterr().out
+
+
+# What each built-in method needs: (the object's model, works from a cloud alone, reads tactile).
+NEEDS = {"heuristic": (True, False, False), "force-closure": (True, False, False),
+         "palm-diffusion": (False, True, False), "diffusion-unanchored": (False, True, False),
+         "tactile-refined": (True, False, True), "refined-no-tactile": (True, False, False),
+         "refined-mlp-encoder": (True, False, True), "refined-unanchored": (True, False, True),
+         "force-closure-refined": (True, False, True)}
+
+
+def test_list_methods_describes_every_method_with_what_it_needs_and_loads_no_model(capsys, monkeypatch):
+    from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD, method_info, method_names
+    from learned.pretrained import PretrainedModel
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("list methods loaded a model")
+    monkeypatch.setattr(PretrainedModel, "from_pretrained", classmethod(refuse))
+    assert main(["list", "methods"]) == 0
+    legend, header, *rows = capsys.readouterr().out.splitlines()
+    assert legend.startswith("model: needs the object's model") and header.split()[:4] == [
+        "method", "model", "cloud", "tactile"]
+    assert [row.split()[0] for row in rows] == method_names()
+    assert set(NEEDS) <= set(method_names())
+    for row in rows:
+        name, *flags = row.split()[:4]
+        info = method_info(name)
+        assert info.description and info.description in row
+        assert flags == ["yes" if need else "-" for need in (info.needs_model, info.from_cloud, info.tactile)]
+        if name in NEEDS:
+            assert (info.needs_model, info.from_cloud, info.tactile) == NEEDS[name], name
+    marked = {row.split()[0]: row for row in rows if "(the default" in row}
+    assert list(marked) == sorted({DEFAULT_METHOD, DEFAULT_CLOUD_METHOD})
+    assert marked[DEFAULT_METHOD].endswith("(the default)")
+    assert marked[DEFAULT_CLOUD_METHOD].endswith("(the default from a cloud)")
+
+
+@pytest.mark.parametrize("command", [["list", "objects"], ["list", "methods"]], ids=["objects", "methods"])
+def test_a_closed_stdout_ends_the_listing_quietly(command):
+    """`palmgrasp list objects | head`: the reader is gone before the first write (the listing
+    of methods is shorter than stdout's buffer: it fails at the last flush)."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run([sys.executable, "-m", "diagrams.cli", *command], stdout=write,
+                              stderr=subprocess.PIPE, text=True, cwd=ROOT, timeout=300)
+    finally:
+        os.close(write)
+    assert done.returncode == BROKEN_PIPE_STATUS
+    assert "Traceback" not in done.stderr and "BrokenPipeError" not in done.stderr, done.stderr
+
+
+def test_a_command_logs_no_meshcat_url_and_a_process_that_stays_does(tmp_path, caplog, monkeypatch):
+    import diagrams.runs.own_object as own_object
+    caplog.set_level(logging.INFO, logger="drake")
+    monkeypatch.setattr(own_object, "grasp_own_object", lambda *args, **kwargs: Meshcat())
+    assert main(["grasp", "--mesh", str(tmp_path / "mug.stl")]) == 0
+    assert MESHCAT_URL not in caplog.text
+    Meshcat()  # after the command: this process serves it, so its URL is worth reading
+    assert MESHCAT_URL in caplog.text
+
+
+def test_grasp_prints_each_grasps_score_to_three_decimals(tmp_path, can, capsys):
+    mesh = tmp_path / "mug.stl"
+    trimesh.creation.capsule(height=0.08, radius=0.033, count=[16, 16]).export(mesh)
+    assert main(["grasp", "--mesh", str(mesh), "--no-sim", "--method", "heuristic", "--grasps", "2",
+                 "--candidates", "4", "--out", str(tmp_path / "mesh")]) == 0
+    cloud = tmp_path / "can.npz"
+    np.savez(cloud, points=can.points_O, normals=can.normals_O)
+    assert main(["grasp", "--cloud", str(cloud), "--grasps", "2", "--candidates", "4",
+                 "--out", str(tmp_path / "cloud")]) == 0
+    scores = [grasp["score"] for run in ("mesh", "cloud")
+              for grasp in json.loads((tmp_path / run / "grasps.json").read_text())["grasps"]]
+    printed = [line for line in capsys.readouterr().out.splitlines() if line.startswith("grasp ")]
+    assert printed == [f"grasp {i % 2}: score {score:.3f}" for i, score in enumerate(scores)]
+
+
+@pytest.mark.parametrize("model", list(TRAINERS))
+def test_train_help_is_the_trainers_own(model, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", model, "--help"])
+    assert exit_.value.code == 0
+    assert "--out OUT" in capsys.readouterr().out  # the trainer's usage, not that of `palmgrasp train`
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+def test_make_install_says_what_it_installs_and_how_long_before_pip_runs_quietly():
+    recipe = subprocess.run(["make", "-n", "-B", "install"], cwd=ROOT, capture_output=True, text=True,
+                            check=True).stdout.splitlines()
+    install = next(i for i, line in enumerate(recipe) if "pip install" in line and "-e " in line)
+    assert re.search(r"^echo .*installing palmgrasp .*about \d+ minutes", recipe[install - 1])

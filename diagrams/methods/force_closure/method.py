@@ -15,6 +15,7 @@ class ForceClosureMethod(GraspMethod):
     """Optimises `num_candidates` grasps against the request's SDF (``needs_geometry``) and
     returns the `num_grasps` of least energy; the torch generator is seeded from the request's rng."""
 
+    description = "DexGraspNet-style annealed force-closure optimisation against the object's SDF"
     needs_geometry = True
 
     def __init__(self, config: ForceClosureConfig | None = None, device=None):
