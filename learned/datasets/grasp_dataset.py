@@ -33,13 +33,15 @@ def shard_paths(root: Path) -> list[Path]:
     return sorted((Path(root) / SHARD_DIR).glob("*.h5"))
 
 
-def dataset_shard_paths(roots: Iterable[Path]) -> list[Path]:
-    """The shards of every dataset directory in ``roots``; a directory without shards is an error."""
+def dataset_shard_paths(roots: Iterable[Path], build_hint: str = "") -> list[Path]:
+    """The shards of every dataset directory in ``roots``; a directory without shards is an
+    error, which ends with ``build_hint`` (how to build the missing dataset) when given."""
     paths = []
     for root in roots:
         found = shard_paths(root)
         if not found:
-            raise ValueError(f"grasp dataset '{root}': no shards under {Path(root) / SHARD_DIR}")
+            hint = f" ({build_hint})" if build_hint else ""
+            raise ValueError(f"grasp dataset '{root}': no shards under {Path(root) / SHARD_DIR}{hint}")
         paths.extend(found)
     return paths
 
@@ -54,16 +56,17 @@ class GraspDataset(Dataset):
 
     ``splits``: keep only objects of these splits (e.g. ``("seen",)`` for training);
     ``success_only``: keep only rows that held; ``perturbed``: keep the perturbed rows too
-    (else only the generator's grasps). ``object_ids``, ``categories`` (id -> category),
-    ``generators`` (per row) and ``perturbation`` (per row, the kind or ``none``) are in memory.
+    (else only the generator's grasps); ``build_hint``: how to build a missing dataset, for
+    the error. ``object_ids``, ``categories`` (id -> category), ``generators`` (per row) and
+    ``perturbation`` (per row, the kind or ``none``) are in memory.
     """
 
     def __init__(self, roots: Sequence[Path] | Path, splits: Sequence[str] | None = None,
-                 success_only: bool = False, perturbed: bool = True):
+                 success_only: bool = False, perturbed: bool = True, build_hint: str = ""):
         roots = [roots] if isinstance(roots, (str, Path)) else list(roots)
         self._paths, rows, objects, generators, kinds, success, simulated = [], [], [], [], [], [], []
         self.categories = {}
-        for path in dataset_shard_paths(roots):
+        for path in dataset_shard_paths(roots, build_hint):
             shard = read_shard(path)  # checked here, then dropped: only the index stays
             if splits is not None and shard.attrs["split"] not in splits:
                 continue

@@ -6,13 +6,12 @@ its cloud feature, and its perturbed rows scored with the signature read before 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import torch
 
-from learned.datasets.grasp_dataset import GraspDataset
 from learned.datasets.grasp_shards import NO_PERTURBATION
 from learned.diffusion.grasp_diffusion import GraspDiffusion
+from learned.tactile.corpus import corpus_dataset
 from learned.tactile.encoder import ENCODERS, TactileEncoder
 
 
@@ -50,7 +49,7 @@ def load_encoder(kind: str, weights: str) -> TactileEncoder | None:
 def refiner_rows(corpus, encoder: TactileEncoder | None, object_feature, splits=("seen",)) -> RefinerRows:
     """The rows of the module doc from the dataset directories ``corpus``; ``object_feature``
     maps an object id to its cloud feature."""
-    dataset = GraspDataset([Path(p) for p in corpus], splits=splits)
+    dataset = corpus_dataset(corpus, splits)
     c = dataset.columns(("q", "grasp_index", "success", "simulated", "pressure", "joint_angles", "object_index"))
     generated = torch.from_numpy(dataset.perturbation == NO_PERTURBATION)
     base = generated & c["simulated"]

@@ -13,6 +13,7 @@ import torch
 from learned.datasets.grasp_dataset import GraspDataset
 
 DEFAULT_CORPUS = ("runs/tactile/seen",)
+BUILD_HINT = "the default corpus is built by `make tactile-corpus`"
 SIGNATURE_FIELDS = ("pressure", "joint_angles", "contact_wrenches")
 
 
@@ -44,7 +45,7 @@ class Signatures:
 
 def read_signatures(corpus, splits=("seen",)) -> Signatures:
     """The simulated rows of the dataset directories ``corpus`` (objects of ``splits``)."""
-    dataset = GraspDataset([Path(p) for p in corpus], splits=splits)
+    dataset = corpus_dataset(corpus, splits)
     columns = dataset.columns((*SIGNATURE_FIELDS, "q", "success", "simulated", "object_index"))
     rows = columns["simulated"]
     if not rows.any():
@@ -56,8 +57,17 @@ def read_signatures(corpus, splits=("seen",)) -> Signatures:
                                                                        "object_index")))
 
 
+def corpus_dataset(corpus, splits=("seen",)) -> GraspDataset:
+    """The rows of the corpus's dataset directories (objects of ``splits``)."""
+    return GraspDataset([Path(p) for p in corpus], splits=splits, build_hint=BUILD_HINT)
+
+
 def split_objects(object_ids: list[str], val_fraction: float, seed: int) -> tuple[list[str], list[str]]:
-    """(training ids, validation ids): a seeded pick of ``val_fraction`` of the objects, at least one."""
+    """(training ids, validation ids): a seeded pick of ``val_fraction`` of the objects, at
+    least one; fewer than two objects cannot be split (a ValueError)."""
+    if len(object_ids) < 2:
+        raise ValueError(f"tactile corpus: {len(object_ids)} object(s) with simulated grasps; at least 2 are "
+                         f"needed, one to train on and one to select on ({BUILD_HINT})")
     order = np.random.default_rng(seed + 1).permutation(len(object_ids))
     n_val = max(1, int(round(val_fraction * len(object_ids))))
     return sorted(object_ids[i] for i in order[n_val:]), sorted(object_ids[i] for i in order[:n_val])

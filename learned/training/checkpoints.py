@@ -1,5 +1,5 @@
 """Resumable training checkpoints as safetensors + JSON (the low-level part of
-`learned.training.run_directory`), and the learning-rate schedule the trainers share.
+`learned.training.run_directory`).
 
 A checkpoint is a directory ``checkpoint_<epoch>/`` holding ``model.safetensors`` (named
 tensors), ``optimizer.safetensors`` (the optimizer's per-parameter state, flattened) and
@@ -10,7 +10,6 @@ renamed, so a crash leaves the previous checkpoint intact.
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 from pathlib import Path
@@ -19,13 +18,6 @@ import torch
 from safetensors.torch import save_file
 
 from learned.tensor_files import read_tensors
-
-
-def cosine_lr(base: float, step: int, total: int, warmup: int) -> float:
-    """Linear warm-up over ``warmup`` steps, then cosine decay from ``base`` to 0 at ``total``."""
-    if step < warmup:
-        return base * (step + 1) / warmup
-    return base * 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warmup) / max(1, total - warmup))))
 
 
 def optimizer_tensors(opt: torch.optim.Optimizer) -> dict[str, torch.Tensor]:

@@ -39,7 +39,8 @@ from hand_models.palm_anchor import palm_anchor_H
 from learned.datasets.grasp_dataset import GraspDataset
 from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 from learned.provenance import Provenance
-from learned.training.run_directory import RunDirectory, run_trainer
+from learned.training.optim import OptimConfig, make_optimizer
+from learned.training.run_directory import RunDirectory, run_trainer, step_options, trainer_parser
 from learned.where2grasp.model import DEFAULT_WEIGHTS, Where2Grasp
 from object_models.holdout import training_pool
 
@@ -58,10 +59,7 @@ class DiffusionTrainConfig:
     steps_per_epoch: int = 100  # a checkpoint every this many steps
     objects_per_batch: int = 16
     grasps_per_object: int = 8
-    lr: float = 1e-3
-    weight_decay: float = 1e-4
-    warmup_steps: int = 100
-    grad_clip: float = 1.0
+    optim: OptimConfig = field(default_factory=OptimConfig)
     palm_jitter: float = 0.005  # m, std of the noise on the hand stage's re-centring point
     rotate_about_z: bool = True
     tilt_max: float = 0.26  # rad (15 degrees)
@@ -102,7 +100,8 @@ def training_objects(config: DiffusionTrainConfig, hand: HandSpec, library=None)
     if library is None:
         from object_models import ObjectLibrary
         library = ObjectLibrary.default()
-    dataset = GraspDataset([Path(p) for p in config.corpus], success_only=True)
+    dataset = GraspDataset([Path(p) for p in config.corpus], success_only=True,
+                           build_hint="the default corpus is built by `make training-data`")
     allowed = set(training_pool(library))
     outside = [oid for oid in dataset.object_ids if oid not in allowed]
     if outside:
@@ -223,7 +222,7 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
 
     torch.manual_seed(config.seed)  # the run's entry point: module initialisation
     model = GraspDiffusion(config.model).to(config.device).train()
-    opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    opt = make_optimizer(model.parameters(), config.optim)
     rng = np.random.default_rng(config.seed)
     generator = torch.Generator(device=config.device).manual_seed(config.seed)
 
@@ -239,16 +238,18 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     return run.save_model(model.eval(), provenance)
 
 
+def parser() -> argparse.ArgumentParser:
+    """``palmgrasp train diffusion``'s options."""
+    options = trainer_parser("diffusion", __doc__, DiffusionTrainConfig)
+    options.add_argument("--unanchored", action="store_true",
+                         help="the single-stage baseline (no anchor, no hierarchy)")
+    options.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
+    step_options(options)
+    return options
+
+
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="palmgrasp train diffusion", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--unanchored", action="store_true", help="the single-stage baseline (no anchor, no hierarchy)")
-    parser.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
-    parser.add_argument("--steps", type=int, default=None)
-    parser.add_argument("--threads", type=int, default=None)
-    parser.add_argument("--config", type=Path, default=None, help="YAML of DiffusionTrainConfig fields, strict")
-    args = parser.parse_args(argv)
+    args = parser().parse_args(argv)
 
     def adjust(config):
         if not args.unanchored:

@@ -36,7 +36,8 @@ from learned.refiner.perturbation import KINDS
 from learned.refiner.rows import RefinerRows, cloud_features, load_encoder, refiner_rows
 from learned.tactile.corpus import DEFAULT_CORPUS, split_objects
 from learned.tactile.encoder import ENCODERS
-from learned.training.run_directory import RunDirectory, run_trainer
+from learned.training.optim import OptimConfig, make_optimizer
+from learned.training.run_directory import RunDirectory, run_trainer, step_options, trainer_parser
 from object_models.holdout import training_pool
 
 
@@ -54,10 +55,7 @@ class RefinerTrainConfig:
     steps: int = 3000
     steps_per_epoch: int = 250
     batch_size: int = 256
-    lr: float = 1e-3
-    weight_decay: float = 1e-4
-    warmup_steps: int = 100
-    grad_clip: float = 1.0
+    optim: OptimConfig = field(default_factory=OptimConfig)
     val_fraction: float = 0.1
     seed: int = 0
     threads: int = 0
@@ -102,6 +100,9 @@ def train(config: RefinerTrainConfig, out_dir, library=None) -> Path:
     fit_ids, val_ids = split_objects(rows.object_ids, config.val_fraction, config.seed)
     in_fit = torch.isin(rows.object_index, torch.tensor([rows.object_ids.index(o) for o in fit_ids]))
     fit, val = rows.subset(in_fit), rows.subset(~in_fit)
+    if not fit.actor.any():
+        raise ValueError(f"tactile corpus {list(config.corpus)}: the {len(fit_ids)} training object(s) have no "
+                         f"simulated generator grasps to train on")
     sizes = {k: getattr(config.refiner, k) for k in ("hidden", "members", "step")}
     config = dataclasses.replace(config, refiner=refiner_config_for(encoder, diffusion.config.encoder.feature_dim,
                                                                     **sizes))
@@ -109,7 +110,7 @@ def train(config: RefinerTrainConfig, out_dir, library=None) -> Path:
 
     torch.manual_seed(config.seed)
     refiner = TactileRefiner(config.refiner).to(config.device).train()
-    opt = torch.optim.AdamW(refiner.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    opt = make_optimizer(refiner.parameters(), config.optim)
     rng = np.random.default_rng(config.seed)
     generator = torch.Generator().manual_seed(config.seed)
     bootstrap = torch.from_numpy(np.random.default_rng(config.seed + 2).poisson(
@@ -134,17 +135,18 @@ def train(config: RefinerTrainConfig, out_dir, library=None) -> Path:
     return run.save_model(refiner.eval(), Provenance(trained_on=tuple(fit_ids), selected_on=tuple(val_ids)))
 
 
+def parser() -> argparse.ArgumentParser:
+    """``palmgrasp train refiner``'s options."""
+    options = trainer_parser("refiner", __doc__, RefinerTrainConfig)
+    options.add_argument("--encoder", choices=[*ENCODERS, "none"], default=None,
+                         help="the tactile encoder whose z_t it reads (default graph; none: without tactile)")
+    options.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
+    step_options(options)
+    return options
+
+
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="palmgrasp train refiner", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--encoder", choices=[*ENCODERS, "none"], default=None,
-                        help="the tactile encoder whose z_t it reads (default graph; none: without tactile)")
-    parser.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
-    parser.add_argument("--steps", type=int, default=None)
-    parser.add_argument("--threads", type=int, default=None)
-    parser.add_argument("--config", type=Path, default=None, help="YAML of RefinerTrainConfig fields, strict")
-    args = parser.parse_args(argv)
+    args = parser().parse_args(argv)
     run_trainer("refiner", RefinerTrainConfig, args.config,
                 {"encoder": args.encoder, "corpus": tuple(args.corpus) if args.corpus else None,
                  "steps": args.steps, "threads": args.threads}, train, args.out)

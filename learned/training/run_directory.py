@@ -13,6 +13,7 @@ line's config and error handling.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
@@ -29,7 +30,8 @@ from tqdm import tqdm
 from learned.config_io import config_from_dict, config_to_dict, load_config_file, write_config_file
 from learned.pretrained import PretrainedModel
 from learned.provenance import Provenance
-from learned.training.checkpoints import cosine_lr, latest_checkpoint, load_checkpoint, load_optimizer, save_checkpoint
+from learned.training.checkpoints import latest_checkpoint, load_checkpoint, load_optimizer, save_checkpoint
+from learned.training.optim import optimizer_step
 
 CONFIG_FILE, HISTORY_FILE, MODEL_DIR = "train_config.yaml", "history.jsonl", "model"
 
@@ -93,12 +95,10 @@ class RunDirectory:
     def train_steps(self, model: torch.nn.Module, opt: torch.optim.Optimizer, rng: np.random.Generator,
                     generator: torch.Generator, config, step: Callable[[], dict[str, float]],
                     validate: Callable[[], dict[str, float]], desc: str) -> None:
-        """Resumes from the latest checkpoint, then runs up to ``config.steps`` optimiser steps.
-        Each sets the learning rate (`cosine_lr` from ``config.lr`` with ``config.warmup_steps``),
-        zeroes the gradients, calls ``step()`` (it computes the losses, fills the gradients and
-        returns each term's value), clips the gradients to ``config.grad_clip`` and steps. Every
-        ``config.steps_per_epoch`` steps and at the end it logs the terms' means with
-        ``validate()`` and writes a checkpoint."""
+        """Resumes from the latest checkpoint, then runs up to ``config.steps`` optimiser steps,
+        each `optimizer_step` with ``config.optim`` and ``step()`` (it computes the losses, fills
+        the gradients and returns each term's value). Every ``config.steps_per_epoch`` steps and
+        at the end it logs the terms' means with ``validate()`` and writes a checkpoint."""
         done = 0
         resumed = self.resume(rng, generator)
         if resumed is not None:
@@ -109,12 +109,7 @@ class RunDirectory:
         bar = tqdm(total=config.steps, initial=done, unit="step", desc=desc)
         sums, t0 = {}, time.time()
         while done < config.steps:
-            for group in opt.param_groups:
-                group["lr"] = cosine_lr(config.lr, done, config.steps, config.warmup_steps)
-            opt.zero_grad(set_to_none=True)
-            terms = step()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
-            opt.step()
+            terms = optimizer_step(opt, config.optim, done, config.steps, step)
             done += 1
             for k, v in terms.items():
                 sums[k] = sums.get(k, 0.0) + v
@@ -132,6 +127,24 @@ class RunDirectory:
 
     def _write_history(self) -> None:
         (self.out_dir / HISTORY_FILE).write_text("".join(json.dumps(r, allow_nan=False) + "\n" for r in self.history))
+
+
+def trainer_parser(name: str, doc: str, config_class) -> argparse.ArgumentParser:
+    """The command line every trainer starts from: ``palmgrasp train <name>``, described by the
+    first paragraph of the trainer's module ``doc``, with ``--out`` and ``--config``."""
+    summary = " ".join(doc.strip().split("\n\n")[0].split())
+    parser = argparse.ArgumentParser(prog=f"palmgrasp train {name}", description=summary)
+    parser.add_argument("--out", type=Path, required=True,
+                        help="the run's directory (created; a run in it with the same config resumes)")
+    parser.add_argument("--config", type=Path, default=None,
+                        help=f"YAML of {config_class.__name__} fields (nested ones allowed), read strictly")
+    return parser
+
+
+def step_options(parser: argparse.ArgumentParser) -> None:
+    """``--steps`` and ``--threads``, the options of the step-based trainers."""
+    parser.add_argument("--steps", type=int, default=None, help="optimiser steps in all (default: the config's)")
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's own)")
 
 
 def run_trainer(name: str, config_class, config_path, overrides: dict, train: Callable, out_dir,

@@ -29,7 +29,8 @@ from learned.provenance import Provenance
 from learned.tactile.corpus import DEFAULT_CORPUS, Signatures, read_signatures, split_objects
 from learned.tactile.encoder import ENCODERS, TactileEncoder, TactileEncoderConfig
 from learned.tactile.pretraining import AugmentConfig, PretrainingWeights, pretraining_loss, wrench_r2
-from learned.training.run_directory import RunDirectory, run_trainer
+from learned.training.optim import OptimConfig, make_optimizer
+from learned.training.run_directory import RunDirectory, run_trainer, step_options, trainer_parser
 from object_models.holdout import training_pool
 
 
@@ -46,10 +47,7 @@ class TactileTrainConfig:
     steps: int = 3000
     steps_per_epoch: int = 250
     batch_size: int = 256
-    lr: float = 1e-3
-    weight_decay: float = 1e-4
-    warmup_steps: int = 100
-    grad_clip: float = 1.0
+    optim: OptimConfig = field(default_factory=OptimConfig)
     val_fraction: float = 0.1
     seed: int = 0
     threads: int = 0  # torch threads (0: torch's default)
@@ -108,7 +106,7 @@ def train(config: TactileTrainConfig, out_dir, library=None) -> Path:
 
     torch.manual_seed(config.seed)  # the run's entry point: module initialisation
     encoder = ENCODERS[config.kind](config.encoder, hand).to(config.device).train()
-    opt = torch.optim.AdamW(encoder.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    opt = make_optimizer(encoder.parameters(), config.optim)
     rng = np.random.default_rng(config.seed)
     generator = torch.Generator(device=config.device).manual_seed(config.seed)
 
@@ -124,16 +122,17 @@ def train(config: TactileTrainConfig, out_dir, library=None) -> Path:
     return run.save_model(encoder.eval(), Provenance(trained_on=tuple(fit_ids), selected_on=tuple(val_ids)))
 
 
+def parser() -> argparse.ArgumentParser:
+    """``palmgrasp train tactile-encoder``'s options."""
+    options = trainer_parser("tactile-encoder", __doc__, TactileTrainConfig)
+    options.add_argument("--kind", choices=sorted(ENCODERS), default=None, help="graph (default) or mlp")
+    options.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
+    step_options(options)
+    return options
+
+
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="palmgrasp train tactile-encoder", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--kind", choices=sorted(ENCODERS), default=None, help="graph (default) or mlp")
-    parser.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
-    parser.add_argument("--steps", type=int, default=None)
-    parser.add_argument("--threads", type=int, default=None)
-    parser.add_argument("--config", type=Path, default=None, help="YAML of TactileTrainConfig fields, strict")
-    args = parser.parse_args(argv)
+    args = parser().parse_args(argv)
     run_trainer("tactile-encoder", TactileTrainConfig, args.config,
                 {"kind": args.kind, "corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps,
                  "threads": args.threads}, train, args.out)

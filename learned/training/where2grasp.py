@@ -10,6 +10,7 @@ read strictly (an unknown key is an error naming it).
 
 from __future__ import annotations
 
+import argparse
 import json
 import logging
 import time
@@ -24,8 +25,9 @@ from tqdm import tqdm
 from learned.points.augment import augment
 from learned.points.point_mae import MAEHeadConfig, PointMAEPretrainer
 from learned.provenance import Provenance
-from learned.training.checkpoints import cosine_lr, load_optimizer
-from learned.training.run_directory import RunDirectory, run_trainer
+from learned.training.checkpoints import load_optimizer
+from learned.training.optim import OptimConfig, make_optimizer, optimizer_step
+from learned.training.run_directory import RunDirectory, run_trainer, trainer_parser
 from learned.where2grasp.losses import where2grasp_loss
 from learned.where2grasp.model import Where2Grasp, Where2GraspConfig
 from learned.where2grasp.target import AnchorTargetConfig, HandGeometry, analytic_target
@@ -50,11 +52,8 @@ class TrainConfig:
     epochs: int = 80
     steps_per_epoch: int = 32
     batch_size: int = 16
-    lr: float = 1e-3
-    encoder_lr_factor: float = 0.5  # the pretrained encoder's learning rate, relative to lr
-    weight_decay: float = 0.05
-    warmup_steps: int = 20
-    grad_clip: float = 1.0
+    optim: OptimConfig = field(default_factory=lambda: OptimConfig(weight_decay=0.05, warmup_steps=20))
+    encoder_lr_factor: float = 0.5  # the pretrained encoder's learning rate, relative to optim.lr
     lambda_reg: float = 1.0
     lambda_rank: float = 0.1  # PL gradients on bounded scores are ~10x Huber's per point
     huber_delta: float = 0.1
@@ -137,15 +136,13 @@ def make_batch(objects: list[ObjectTargets], config: TrainConfig, rng: np.random
 
 def _optimizer(config: TrainConfig, phase: str, model: Where2Grasp, mae: PointMAEPretrainer):
     if phase == "pretrain":
-        groups = [{"params": list(mae.parameters()), "lr": config.pretrain_lr, "base_lr": config.pretrain_lr}]
+        groups = [{"params": mae.parameters(), "lr": config.pretrain_lr}]
     else:
         enc = list(model.encoder.parameters())
         ids = {id(p) for p in enc}
         rest = [p for p in model.parameters() if id(p) not in ids]
-        lr_enc = config.lr * config.encoder_lr_factor
-        groups = [{"params": enc, "lr": lr_enc, "base_lr": lr_enc},
-                  {"params": rest, "lr": config.lr, "base_lr": config.lr}]
-    return torch.optim.AdamW(groups, weight_decay=config.weight_decay)
+        groups = [{"params": enc, "lr": config.optim.lr * config.encoder_lr_factor}, {"params": rest}]
+    return make_optimizer(groups, config.optim)
 
 
 def _checkpoint_tensors(model: Where2Grasp, mae: PointMAEPretrainer) -> dict[str, torch.Tensor]:
@@ -223,10 +220,7 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
         t0 = time.time()
         bar = tqdm(range(config.steps_per_epoch), desc=f"{phase} {phase_epoch + 1}/"
                    f"{config.pretrain_epochs if phase == 'pretrain' else config.epochs}", unit="step")
-        for step in bar:
-            global_step = phase_epoch * config.steps_per_epoch + step
-            for g in opt.param_groups:
-                g["lr"] = cosine_lr(g["base_lr"], global_step, phase_total, config.warmup_steps)
+        def compute() -> dict[str, float]:
             points, target, mask = make_batch(fit, config, rng)
             if phase == "pretrain":
                 loss = mae(points, gen)
@@ -234,11 +228,12 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
             else:
                 loss, terms = where2grasp_loss(model(points), target, mask, config.lambda_reg, config.lambda_rank,
                                                config.huber_delta, config.rank_temperature)
-            opt.zero_grad(set_to_none=True)
             loss.backward()
-            torch.nn.utils.clip_grad_norm_([p for g in opt.param_groups for p in g["params"]], config.grad_clip)
-            opt.step()
-            terms["loss"] = loss.item()
+            return {**terms, "loss": loss.item()}
+
+        for step in bar:
+            terms = optimizer_step(opt, config.optim, phase_epoch * config.steps_per_epoch + step, phase_total,
+                                   compute)
             for k, v in terms.items():
                 sums[k] = sums.get(k, 0.0) + v
             bar.set_postfix({k: f"{v / (step + 1):.4f}" for k, v in sums.items()})
@@ -256,16 +251,17 @@ def train(config: TrainConfig, out_dir, library=None) -> Path:
 INT_OPTIONS = ("pretrain_epochs", "epochs", "steps_per_epoch", "batch_size", "max_objects", "threads", "seed")
 
 
-def main(argv=None) -> None:
-    """python -m learned.training.where2grasp --out runs/where2grasp [--config overrides.yaml] [--epochs N ...]"""
-    import argparse
-
-    parser = argparse.ArgumentParser(description="Train Where2Grasp (resumes from --out's latest checkpoint).")
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--config", type=Path, help="YAML of TrainConfig fields (nested model/mae allowed), strict")
+def parser() -> argparse.ArgumentParser:
+    """``palmgrasp train where2grasp``'s options."""
+    options = trainer_parser("where2grasp", __doc__, TrainConfig)
     for name in INT_OPTIONS:
-        parser.add_argument("--" + name.replace("_", "-"), type=int)
-    args = parser.parse_args(argv)
+        options.add_argument("--" + name.replace("_", "-"), type=int,
+                             help=f"TrainConfig.{name} (default: the config's)")
+    return options
+
+
+def main(argv=None) -> None:
+    args = parser().parse_args(argv)
     run_trainer("where2grasp", TrainConfig, args.config, {n: getattr(args, n) for n in INT_OPTIONS}, train, args.out)
 
 

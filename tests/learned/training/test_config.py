@@ -16,7 +16,7 @@ def test_overrides_keep_the_defaults(tmp_path):
     config = load_config_file(TrainConfig, path)
     assert config.epochs == 3 and config.scales == [1.0, 1.1] and config.model.head_hidden == (32,)
     assert config.model.encoder.depth == 2 and config.model.encoder.width == TrainConfig().model.encoder.width
-    assert config.lr == TrainConfig().lr
+    assert config.optim == TrainConfig().optim
     path.write_text('{"steps": 10, "corpus": ["a", "b"], "model": {"anchored": false}}')  # JSON is YAML
     config = load_config_file(DiffusionTrainConfig, path)
     assert config.steps == 10 and config.corpus == ("a", "b") and not config.model.anchored

@@ -18,6 +18,7 @@ from learned.training.diffusion import (
     train,
     training_objects,
 )
+from learned.training.optim import OptimConfig
 from object_models import ObjectLibrary
 from object_models.holdout import seen_holdout
 
@@ -27,13 +28,13 @@ SAMPLE = Path(__file__).parents[2] / "data" / "grasp_sample" / "heuristic"
 def tiny(anchored=True, **overrides) -> DiffusionTrainConfig:
     small = GraspDiffusionConfig(anchored=anchored, num_points=256)
     settings = dict(corpus=(str(SAMPLE),), model=small, steps=4, steps_per_epoch=2, objects_per_batch=2,
-                    grasps_per_object=2, val_fraction=0.0, warmup_steps=1)
+                    grasps_per_object=2, val_fraction=0.0, optim=OptimConfig(warmup_steps=1))
     return DiffusionTrainConfig(**{**settings, **overrides})
 
 
 @pytest.mark.parametrize("anchored", [True, False])
 def test_training_lowers_the_loss_and_resumes_exactly(tmp_path, assert_resumes_exactly, anchored):
-    config = tiny(anchored, steps=8, lr=3e-3)
+    config = tiny(anchored, steps=8, optim=OptimConfig(lr=3e-3, warmup_steps=1))
     complete = train(config, tmp_path / "complete")
     history = [json.loads(line) for line in (tmp_path / "complete" / "history.jsonl").read_text().splitlines()]
     assert history[-1]["loss"] < history[0]["loss"]
@@ -45,7 +46,7 @@ def test_training_lowers_the_loss_and_resumes_exactly(tmp_path, assert_resumes_e
 def test_a_different_config_is_refused(tmp_path):
     train(tiny(), tmp_path)
     with pytest.raises(ValueError, match="different config"):
-        train(dataclasses.replace(tiny(), lr=5e-4), tmp_path)
+        train(dataclasses.replace(tiny(), optim=OptimConfig(lr=5e-4, warmup_steps=1)), tmp_path)
 
 
 @pytest.mark.parametrize("foreign", ["unseen", "report", "selection"])

@@ -1,5 +1,6 @@
 import dataclasses
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,7 @@ from hand_models import HandSpec
 from learned.refiner.model import TactileRefiner
 from learned.refiner.rows import refiner_rows
 from learned.tactile.encoder import GraphTactileEncoder, TactileEncoderConfig
+from learned.training.optim import OptimConfig
 from learned.training.refiner import RefinerTrainConfig, train
 from object_models import ObjectLibrary
 
@@ -27,7 +29,7 @@ def encoder_dir(tmp_path_factory):
 
 def tiny(encoder_dir, **overrides) -> RefinerTrainConfig:
     config = RefinerTrainConfig(corpus=CORPUS, encoder_weights=str(encoder_dir), steps=8, steps_per_epoch=2,
-                                batch_size=32, val_fraction=0.34, warmup_steps=1)
+                                batch_size=32, val_fraction=0.34, optim=OptimConfig(warmup_steps=1))
     config = dataclasses.replace(config, refiner=dataclasses.replace(config.refiner, hidden=16, members=2))
     return dataclasses.replace(config, **overrides)
 
@@ -69,3 +71,18 @@ def test_refiner_training_resumes_exactly_and_records_its_encoder(tmp_path, asse
     trained, selected = set(refiner.provenance.trained_on), set(refiner.provenance.selected_on)
     assert trained and selected and not trained & selected
     assert all(ObjectLibrary.default().info(o).split == "seen" for o in trained | selected)
+
+
+def test_a_corpus_of_one_object_is_refused_before_the_run_directory(encoder_dir, tmp_path):
+    one = tmp_path / "one"
+    shutil.copytree(SAMPLE / "heuristic", one)
+    for shard in sorted((one / "shards").glob("*.h5"))[1:]:
+        shard.unlink()
+    with pytest.raises(ValueError, match="1 object.*at least 2 are needed.*make tactile-corpus"):
+        train(tiny(encoder_dir, corpus=(str(one),)), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_missing_corpus_names_the_command_that_builds_it(encoder_dir, tmp_path):
+    with pytest.raises(ValueError, match="no shards under .*make tactile-corpus"):
+        train(tiny(encoder_dir, corpus=(str(tmp_path / "absent"),)), tmp_path / "run")

@@ -11,6 +11,7 @@ from learned.datasets.grasp_dataset import shard_paths
 from learned.datasets.grasp_shards import read_shard, shard_name, write_shard
 from learned.tactile.corpus import read_signatures
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder
+from learned.training.optim import OptimConfig
 from learned.training.tactile_encoder import TactileTrainConfig, train
 from object_models import ObjectLibrary
 from object_models.holdout import seen_holdout
@@ -20,8 +21,8 @@ CORPUS = (str(SAMPLE / "heuristic"), str(SAMPLE / "force-closure"))
 
 
 def tiny(**overrides) -> TactileTrainConfig:
-    settings = dict(corpus=CORPUS, steps=8, steps_per_epoch=2, batch_size=32, val_fraction=0.34, warmup_steps=1,
-                    lr=3e-3)
+    settings = dict(corpus=CORPUS, steps=8, steps_per_epoch=2, batch_size=32, val_fraction=0.34,
+                    optim=OptimConfig(lr=3e-3, warmup_steps=1))
     config = TactileTrainConfig(**{**settings, **overrides})
     small = dataclasses.replace(config.encoder, token_dim=16, hidden=32, rounds=2, z_dim=8, projector_dim=8)
     return dataclasses.replace(config, encoder=small)

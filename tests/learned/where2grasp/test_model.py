@@ -155,9 +155,11 @@ class _BoxLibrary:
 def test_training_writes_checkpoints_and_resumes_exactly(tmp_path):
     import shutil
 
+    from learned.training.optim import OptimConfig
     from learned.training.where2grasp import TrainConfig, train
     config = TrainConfig(model=TINY, mae=MAEHeadConfig(decoder_depth=1, decoder_heads=2), pretrain_epochs=1, epochs=2,
-                         steps_per_epoch=2, batch_size=2, warmup_steps=1, val_fraction=0.34, scales=[1.0, 1.2])
+                         steps_per_epoch=2, batch_size=2, optim=OptimConfig(weight_decay=0.05, warmup_steps=1),
+                         val_fraction=0.34, scales=[1.0, 1.2])
     library = _BoxLibrary()
     first = train(config, tmp_path / "run", library)
     assert (tmp_path / "run" / "checkpoint_0002" / "model.safetensors").is_file()
