@@ -20,12 +20,15 @@ TRAINERS = {"where2grasp": "learned.training.where2grasp", "diffusion": "learned
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="palmgrasp", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
-    demo = commands.add_parser("demo", help="a method's grasps on the bundled object, with replays and PNGs")
+    demo = commands.add_parser("demo", help="the best method beside palm-diffusion on the bundled object, "
+                                            "with replays and PNGs")
     demo.add_argument("--out", type=Path, default=Path("demo_out"))
     demo.add_argument("--object", default=None,
                       help="object id (palmgrasp list objects; default: the bundled procedural can)")
     demo.add_argument("--grasps", type=int, default=8)
-    demo.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: tactile-refined)")
+    demo.add_argument("--method", nargs="+", default=None,
+                      help="grasp methods to run side by side (palmgrasp list methods; default: tactile-refined "
+                           "and palm-diffusion)")
     grasp = commands.add_parser("grasp", help="a method's grasps on your own mesh (STL, OBJ, PLY) or point cloud")
     source = grasp.add_mutually_exclusive_group(required=True)
     source.add_argument("--mesh", type=Path, help="the object's mesh file, z up")
@@ -145,7 +148,7 @@ def _run(args) -> int:
         from diagrams.demo import run_demo
         from object_models import DEFAULT_OBJECT_ID
         run_demo(args.out, args.object or DEFAULT_OBJECT_ID, grasps=args.grasps,
-                 method=args.method or DEFAULT_METHOD)
+                 **({"methods": tuple(args.method)} if args.method else {}))
     elif args.command == "grasp" and args.cloud is not None:
         from diagrams.runs.cloud_grasps import grasp_cloud_file
         grasp_cloud_file(args.cloud, args.method or DEFAULT_CLOUD_METHOD, grasps=args.grasps,

@@ -25,19 +25,31 @@ def test_unknown_method_exits_with_a_named_error(tmp_path, capsys):
     assert "--method 'nope': unknown" in capsys.readouterr().err
 
 
-def test_demo_writes_replay_and_picture(tmp_path, capsys, caplog):
+def test_demo_runs_the_default_beside_palm_diffusion_and_prints_the_comparison(tmp_path, capsys, caplog):
     caplog.set_level(logging.INFO, logger="drake")
     assert main(["demo", "--out", str(tmp_path), "--grasps", "2"]) == 0
     assert MESHCAT_URL not in caplog.text, "the demo exits: its Meshcat URL would be dead"
-    assert (tmp_path / "grasp_0_final.png").stat().st_size > 10_000
-    html = (tmp_path / "grasp_0_replay.html").read_text()
-    assert "meshcat" in html.lower() and len(html) > 100_000
-    assert (tmp_path / "tactile.png").stat().st_size > 10_000
     assert (tmp_path / "anchors.png").stat().st_size > 10_000
+    for method in ("tactile-refined", "palm-diffusion"):
+        folder = tmp_path / method
+        assert (folder / "grasp_0_final.png").stat().st_size > 10_000
+        html = (folder / "grasp_0_replay.html").read_text()
+        assert "meshcat" in html.lower() and len(html) > 100_000
+        assert (folder / "tactile.png").stat().st_size > 10_000
     blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
     assert any(b"tactile/taxels" in base64.b64decode(blob) for blob in blobs), "the replay shows the taxels"
     out = capsys.readouterr().out
-    assert "grasp 0:" in out and "grasp 1:" in out and "/2 grasps held" in out
+    table = out[out.index("procedural/can_00:"):]
+    rows = [line.split() for line in table.splitlines()[1:3]]
+    assert [row[0] for row in rows] == ["tactile-refined", "palm-diffusion"]
+    assert all(re.fullmatch(r"[0-2]/2", row[1]) for row in rows)
+    assert out.count("grasp 0:") == 2 and out.count("grasp 1:") == 2
+
+
+def test_demo_runs_one_method_when_told(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--grasps", "1", "--method", "heuristic"]) == 0
+    assert [p.name for p in tmp_path.iterdir() if p.is_dir()] == ["heuristic"]
+    assert "heuristic" in capsys.readouterr().out
 
 
 EVAL = ["eval", "--method", "heuristic", "--split", "seen", "--objects", "1", "--grasps", "1", "--candidates", "2"]
