@@ -19,6 +19,7 @@ import concurrent.futures
 import importlib
 import multiprocessing
 import tempfile
+import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures.process import BrokenProcessPool
@@ -31,6 +32,9 @@ Result = TypeVar("Result")
 PACKAGES = ("hand_models", "object_models", "learned", "diagrams")
 RETRIES = 3  # reruns of a task lost with its worker process (here or on Ray)
 PROGRESS_PERIOD = 0.25  # s: how often a pool's driver forwards its workers' progress reports
+# s: Ray forwards its workers' output asynchronously (a log monitor tails their files), so a Ray
+# instance started here waits this long before its shutdown for the last lines to reach the driver
+RAY_OUTPUT_GRACE = 2.0
 
 
 def run_tasks(function: Callable[[Task], Result], tasks: Iterable[Task], workers: int = 1,
@@ -215,4 +219,5 @@ def _ray_results(function, tasks, workers: int, address: str, on_lost):
         for reference in pending:
             ray.cancel(reference)
         if started_here:
+            time.sleep(RAY_OUTPUT_GRACE)
             ray.shutdown()
