@@ -16,7 +16,7 @@ from pathlib import Path
 from diagrams.figures.anchors import render_asset_anchors
 from diagrams.figures.tactile import render_tactile_png
 from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD
-from diagrams.runs.propose import propose_grasps
+from diagrams.runs.propose import propose_with_progress
 from diagrams.runs.replay import RecordedRollouts, outcome_line
 from diagrams.station.config import load_station_config
 from hand_models import HandSpec
@@ -59,7 +59,7 @@ def _run_method(method: str, hand: HandSpec, asset, config, out: Path, grasps: i
     out.mkdir(parents=True, exist_ok=True)
     print(f"{method}: proposing {grasps} of {candidates} candidates ...", flush=True)
     cpu0 = time.process_time()
-    ranked, _ = propose_grasps(method, asset, hand, config, candidates, grasps, seed)
+    ranked, _ = propose_with_progress(method, asset, hand, config, candidates, grasps, seed)
     propose_cpu_s = time.process_time() - cpu0
     rollouts = RecordedRollouts(hand, asset, config)
     records, readings, titles = [], [], []

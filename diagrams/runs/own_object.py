@@ -19,7 +19,7 @@ import torch
 from diagrams.figures.grasp_png import render_grasp_png
 from diagrams.methods.registry import DEFAULT_METHOD
 from diagrams.runs.jsonl import write_json
-from diagrams.runs.propose import propose_grasps
+from diagrams.runs.propose import propose_with_progress
 from diagrams.runs.replay import RecordedRollouts, outcome_line
 from diagrams.station.config import load_station_config
 from hand_models import HandKinematics, HandSpec, grasp_to_rigid_transform
@@ -40,7 +40,7 @@ def grasp_own_object(path: Path, scale: float = 1.0, method: str = DEFAULT_METHO
     start = time.perf_counter()
     asset = load_user_mesh(path, scale)
     hand, config = HandSpec.load(), load_station_config()
-    ranked, _ = propose_grasps(method, asset, hand, config, candidates, grasps, seed)
+    ranked, _ = propose_with_progress(method, asset, hand, config, candidates, grasps, seed)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rollouts = RecordedRollouts(hand, asset, config) if sim else None

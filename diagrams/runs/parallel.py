@@ -16,6 +16,7 @@ works; with ``on_progress`` the driver hears it (here and in a local pool, not f
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import importlib
 import multiprocessing
 import tempfile
@@ -76,14 +77,21 @@ def report_progress(units: int = 1) -> None:
         _REPORT(units)
 
 
-def _in_process(function, tasks: list, on_progress) -> Iterator:
+@contextlib.contextmanager
+def listening(on_progress: Callable[[int], None] | None):
+    """Within it, `report_progress` in this process goes to ``on_progress``."""
     global _REPORT
+    previous, _REPORT = _REPORT, on_progress
+    try:
+        yield
+    finally:
+        _REPORT = previous
+
+
+def _in_process(function, tasks: list, on_progress) -> Iterator:
     for task in tasks:
-        previous, _REPORT = _REPORT, on_progress
-        try:
+        with listening(on_progress):
             result = function(task)
-        finally:
-            _REPORT = previous
         yield result
 
 

@@ -3,11 +3,13 @@ fair-comparison rule allows, and exactly G grasps back."""
 
 from __future__ import annotations
 
+from tqdm import tqdm
+
 from diagrams.methods.interface import GraspMethod, GraspRequest, ObjectGeometry, RankedGrasps
 from diagrams.methods.registry import make_method
 from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.objects import object_rng
-from diagrams.runs.parallel import report_progress
+from diagrams.runs.parallel import listening, report_progress
 from diagrams.station.config import StationConfig
 from hand_models import HandSpec
 from learned.threads import torch_threads
@@ -32,6 +34,15 @@ def propose_grasps(method: str | GraspMethod, asset: ObjectAsset, hand: HandSpec
     instance = make_method(method) if isinstance(method, str) else method
     request = grasp_request(instance, asset, hand, config, candidates, grasps, seed)
     return checked_proposal(instance, request), request.verifier.counts
+
+
+def propose_with_progress(method: str | GraspMethod, asset: ObjectAsset, hand: HandSpec, config: StationConfig,
+                          candidates: int, grasps: int, seed: int) -> tuple[RankedGrasps, dict[str, int]]:
+    """`propose_grasps` in this process with a bar that counts the candidates verified by
+    settle-close (shown once the first one is done, for methods that verify)."""
+    with tqdm(unit="verified", desc="settle-close", total=candidates, delay=0.5, leave=False) as bar, \
+            listening(bar.update):
+        return propose_grasps(method, asset, hand, config, candidates, grasps, seed)
 
 
 def checked_proposal(method: GraspMethod, request: GraspRequest) -> RankedGrasps:

@@ -8,7 +8,7 @@ import textwrap
 import pytest
 
 from diagrams.runs.object_tasks import ObjectTask, run_object_tasks, worker_count
-from diagrams.runs.parallel import run_tasks
+from diagrams.runs.parallel import listening, report_progress, run_tasks
 
 
 @pytest.fixture
@@ -57,3 +57,14 @@ def test_a_failed_object_is_recorded_and_the_others_go_on(probe_module, tmp_path
 def test_worker_count_is_one_per_task_at_most():
     assert worker_count(None, 0) == 1 and worker_count(8, 3) == 3 and worker_count(2, 10) == 2
 
+
+
+def test_listening_routes_reports_here_and_restores_the_previous_listener():
+    outer, inner = [], []
+    with listening(outer.append):
+        report_progress(2)
+        with listening(inner.append):
+            report_progress(3)
+        report_progress(4)
+    report_progress(5)  # nobody listens: dropped
+    assert outer == [2, 4] and inner == [3]
