@@ -97,19 +97,17 @@ def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None,
     key = f"{object_id}-{digest[:16]}"
 
     def build(folder: Path) -> None:
-        # a bar over the three stages below
-        with tqdm(total=3, desc=f"processing '{path.name}'", bar_format=BAR_FORMAT, disable=not progress) as bar:
-            with _stage(bar, "repair"):
-                mesh = ycb.repair(read_mesh(path, scale))
-            try:
-                processing.validate_mesh(object_id, mesh)
+        mesh = ycb.repair(read_mesh(path, scale))
+        try:
+            processing.validate_mesh(object_id, mesh)  # a bad file fails here, before any bar is shown
+            with tqdm(total=2, desc=f"processing '{path.name}'", bar_format=BAR_FORMAT, disable=not progress) as bar:
                 with _stage(bar, "convex pieces"):
                     pieces = ycb.decompose(mesh, preprocess=False)
                 with _stage(bar, "SDF grid, point cloud, files"):
                     raw = processing.RawObject(mesh, pieces, {"file": str(path), "sha256": digest, "scale": scale})
                     processing.process(object_id, raw, folder)
-            except (ObjectError, RuntimeError, ValueError) as error:
-                raise ObjectError(f"mesh file '{path}': {error}") from error
+        except (ObjectError, RuntimeError, ValueError) as error:
+            raise ObjectError(f"mesh file '{path}': {error}") from error
 
     entry = cache.get_or_build(key, digest, build)
     return ObjectAsset.read(entry, object_id, category, SPLIT)

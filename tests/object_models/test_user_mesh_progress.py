@@ -11,8 +11,8 @@ def test_processing_shows_its_stages_once_and_a_cached_load_shows_nothing(tmp_pa
     cache = AssetCache(tmp_path / "cache")
     built = load_user_mesh(tmp_path / "mug.stl", cache=cache)
     bar = capsys.readouterr().err
-    assert "processing 'mug.stl'" in bar and "3/3" in bar
-    assert all(stage in bar for stage in ("repair", "convex pieces", "SDF grid, point cloud, files"))
+    assert "processing 'mug.stl'" in bar and "2/2" in bar
+    assert all(stage in bar for stage in ("convex pieces", "SDF grid, point cloud, files"))
     again = load_user_mesh(tmp_path / "mug.stl", cache=cache)
     assert capsys.readouterr().err == ""
     assert again.mesh_path == built.mesh_path
