@@ -40,7 +40,7 @@ from learned.datasets.grasp_dataset import GraspDataset
 from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 from learned.provenance import Provenance
 from learned.training.optim import OptimConfig, make_optimizer
-from learned.training.run_directory import RunDirectory, run_trainer, step_options, trainer_parser
+from learned.training.run_directory import RunDirectory, run_trainer, step_options, step_overrides, trainer_parser
 from learned.where2grasp.model import DEFAULT_WEIGHTS, Where2Grasp
 from object_models.holdout import training_pool
 
@@ -243,8 +243,7 @@ def parser() -> argparse.ArgumentParser:
     options = trainer_parser("diffusion", __doc__, DiffusionTrainConfig)
     options.add_argument("--unanchored", action="store_true",
                          help="the single-stage baseline (no anchor, no hierarchy)")
-    options.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
-    step_options(options)
+    step_options(options, DEFAULT_CORPUS)
     return options
 
 
@@ -257,8 +256,7 @@ def main(argv=None) -> None:
         return dataclasses.replace(config, model=dataclasses.replace(config.model, anchored=False))
 
     run_trainer("diffusion", DiffusionTrainConfig, args.config,
-                {"corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps, "threads": args.threads},
-                train, args.out, adjust)
+                step_overrides(args), train, args.out, adjust)
 
 
 if __name__ == "__main__":

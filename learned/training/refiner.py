@@ -37,7 +37,7 @@ from learned.refiner.rows import RefinerRows, cloud_features, load_encoder, refi
 from learned.tactile.corpus import DEFAULT_CORPUS, split_objects
 from learned.tactile.encoder import ENCODERS
 from learned.training.optim import OptimConfig, make_optimizer
-from learned.training.run_directory import RunDirectory, run_trainer, step_options, trainer_parser
+from learned.training.run_directory import RunDirectory, run_trainer, step_options, step_overrides, trainer_parser
 from object_models.holdout import training_pool
 
 
@@ -140,16 +140,14 @@ def parser() -> argparse.ArgumentParser:
     options = trainer_parser("refiner", __doc__, RefinerTrainConfig)
     options.add_argument("--encoder", choices=[*ENCODERS, "none"], default=None,
                          help="the tactile encoder whose z_t it reads (default graph; none: without tactile)")
-    options.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
-    step_options(options)
+    step_options(options, DEFAULT_CORPUS)
     return options
 
 
 def main(argv=None) -> None:
     args = parser().parse_args(argv)
     run_trainer("refiner", RefinerTrainConfig, args.config,
-                {"encoder": args.encoder, "corpus": tuple(args.corpus) if args.corpus else None,
-                 "steps": args.steps, "threads": args.threads}, train, args.out)
+                {"encoder": args.encoder, **step_overrides(args)}, train, args.out)
 
 
 if __name__ == "__main__":

@@ -141,10 +141,16 @@ def trainer_parser(name: str, doc: str, config_class) -> argparse.ArgumentParser
     return parser
 
 
-def step_options(parser: argparse.ArgumentParser) -> None:
-    """``--steps`` and ``--threads``, the options of the step-based trainers."""
+def step_options(parser: argparse.ArgumentParser, default_corpus: tuple[str, ...]) -> None:
+    """``--corpus``, ``--steps`` and ``--threads``, the options of the step-based trainers."""
+    parser.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {default_corpus})")
     parser.add_argument("--steps", type=int, default=None, help="optimiser steps in all (default: the config's)")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's own)")
+
+
+def step_overrides(args: argparse.Namespace) -> dict:
+    """The config fields that `step_options` set (None: not given)."""
+    return {"corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps, "threads": args.threads}
 
 
 def run_trainer(name: str, config_class, config_path, overrides: dict, train: Callable, out_dir,

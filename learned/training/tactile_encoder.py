@@ -30,7 +30,7 @@ from learned.tactile.corpus import DEFAULT_CORPUS, Signatures, read_signatures, 
 from learned.tactile.encoder import ENCODERS, TactileEncoder, TactileEncoderConfig
 from learned.tactile.pretraining import AugmentConfig, PretrainingWeights, pretraining_loss, wrench_r2
 from learned.training.optim import OptimConfig, make_optimizer
-from learned.training.run_directory import RunDirectory, run_trainer, step_options, trainer_parser
+from learned.training.run_directory import RunDirectory, run_trainer, step_options, step_overrides, trainer_parser
 from object_models.holdout import training_pool
 
 
@@ -126,16 +126,14 @@ def parser() -> argparse.ArgumentParser:
     """``palmgrasp train tactile-encoder``'s options."""
     options = trainer_parser("tactile-encoder", __doc__, TactileTrainConfig)
     options.add_argument("--kind", choices=sorted(ENCODERS), default=None, help="graph (default) or mlp")
-    options.add_argument("--corpus", nargs="+", default=None, help=f"dataset directories (default: {DEFAULT_CORPUS})")
-    step_options(options)
+    step_options(options, DEFAULT_CORPUS)
     return options
 
 
 def main(argv=None) -> None:
     args = parser().parse_args(argv)
     run_trainer("tactile-encoder", TactileTrainConfig, args.config,
-                {"kind": args.kind, "corpus": tuple(args.corpus) if args.corpus else None, "steps": args.steps,
-                 "threads": args.threads}, train, args.out)
+                {"kind": args.kind, **step_overrides(args)}, train, args.out)
 
 
 if __name__ == "__main__":
