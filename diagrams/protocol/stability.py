@@ -20,8 +20,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RigidTransform, RotationMatrix
 
 from diagrams.protocol.rollout import RolloutRunner
 from hand_models import grasp_to_rigid_transform, rigid_transform_to_grasp
