@@ -9,14 +9,18 @@ protocol v1 defaults. An unknown key, a driver tag that does not exist or a prot
 other than this code's is an error naming it.
 """
 
+import ast
 import dataclasses
 import hashlib
+import math
 import typing
 from pathlib import Path
 
+import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.lcm import DrakeLcmParams
-from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraConfig
 
 from diagrams.station.cameras import check_camera
@@ -44,6 +48,10 @@ class ContactMaterial:
     friction: float = 0.8
     point_contact_stiffness: float = 2.0e4
     hunt_crossley_dissipation: float = 5.0
+
+    def check(self, source: str = "station config") -> None:
+        """ValueError naming ``source`` and the field for a value outside its range (`RANGES`)."""
+        _check_ranges(self, "contact", source)
 
 
 @dataclasses.dataclass
@@ -95,6 +103,39 @@ class ProtocolConfig:
     contact_pressure: float = 2.0
     contact_tracking_error: float = 0.3
 
+    def check(self, source: str = "station config") -> None:
+        """ValueError naming ``source`` and the field for a value outside its range (`RANGES`),
+        so that no run starts whose every grasp is decided by a meaningless value (a negative
+        hold, a NaN gravity)."""
+        _check_ranges(self, "protocol", source)
+
+
+# The range of every number of the plant, the contact material and the protocol, as (low,
+# whether low itself is allowed); every value must also be finite. Checked before a run claims
+# its directory: outside them Drake fails per object, aborts the process, or every outcome is void.
+POSITIVE, NON_NEGATIVE = (0.0, False), (0.0, True)
+RANGES = {
+    "plant": {"time_step": POSITIVE, "penetration_allowance": POSITIVE, "stiction_tolerance": POSITIVE,
+              "sap_near_rigid_threshold": NON_NEGATIVE},
+    "contact": {"friction": NON_NEGATIVE, "point_contact_stiffness": POSITIVE,
+                "hunt_crossley_dissipation": NON_NEGATIVE},
+    "protocol": {"max_penetration": NON_NEGATIVE, "joint_limit_tolerance": NON_NEGATIVE,
+                 "settle_duration": NON_NEGATIVE, "close_max_duration": POSITIVE, "closing_speed": POSITIVE,
+                 "stall_speed": POSITIVE, "stall_duration": NON_NEGATIVE, "squeeze_offset": NON_NEGATIVE,
+                 "hold_duration": POSITIVE, "success_displacement": POSITIVE, "gravity": POSITIVE,
+                 "control_period": POSITIVE, "contact_pressure": POSITIVE, "contact_tracking_error": POSITIVE},
+}
+
+
+def _check_ranges(section, name: str, source: str) -> None:
+    for field, (low, inclusive) in RANGES[name].items():
+        value = getattr(section, field)
+        inside = isinstance(value, (int, float)) and math.isfinite(value) and (
+            value >= low if inclusive else value > low)
+        if not inside:
+            bound = ">= 0" if inclusive else "> 0"
+            raise ValueError(f"{source}: {name}.{field} {value}: must be a finite number {bound}")
+
 
 @dataclasses.dataclass
 class StationConfig:
@@ -129,11 +170,42 @@ def station_config_from_yaml(text: str, source: str = "station config") -> Stati
         config = yaml_load_typed(schema=StationConfig, data=text, defaults=StationConfig())
     except RuntimeError as error:
         raise ValueError(f"{source}: {error}") from None
+    except yaml.YAMLError as error:
+        where = getattr(error, "problem_mark", None)
+        at = f" (line {where.line + 1}, column {where.column + 1})" if where is not None else ""
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise ValueError(f"{source}: not valid YAML{at}: {problem}") from None
+    except (ValueError, TypeError) as error:  # a value of the wrong type: name its key, not only the value
+        raise ValueError(f"{source}: {_keys_of_bad_value(text, str(error))}{error}") from None
     if config.protocol.version != PROTOCOL_VERSION:
         raise ValueError(f"{source}: protocol version '{config.protocol.version}' is not the one this code "
                          f"implements ('{PROTOCOL_VERSION}')")
     check_station_config(config, source)
     return config
+
+
+def _keys_of_bad_value(text: str, message: str) -> str:
+    """"key a.b (line n): " for the YAML scalar that ``message`` (a conversion error ending in the
+    value's repr, "could not convert string to float: 'abc'") is about; "" when none is found."""
+    try:
+        value = ast.literal_eval(message.rsplit(": ", 1)[-1])
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except (ValueError, SyntaxError, yaml.YAMLError):
+        return ""
+    found = []
+
+    def walk(node, path):
+        if isinstance(node, yaml.MappingNode):
+            for key, child in node.value:
+                walk(child, [*path, str(key.value)])
+        elif isinstance(node, yaml.SequenceNode):
+            for i, child in enumerate(node.value):
+                walk(child, [*path, f"[{i}]"])
+        elif isinstance(node, yaml.ScalarNode) and node.value == str(value):
+            found.append(f"{'.'.join(path).replace('.[', '[')} (line {node.start_mark.line + 1})")
+
+    walk(root, [])
+    return f"key {', '.join(found)}: " if found else ""
 
 
 def station_config_yaml(config: StationConfig) -> str:
@@ -155,6 +227,9 @@ def resolve_station_yaml(filename: Path | str | None = None, time_step: float | 
 def check_station_config(config: StationConfig, source: str = "station config") -> None:
     """The control period must be a whole number of plant steps, so that the protocol's systems
     sample the plant at step boundaries whatever the step; the contact model is point contact."""
+    config.protocol.check(source)
+    config.contact.check(source)
+    _check_ranges(config.plant, "plant", source)
     step, period = config.plant.time_step, config.protocol.control_period
     steps = period / step if step > 0 else 0.0
     if step <= 0 or steps < 1 or abs(steps - round(steps)) > 1e-9:
@@ -163,6 +238,10 @@ def check_station_config(config: StationConfig, source: str = "station config") 
     if config.plant.contact_model != "point":
         raise ValueError(f"{source}: plant.contact_model '{config.plant.contact_model}': the station's "
                          f"object pieces and hand primitives support only 'point'")
+    try:  # Drake's own checks of the plant config (its names: discrete_contact_approximation, ...)
+        AddMultibodyPlant(config.plant, DiagramBuilder())
+    except RuntimeError as error:
+        raise ValueError(f"{source}: plant: {error}") from None
     if isinstance(config.hand_driver, LcmHandDriver) and config.hand_driver.lcm_bus not in config.lcm_buses:
         raise ValueError(f"{source}: hand_driver.lcm_bus '{config.hand_driver.lcm_bus}' is not one of "
                          f"lcm_buses {sorted(config.lcm_buses)}")

@@ -1,6 +1,9 @@
+import re
+
 import pytest
 
 from diagrams.station.config import (
+    DEFAULT_STATION_YAML,
     PROTOCOL_VERSION,
     check_station_config,
     load_station_config,
@@ -64,3 +67,42 @@ def test_the_written_out_config_reads_back_the_same():
     again = station_config_from_yaml(station_config_yaml(config))
     assert station_config_yaml(again) == station_config_yaml(config) and again.plant.time_step == 0.001
     assert again.plant.contact_model == "point" and isinstance(again.hand_driver, type(config.hand_driver))
+
+
+@pytest.mark.parametrize("text, message", [
+    ("protocol:\n  hold_duration: -2\n", "protocol.hold_duration -2.0: must be a finite number > 0"),
+    ("protocol:\n  gravity: .nan\n", "protocol.gravity nan: must be a finite number > 0"),
+    ("protocol:\n  settle_duration: .inf\n", "protocol.settle_duration inf: must be a finite number >= 0"),
+    ("contact:\n  friction: -1\n", "contact.friction -1.0: must be a finite number >= 0"),
+    ("contact:\n  point_contact_stiffness: 0\n", "contact.point_contact_stiffness 0.0: must be a finite number > 0"),
+    ("plant:\n  stiction_tolerance: -1\n", "plant.stiction_tolerance -1.0: must be a finite number > 0"),
+    ("plant:\n  discrete_contact_approximation: bogus\n", "plant: Unknown discrete_contact_approximation: 'bogus'"),
+], ids=["hold", "gravity", "settle", "friction", "stiffness", "stiction", "approximation"])
+def test_values_outside_their_range_are_named(text, message):
+    with pytest.raises(ValueError, match=f"^station.yaml: {re.escape(message)}$"):
+        station_config_from_yaml(text, "station.yaml")
+
+
+def test_every_shipped_config_is_in_range():
+    from pathlib import Path
+    for path in Path(DEFAULT_STATION_YAML).parent.glob("*.yaml"):
+        load_station_config(path)
+
+
+def test_a_file_that_is_not_yaml_is_one_error_naming_it_and_the_line(tmp_path):
+    path = tmp_path / "station.yaml"
+    path.write_text("protocol: [\n")
+    with pytest.raises(ValueError, match=r"station.yaml: not valid YAML \(line 2, column 1\): expected the node"):
+        load_station_config(path)
+
+
+@pytest.mark.parametrize("text, key", [
+    ("protocol:\n  hold_duration: abc\n", r"protocol.hold_duration \(line 2\): could not convert string to float"),
+    ("cameras:\n  - name: a\n    width: abc\n", r"cameras\[0\].width \(line 3\): invalid literal for int"),
+    ("hand_driver: !LcmHandDriver {command_period: x}\n", r"hand_driver.command_period \(line 1\)"),
+], ids=["float", "int-in-list", "tagged"])
+def test_a_value_of_the_wrong_type_names_the_file_and_the_key(tmp_path, text, key):
+    path = tmp_path / "station.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=f"station.yaml: key {key}"):
+        load_station_config(path)
