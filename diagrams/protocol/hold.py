@@ -2,9 +2,19 @@
 protocol's Python systems, ended as soon as its outcome can no longer change.
 
 Once the hand has closed, the closer's targets are frozen and the hold load is constant, so
-the station (plant and scene graph, no per-step Python) is simulated with those inputs fixed,
-from the settled protocol context: the same plant steps on the same inputs as in the
-protocol diagram, so the same states. The judge's rule (`hold_verdict`) decides at the end.
+the station (plant and scene graph, none of the protocol's Python systems) is simulated with
+those inputs fixed, from the settled protocol context: the same plant steps on the same inputs
+as in the protocol diagram, so the same states. The judge's rule (`hold_verdict`) decides at
+the end.
+
+What a drop reports (`GraspOutcome.lost_at`, ``displacement_at_loss``): when the hand last
+touched the object, to the plant step, and the object's displacement then. At each check the
+hold notes whether the hand touches the object (the plant's contact results) and keeps a copy
+of the state where it does; only once the outcome is a drop does it replay, one step at a
+time, from the last state seen touching (or from the start) to where the hold ended, noting
+every state in contact. The replay repeats the same steps from the same state, and the outcome
+and its displacement come from the first pass whatever it finds: reading the state never
+changes a step, so both are bit-identical to a hold that does not look.
 
 Early end (a drop, proved): the object's ball B(p_WO, r_O) (r_O bounds its collision pieces
 about the centre of mass) is apart from the hand's ball B(c_W, R_H) (R_H bounds every hand
@@ -25,11 +35,11 @@ import numpy as np
 import trimesh
 from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Sphere
 from pydrake.multibody.tree import JointIndex, RevoluteJoint, WeldJoint
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import InitializeParams, Simulator
 
 from diagrams.protocol.hold_load import hold_force
 from diagrams.protocol.judge import hold_verdict, object_in_contact
-from diagrams.protocol.outcome import DROPPED, GraspOutcome
+from diagrams.protocol.outcome import DROPPED, GraspOutcome, dropped
 from diagrams.station.config import ProtocolConfig
 from diagrams.station.station import HAND_INSTANCE, OBJECT_INSTANCE
 from object_models import ObjectAsset
@@ -66,6 +76,9 @@ class StationHold:
         self._time_step = self._plant.time_step()
         self._c_W, self._R_hand = hand_ball_W(self._plant, station.GetSubsystemByName("scene_graph"),
                                               self._plant.CreateDefaultContext())
+        self._contacts = station.GetOutputPort("contact_results")
+        # Copies of the hold's context: at its start and at the last check that saw contact.
+        self._start, self._touched = station.CreateDefaultContext(), station.CreateDefaultContext()
         self._r_object = max(float(np.linalg.norm(trimesh.load(str(p), force="mesh").vertices, axis=1).max())
                              for p in asset.convex_piece_paths)
 
@@ -82,6 +95,10 @@ class StationHold:
         # result of the steps at t0, t0 + h, ..., t_end - h. Targets half a step past the last
         # step wanted keep the count exact whatever the rounding of the times.
         steps = round((t_end - t0) / h)
+        self._start.SetTimeStateAndParametersFrom(self._context)
+        touched = 0 if self._touching() else None  # steps done at the last check that saw contact
+        if touched is not None:
+            self._touched.SetTimeStateAndParametersFrom(self._context)
         done = 0
         while done < steps:
             done = min(steps, done + CHECK_EVERY)
@@ -93,11 +110,40 @@ class StationHold:
             if remaining > 0 and self.prove_drops and self._drop_proved(p, v, a, np.asarray(p_WO_start)):
                 p_end = p + remaining * h * v + h * h * a * remaining * (remaining + 1) / 2
                 displacement = float(np.linalg.norm(p_end - p_WO_start))
-                return HoldResult(GraspOutcome(False, DROPPED, displacement), remaining)
+                loss = self._loss(touched, done, p_WO_start, t_end)
+                return HoldResult(dropped(displacement, *loss, self._protocol.hold_duration), remaining)
+            if self._touching():
+                touched = done
+                self._touched.SetTimeStateAndParametersFrom(self._context)
         p, _ = self._object_state()
-        contacts = self._station.GetOutputPort("contact_results")
-        return HoldResult(hold_verdict(p, p_WO_start, self._protocol, lambda: object_in_contact(
-            contacts.Eval(self._context), self._object_body.index())), 0)
+        outcome = hold_verdict(p, p_WO_start, self._protocol, self._touching)
+        if outcome.reason == DROPPED:
+            outcome = dropped(outcome.displacement, *self._loss(touched, done, p_WO_start, t_end),
+                              self._protocol.hold_duration)
+        return HoldResult(outcome, 0)
+
+    def _touching(self) -> bool:
+        return object_in_contact(self._contacts.Eval(self._context), self._object_body.index())
+
+    def _loss(self, touched: int | None, end: int, p_WO_start, t_end: float) -> tuple[float, float]:
+        """(lost_at, displacement then) of a drop whose first pass ended ``end`` steps into the
+        simulated hold: the hold time of the last state in contact and the object's
+        displacement from ``p_WO_start`` there ((0, 0): none). Replays the steps after
+        ``touched`` (the last check that saw contact; None: from the start) one at a time;
+        leaves the context at ``end`` steps, as the first pass did."""
+        h, t0 = self._time_step, self._start.get_time()
+        hold_start = t_end - self._protocol.hold_duration
+        first = 0 if touched is None else touched
+        self._context.SetTimeStateAndParametersFrom(self._start if touched is None else self._touched)
+        self._simulator.Initialize(InitializeParams(suppress_initialization_events=True))  # time went back
+        loss = (0.0, 0.0)
+        for k in range(first, end + 1):
+            if k > first:
+                self._simulator.AdvanceTo(t0 + (k - 0.5) * h)
+            if self._touching():
+                p, _ = self._object_state()
+                loss = (t0 + k * h - hold_start, float(np.linalg.norm(p - np.asarray(p_WO_start))))
+        return loss
 
     def _object_state(self) -> tuple[np.ndarray, np.ndarray]:
         """p_WO and the object's translational velocity v_WO in W."""

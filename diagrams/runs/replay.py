@@ -1,16 +1,20 @@
 """Grasps executed under settle-close-hold with a Meshcat recording: per grasp, a replay HTML
-(taxels coloured by their settled pressure) and a PNG of the grasp as closed, before the hold
-judged it. Shared by ``palmgrasp demo`` and ``palmgrasp grasp``."""
+(taxels coloured by their settled pressure) and a PNG of the grasp as closed (the end of
+closing, before the hold; in the object frame O, as every grasp figure), titled with what the
+hold then did. Shared by ``palmgrasp demo`` and ``palmgrasp grasp``; `outcome_line` is the
+line they print per grasp."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 from pydrake.geometry import StartMeshcat
 
-from diagrams.figures.grasp_png import render_grasp_png
+from diagrams.figures.grasp_png import grasp_figure
 from diagrams.figures.taxels import TAXEL_PATH, show_taxels
+from diagrams.protocol.outcome import DROPPED, SLIPPED, SUCCESS, length_text
 from diagrams.protocol.rollout import RolloutResult, RolloutRunner
 from diagrams.station.config import StationConfig
 from hand_models import HandSpec, grasp_to_rigid_transform
@@ -55,11 +59,10 @@ class RecordedRollouts:
         self.visualizer.PublishRecording()
         files = {}
         if result.signature is not None:  # the hand closed in this run: its settled state is this grasp's
-            X_WL, X_WO = poses_W(self.runner, self.runner.settled_context)
+            X_WL, _ = poses_W(self.runner, self.runner.settled_context)
             show_taxels(self.meshcat, self.layout, result.signature.reading, X_WL)
-            png = render_grasp_png(out / f"grasp_{index}_final.png", self.hand, X_WL, self.asset, X_WO,
-                                   title=f"{self.asset.id} grasp {index} after closing: {result.outcome.reason} "
-                                         f"in the hold (moved {1e3 * result.outcome.displacement:.1f} mm)")
+            png = out / f"grasp_{index}_final.png"
+            closed_grasp_figure(self.runner, index, result).savefig(png, dpi=110)
             files["png"] = str(png)
         replay = out / f"grasp_{index}_replay.html"
         replay.write_text(self.meshcat.StaticHtml())
@@ -67,8 +70,34 @@ class RecordedRollouts:
         return result, files
 
 
+def closed_grasp_figure(runner: RolloutRunner, index: int, result: RolloutResult) -> Figure:
+    """The grasp ``result`` that ``runner`` ran last, drawn as it closed (its settled context:
+    the end of closing, before the hold), in O, titled with what the hold then did."""
+    if runner.settled_context is None:
+        raise ValueError(f"grasp {index}: the hand never closed ({result.outcome.reason}), no closed state to draw")
+    X_WL, X_WO = poses_W(runner, runner.settled_context)
+    title = f"{runner.asset.id} grasp {index}: closed grasp\nthen in the hold: {outcome_text(result)}"
+    return grasp_figure(runner.hand, X_WL, runner.asset, X_WO, title)
+
+
+def outcome_text(result: RolloutResult) -> str:
+    """What happened to a grasp, for a person: the reason, then how far the object moved (a
+    drop: when contact was lost), or the reason's detail for a grasp that was not held."""
+    outcome = result.outcome
+    moved = f"moved {length_text(outcome.displacement)} over the hold"
+    if outcome.reason == SUCCESS:
+        return f"success, held: {moved}"
+    if outcome.reason == SLIPPED:
+        return f"slipped: {moved}, still touching"
+    if outcome.reason == DROPPED:
+        return f"dropped: {outcome.detail or moved}"
+    return outcome.reason + (f": {outcome.detail}" if outcome.detail else "")
+
+
 def outcome_line(index: int, result: RolloutResult) -> str:
-    """One printed line of an executed grasp."""
-    return (f"grasp {index}: {result.outcome.reason:<11} displacement "
-            f"{1e3 * np.nan_to_num(result.outcome.displacement):6.1f} mm  penetration "
-            f"{1e3 * np.nan_to_num(result.penetration):4.1f} mm  ({result.cpu_s:.2f} core-s)")
+    """One printed line of an executed grasp: `outcome_text`, the penetration at q of a
+    simulated grasp and the cost, e.g. ``grasp 1: dropped: contact lost 0.194 s into the hold
+    (displacement 66.9 mm then; 17.2 m after the 2 s hold); penetration 0.0 mm at q (0.26 core-s)``."""
+    penetration = (f"; penetration {1e3 * result.penetration:.1f} mm at q"
+                   if np.isfinite(result.outcome.displacement) and np.isfinite(result.penetration) else "")
+    return f"grasp {index}: {outcome_text(result)}{penetration} ({result.cpu_s:.2f} core-s)"

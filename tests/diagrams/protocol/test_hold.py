@@ -1,5 +1,6 @@
 """diagrams/protocol/hold.py: the hold on the station alone gives the protocol diagram's outcomes,
-and a proved drop ends early with the displacement of the full simulation."""
+a proved drop ends early with the displacement of the full simulation, and a drop says when
+contact was lost (without changing any step)."""
 
 import numpy as np
 import pytest
@@ -8,11 +9,31 @@ from pydrake.systems.framework import EventStatus
 
 from diagrams.protocol.diagram import MakeProtocolDiagram
 from diagrams.protocol.hold import hand_ball_W
+from diagrams.protocol.hold_load import hold_force
+from diagrams.protocol.judge import object_in_contact
 from diagrams.protocol.outcome import DROPPED, SUCCESS
 from diagrams.protocol.rollout import DISTURBANCE_DIRECTIONS_O, RolloutRunner
 from diagrams.station.config import load_station_config
 from diagrams.station.station import SetGraspInitialState
 from hand_models import grasp_to_rigid_transform
+from object_models import ObjectLibrary
+
+# A palm-diffusion grasp of procedural/bottle_00 that closes on the bottle, lets it slide and
+# loses it about 0.2 s into the hold. A drop under every perturbation of its start that
+# `diagrams.protocol.stability` tries (contact lost 0.13-0.22 s in, 37-72 mm of displacement
+# then), so these tests do not sit on a bifurcation.
+BOTTLE_DROP = np.array([
+    -0.061305541545152664, 0.02470402978360653, 0.004865067545324564, 0.1358432173728943, -0.974657416343689,
+    0.17773400247097015, -0.0094658387824893, -0.18066559731960297, -0.9834989905357361, 0.8205601572990417,
+    0.21483378112316132, 0.37579530477523804, 0.14643625915050507, -0.09440290927886963, 0.3354904055595398,
+    0.12174355238676071, 0.23292990028858185, 0.3499999940395355, 0.6804775595664978, 0.6660507321357727,
+    0.744749903678894, 0.2600456774234772, 0.41387543082237244, 0.9007502794265747, 0.994194507598877,
+    0.10846271365880966, 0.5979039072990417, 0.43579211831092834, 0.41808268427848816])
+
+
+@pytest.fixture(scope="module")
+def bottle():
+    return ObjectLibrary.default().load("procedural/bottle_00")
 
 
 def protocol_diagram_outcome(hand, asset, q):
@@ -51,6 +72,83 @@ def test_a_proved_drop_ends_early_with_the_full_simulations_displacement(hand, c
     assert early.reason == full.reason == DROPPED
     assert early.displacement == pytest.approx(full.displacement, rel=1e-12)
     assert early.displacement > 19.0  # 2 s of free fall
+
+
+def test_a_drop_says_when_contact_was_lost_and_the_displacement_then(hand, bottle):
+    protocol = load_station_config().protocol
+    outcome = RolloutRunner(hand, bottle).run(BOTTLE_DROP).outcome
+    assert outcome.reason == DROPPED
+    assert 0.05 < outcome.lost_at < 0.5 * protocol.hold_duration
+    assert protocol.success_displacement < outcome.displacement_at_loss < 0.5 < outcome.displacement
+    assert outcome.detail == (f"contact lost {outcome.lost_at:.3f} s into the hold (displacement "
+                              f"{1e3 * outcome.displacement_at_loss:.1f} mm then; {outcome.displacement:.1f} m "
+                              f"after the 2 s hold)")
+    # The protocol diagram's judge notes contact at its own updates (the control period): the
+    # same drop, the same displacement, contact lost at most one of its periods earlier.
+    judged = protocol_diagram_outcome(hand, bottle, BOTTLE_DROP)
+    assert judged.reason == DROPPED and judged.displacement == pytest.approx(outcome.displacement, rel=1e-12)
+    assert outcome.lost_at - protocol.control_period < judged.lost_at <= outcome.lost_at + 1e-12
+    assert judged.detail.startswith(f"contact lost {judged.lost_at:.3f} s into the hold")
+
+
+def test_a_drop_never_touched_in_the_hold_says_so(can_runner, grasp_at):
+    outcome = can_runner.run(grasp_at([0.0, 0.0, 0.25])).outcome
+    assert outcome.reason == DROPPED and outcome.lost_at == 0.0 and outcome.displacement_at_loss == 0.0
+    assert outcome.detail == (f"no hand contact from the start of the hold ({outcome.displacement:.1f} m after the "
+                              f"2 s hold)")
+
+
+def step_by_step_hold(runner):
+    """The hold of the grasp ``runner`` ran last, simulated again from its settled context one
+    plant step at a time, reading the contact results after every step: (the displacement at
+    the end of the hold, (hold time, displacement) of the last state in contact or None)."""
+    settled, station, plant = runner.settled_context, runner.station, runner.plant
+    closer_context = runner.closer.GetMyContextFromRoot(settled)
+    progress = runner.closer.progress(closer_context)
+    p_WO_start = runner.judge.hold_start(runner.judge.GetMyContextFromRoot(settled))
+    body = plant.GetBodyByName("object")
+    simulator = Simulator(station)
+    context = simulator.get_mutable_context()
+    context.SetTimeStateAndParametersFrom(station.GetMyContextFromRoot(settled))
+    station.GetInputPort("hand.desired_state").FixValue(
+        context, runner.closer.GetOutputPort("hand.desired_state").Eval(closer_context))
+    station.GetInputPort("object.applied_force").FixValue(context, hold_force(
+        body.index(), runner.load.weight, runner._R_WO0 @ np.array(DISTURBANCE_DIRECTIONS_O["-z"])))
+    simulator.Initialize()
+    plant_context = station.GetSubsystemContext(plant, context)
+    h, t0 = plant.time_step(), context.get_time()
+    hold_start = progress.start + progress.closed_at
+    steps = round((hold_start + runner.config.protocol.hold_duration - t0) / h)
+    last = None
+    for k in range(steps + 1):
+        if k:
+            simulator.AdvanceTo(t0 + (k - 0.5) * h)
+        p_WO = plant.EvalBodyPoseInWorld(plant_context, body).translation()
+        if object_in_contact(station.GetOutputPort("contact_results").Eval(context), body.index()):
+            last = (t0 + k * h - hold_start, float(np.linalg.norm(p_WO - p_WO_start)))
+    return float(np.linalg.norm(p_WO - p_WO_start)), last
+
+
+@pytest.mark.parametrize("grasp, prove_drops", [("power", True), ("bottle", True), ("bottle", False)])
+def test_a_drop_finds_its_last_contact_to_the_step_and_changes_no_step(hand, can_runner, power_grasp, bottle,
+                                                                        grasp, prove_drops):
+    """Against a hold simulated one step at a time that reads the contacts after every step:
+    the same displacement, bit for bit (a full hold; a proved drop: to 1e-12, its closed
+    form), and for a drop the same last contact."""
+    runner = can_runner if grasp == "power" else RolloutRunner(hand, bottle)
+    runner.hold.prove_drops = prove_drops
+    try:
+        outcome = runner.run(power_grasp if grasp == "power" else BOTTLE_DROP).outcome
+    finally:
+        runner.hold.prove_drops = True
+    displacement, last = step_by_step_hold(runner)
+    if prove_drops and grasp == "bottle":
+        assert outcome.displacement == pytest.approx(displacement, rel=1e-12)
+    else:
+        assert outcome.displacement == displacement
+    if grasp == "bottle":
+        assert outcome.reason == DROPPED and last is not None
+        assert (outcome.lost_at, outcome.displacement_at_loss) == (pytest.approx(last[0], abs=1e-9), last[1])
 
 
 def test_hand_ball_holds_every_hand_geometry_in_any_configuration(hand, can_runner):
