@@ -15,7 +15,7 @@ not yet a result, such as the candidates a method verifies.
 from __future__ import annotations
 
 import dataclasses
-import os
+import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -23,7 +23,7 @@ from typing import Any
 from tqdm import tqdm
 
 from diagrams.runs.jsonl import append_jsonl
-from diagrams.runs.parallel import check_workers, run_tasks
+from diagrams.runs.parallel import capped_workers, check_workers, run_tasks
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,8 +47,9 @@ class ObjectResult:
 
 
 def worker_count(workers: int | None, tasks: int) -> int:
-    """Processes for ``tasks`` tasks: ``workers`` (None: every core), at most one per task."""
-    return max(1, min(workers or os.cpu_count() or 1, tasks or 1))
+    """Processes for ``tasks`` tasks: ``workers`` (None: every core), at most one per core
+    (`capped_workers`) and one per task."""
+    return max(1, min(capped_workers(workers)[0], tasks or 1))
 
 
 def run_object_tasks(work: Callable[[ObjectTask], ObjectResult], tasks: Iterable[ObjectTask],
@@ -64,6 +65,9 @@ def run_object_tasks(work: Callable[[ObjectTask], ObjectResult], tasks: Iterable
     check_workers(workers)
     tasks = list(tasks)
     count = worker_count(workers, len(tasks))
+    note = capped_workers(workers)[1]
+    if note is not None and (ray_address is None or ray_address == "local"):
+        print(note, file=sys.stderr)
     bar = tqdm(total=total, initial=done, unit=unit, disable=not progress, desc=desc)
     reported = 0
 

@@ -17,9 +17,14 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import ctypes
 import importlib
 import multiprocessing
+import os
+import signal
+import sys
 import tempfile
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
@@ -107,7 +112,8 @@ def _pool_results(function, tasks: list, workers: int, on_lost, on_progress) -> 
         batch = [suspects.pop(0)] if alone else todo
         unfinished = set(batch)
         pool = concurrent.futures.ProcessPoolExecutor(1 if alone else min(workers, len(batch)), mp_context=context,
-                                                      initializer=_set_queues, initargs=(started, reports))
+                                                      initializer=_init_worker,
+                                                      initargs=(started, reports, os.getpid()))
         futures = {pool.submit(_tracked, function, i, tasks[i]): i for i in batch}
         try:
             for future in _completed(futures, reports, on_progress):
@@ -117,6 +123,10 @@ def _pool_results(function, tasks: list, workers: int, on_lost, on_progress) -> 
                     break
                 unfinished.discard(futures[future])
                 yield result
+        except BaseException as error:
+            if not isinstance(error, Exception):  # Ctrl-C, or the caller stopped: end the running tasks now
+                _terminate_workers(pool)
+            raise
         finally:
             for future in futures:
                 future.cancel()
@@ -156,10 +166,41 @@ def _completed(futures, reports, on_progress) -> Iterator:
 _STARTED: multiprocessing.SimpleQueue | None = None
 
 
-def _set_queues(started, reports) -> None:
+def _init_worker(started, reports, parent: int) -> None:
+    """A pool worker's set-up: it dies with its driver ``parent``, ignores Ctrl-C (its driver
+    stops it), and reports to the driver's queues."""
     global _STARTED, _REPORT
+    _die_with_parent(parent)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _STARTED = started
     _REPORT = reports.put if reports is not None else None
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+PARENT_POLL = 1.0  # s: where the kernel cannot signal it, how often a worker looks for its parent
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ends this process when the process ``parent`` ends, however it ends: on Linux the kernel
+    sends SIGKILL (``prctl(PR_SET_PDEATHSIG)``), elsewhere a thread polls for the parent. A
+    parent already gone is noticed at once."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    else:
+        def watch():
+            while os.getppid() == parent:
+                time.sleep(PARENT_POLL)
+            os._exit(1)
+        threading.Thread(target=watch, daemon=True, name="die-with-parent").start()
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _terminate_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Kills a pool's worker processes (the executor has no public way before Python 3.14)."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        with contextlib.suppress(Exception):
+            process.kill()
 
 
 def _tracked(function, index: int, task):
@@ -187,6 +228,51 @@ def check_workers(workers: int | None) -> None:
         raise ValueError(f"--workers {workers}: must be at least 1")
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the platform tells it)."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
+
+
+def capped_workers(workers: int | None) -> tuple[int, str | None]:
+    """(processes, note) for ``--workers`` on this machine: at most `available_cores` (None:
+    all of them); the note says so when ``workers`` was capped (None otherwise). Each worker
+    builds its own stations and models (about 0.5 GB), so more workers than cores only cost memory."""
+    cores = available_cores()
+    if workers is not None and workers > cores:
+        return cores, f"--workers {workers}: capped at the {cores} cores of this machine"
+    return workers or cores, None
+
+
+@contextlib.contextmanager
+def ray_connection(address: str | None, workers: int):
+    """Connects to the Ray cluster at ``address`` for the block (None: does nothing; ``local``:
+    starts a private instance with ``workers`` CPUs), with `ray_runtime_env`, so a run connects
+    before it claims its directory; an address Ray cannot use or reach is a ValueError naming
+    it. Already connected (a caller that started Ray itself): the block uses that connection."""
+    if address is None:
+        yield
+        return
+    import ray
+    if ray.is_initialized():
+        yield
+        return
+    options = {"num_cpus": workers} if address == "local" else {}
+    with tempfile.TemporaryDirectory() as empty_dir:  # uploaded by ray.init
+        try:
+            ray.init(address=address, include_dashboard=False, log_to_driver=True,
+                     runtime_env=ray_runtime_env(empty_dir), **options)
+        except (ValueError, ConnectionError, RuntimeError, TimeoutError) as error:
+            raise ValueError(f"--ray-address '{address}': cannot connect ({type(error).__name__}: "
+                             f"{error})") from None
+    try:
+        yield
+    finally:
+        time.sleep(RAY_OUTPUT_GRACE)
+        ray.shutdown()
+
+
 def ray_runtime_env(empty_dir: str) -> dict:
     """The Ray runtime environment of our tasks: this process's copy of our packages
     (``PACKAGES``, with the model weights in ``learned/weights``) shipped as ``py_modules``,
@@ -202,12 +288,11 @@ def ray_runtime_env(empty_dir: str) -> dict:
 def _ray_results(function, tasks, workers: int, address: str, on_lost):
     import ray
 
-    started_here = not ray.is_initialized()
-    if started_here:
-        options = {"num_cpus": workers} if address == "local" else {}
-        with tempfile.TemporaryDirectory() as empty_dir:  # uploaded by ray.init
-            ray.init(address=address, include_dashboard=False, log_to_driver=True,
-                     runtime_env=ray_runtime_env(empty_dir), **options)
+    with ray_connection(address, workers):
+        yield from _ray_connected_results(ray, function, tasks, on_lost)
+
+
+def _ray_connected_results(ray, function, tasks, on_lost):
     pending = []
     try:
         remote = ray.remote(num_cpus=1, max_retries=RETRIES)(function)
@@ -226,6 +311,3 @@ def _ray_results(function, tasks, workers: int, address: str, on_lost):
     finally:
         for reference in pending:
             ray.cancel(reference)
-        if started_here:
-            time.sleep(RAY_OUTPUT_GRACE)
-            ray.shutdown()

@@ -54,9 +54,20 @@ def test_a_failed_object_is_recorded_and_the_others_go_on(probe_module, tmp_path
         [{"object_id": "bad", "reason": "payload -1 is negative"}]
 
 
-def test_worker_count_is_one_per_task_at_most():
+def test_worker_count_is_one_per_task_and_one_per_core_at_most(monkeypatch):
+    import diagrams.runs.parallel as parallel
+    monkeypatch.setattr(parallel, "available_cores", lambda: 4)
     assert worker_count(None, 0) == 1 and worker_count(8, 3) == 3 and worker_count(2, 10) == 2
+    assert worker_count(None, 10) == 4 and worker_count(1000, 10) == 4
 
+
+def test_more_workers_than_cores_are_capped_and_the_run_says_so(probe_module, capsys):
+    from diagrams.runs.parallel import available_cores
+    cores = available_cores()
+    used = run_object_tasks(probe_module.work, [ObjectTask(str(i), 1) for i in range(cores + 2)], lambda r: None,
+                            workers=1000, total=cores + 2, done=0, unit="object", desc="probe", progress=False)
+    assert used == cores
+    assert f"--workers 1000: capped at the {cores} cores of this machine" in capsys.readouterr().err
 
 
 def test_listening_routes_reports_here_and_restores_the_previous_listener():

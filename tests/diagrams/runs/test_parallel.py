@@ -2,10 +2,16 @@
 
 The two Ray tests (``-k ray``) start Ray each (about 10 s)."""
 
+import contextlib
 import math
+import os
+import signal
 import subprocess
+import sys
+import time
 from pathlib import Path
 
+import psutil
 import pytest
 
 import diagrams
@@ -91,3 +97,83 @@ def test_a_task_that_kills_its_worker_is_retried_alone_then_reported_and_the_res
 def test_without_on_lost_a_task_that_kills_its_worker_ends_the_run_naming_it():
     with pytest.raises(RuntimeError, match="kill -9 .* its worker process died 4 times"):
         list(run_tasks(subprocess.call, [_kill_worker()], workers=2))
+
+
+# A driver of a two-worker pool whose tasks sleep; once both workers run it prints their pids and
+# the resource tracker's, then waits. Ctrl-C ends it with "interrupted" (as the command line does).
+POOL_DRIVER = '''
+import multiprocessing, sys, threading, time
+from multiprocessing import resource_tracker
+from diagrams.runs.parallel import run_tasks
+
+def report():
+    while len(multiprocessing.active_children()) < 2:
+        time.sleep(0.1)
+    time.sleep(1.0)  # both have started their tasks
+    pids = [p.pid for p in multiprocessing.active_children()] + [resource_tracker._resource_tracker._pid]
+    print(" ".join(str(pid) for pid in pids if pid), flush=True)
+
+threading.Thread(target=report, daemon=True).start()
+try:
+    list(run_tasks(time.sleep, [300, 300], workers=2))
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+    sys.exit(130)
+'''
+
+
+@pytest.fixture
+def start_pool_driver():
+    """Starts `POOL_DRIVER` in a session of its own; returns it and its workers' and tracker's
+    pids. Whatever is left of its process group is killed at the end, whatever the test found
+    (the group's id stays taken while any of them lives)."""
+    started = []
+
+    def start():
+        driver = subprocess.Popen([sys.executable, "-c", POOL_DRIVER], stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True, cwd=Path(diagrams.__file__).parents[1],
+                                  start_new_session=True)
+        started.append(driver)
+        pids = [int(pid) for pid in driver.stdout.readline().split()]
+        assert len(pids) == 3, pids  # two workers and the resource tracker
+        return driver, pids
+
+    yield start
+    for driver in started:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(driver.pid, signal.SIGKILL)
+        driver.wait()
+
+
+def _alive(pids: list[int], within: float) -> list[int]:
+    """The processes of ``pids`` still running (not zombies) after waiting up to ``within`` s for them to end."""
+    deadline = time.monotonic() + within
+    while True:
+        alive = [pid for pid in pids if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE]
+        if not alive or time.monotonic() > deadline:
+            return alive
+        time.sleep(0.2)
+
+
+@pytest.mark.timeout(120)
+def test_workers_and_the_resource_tracker_end_when_the_driver_is_killed(start_pool_driver):
+    driver, pids = start_pool_driver()
+    driver.kill()  # kill -9: no clean-up code runs in the driver
+    driver.wait(timeout=30)
+    alive = _alive(pids, within=20)
+    assert not alive, f"still running 20 s after their driver was killed: {alive}"
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("group", [True, False], ids=["ctrl-c", "driver-only"])
+def test_an_interrupt_is_one_in_the_driver_and_stops_the_workers(start_pool_driver, group):
+    driver, pids = start_pool_driver()
+    if group:  # what a terminal's Ctrl-C does: SIGINT to the whole process group
+        os.killpg(driver.pid, signal.SIGINT)
+    else:  # kill -INT of the driver alone: it must stop its workers itself
+        os.kill(driver.pid, signal.SIGINT)
+    out, err = driver.communicate(timeout=30)
+    alive = _alive(pids[:2], within=10)
+    assert driver.returncode == 130 and out.strip() == "interrupted"
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert not alive, f"workers still running after Ctrl-C: {alive}"
