@@ -22,6 +22,8 @@ same ``config`` (its ``hand_driver`` an ``LcmHandDriver``, for the channels and 
 from __future__ import annotations
 
 import dataclasses
+import logging
+import math
 import signal
 import time
 
@@ -33,13 +35,15 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 
 from diagrams.station.config import SimHandDriver, StationConfig
-from diagrams.station.hardware import driver_lcm, lcm_hand_driver
+from diagrams.station.hardware import check_lcm_url, driver_lcm, lcm_hand_driver
 from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
 from diagrams.station.station import MakeGraspStation
 from hand_models import HandSpec
 from hand_models.palm_anchor import palm_anchor_H
 from hand_models.tactile_layout import TactileLayout
 from object_models import ObjectAsset
+
+_log = logging.getLogger(__name__)
 
 OBJECT_STANDOFF = 0.01  # m between the default object's bounding box and the palm anchor, along +z_H
 
@@ -62,13 +66,15 @@ class HandCommandReceiver(LeafSystem):
     update), and before any the positions of ``hand.state`` (the plant's [theta, theta_dot])
     when the context was initialised (``Simulator.Initialize``; ``theta0`` in a context not
     yet initialised), so the hand holds still. An
-    empty command (``num_joints`` = 0, a watchdog's before any status) is ignored; one with
-    another number of joints is a ValueError naming ``channel``.
+    empty command (``num_joints`` = 0, a watchdog's before any status) is ignored; so is one
+    whose positions are not all finite (NaN or inf: the hand keeps its last good command, and
+    the first such command is logged at WARNING), which would otherwise poison the plant; one
+    with another number of joints is a ValueError naming ``channel``.
     """
 
     def __init__(self, num_joints: int, period: float, channel: str = "command", theta0=None):
         super().__init__()
-        self._n, self._channel = num_joints, channel
+        self._n, self._channel, self._warned = num_joints, channel, False
         self._theta = self.DeclareDiscreteState(np.zeros(num_joints) if theta0 is None else np.asarray(theta0, float))
         self.DeclareAbstractInputPort("lcmt_allegro_command", AbstractValue.Make(lcmt_allegro_command()))
         self.DeclareVectorInputPort("hand.state", 2 * num_joints)
@@ -88,7 +94,14 @@ class HandCommandReceiver(LeafSystem):
         if command.num_joints != self._n or len(command.joint_position) != self._n:
             raise ValueError(f"lcmt_allegro_command on {self._channel}: num_joints {command.num_joints} with "
                              f"{len(command.joint_position)} positions, the hand has {self._n} joints")
-        state.get_mutable_vector(self._theta).SetFromVector(np.asarray(command.joint_position, dtype=float))
+        theta = np.asarray(command.joint_position, dtype=float)
+        if not np.isfinite(theta).all():
+            if not self._warned:
+                self._warned = True
+                _log.warning("hand-sim: ignored a command on %s with non-finite positions (at t = %.3f s); "
+                             "holding the last good one", self._channel, context.get_time())
+            return
+        state.get_mutable_vector(self._theta).SetFromVector(theta)
 
     def _calc(self, context, output):
         output.SetFromVector(np.concatenate([context.get_discrete_state(self._theta).value(), np.zeros(self._n)]))
@@ -272,13 +285,23 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
     YAML path; default: the packaged one) gets an ``LcmHandDriver`` with its defaults where it
     has a simulated one; ``lcm_url`` replaces the driver's bus URL. Returns (and prints) the
     status messages published, the wall and simulated time, the status rate per wall second
-    and the real-time rate reached."""
+    and the real-time rate reached.
+
+    A ValueError (one line, naming the option) before anything is built where ``duration`` is
+    not a positive number of seconds (NaN, 0 or negative; inf runs until Ctrl-C) or where
+    liblcm cannot open the bus's URL (``lcm_url`` or the config's)."""
     from pydrake.lcm import DrakeLcmParams
     from pydrake.systems.analysis import Simulator
 
     from diagrams.station.config import LcmHandDriver, load_station_config
     from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 
+    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
+        shown = f"{duration:g}" if isinstance(duration, (int, float)) else repr(duration)
+        raise ValueError(f"--duration {shown}: must be a positive number of simulated seconds "
+                         f"(leave it out to run until Ctrl-C)")
+    if lcm_url is not None:
+        check_lcm_url(lcm_url, "--lcm")
     object_id = DEFAULT_OBJECT_ID if object_id is None else object_id
     config = config if isinstance(config, StationConfig) else load_station_config(config)
     if not isinstance(config.hand_driver, LcmHandDriver):
@@ -290,6 +313,8 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
     elif driver.lcm_bus not in config.lcm_buses:
         raise ValueError(f"hand-sim: hand_driver.lcm_bus '{driver.lcm_bus}' is not one of lcm_buses "
                          f"{sorted(config.lcm_buses)}")
+    if lcm_url is None:
+        check_lcm_url(config.lcm_buses[driver.lcm_bus].lcm_url, f"lcm_buses.{driver.lcm_bus}.lcm_url")
     hand = HandSpec.load()
     asset = ObjectLibrary.default().load(object_id)
     diagram = MakeHandSim(config, hand, asset)
@@ -308,7 +333,7 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     start = time.monotonic()
     try:
-        end = float("inf") if duration is None else duration
+        end = math.inf if duration is None else float(duration)
         while not stop["now"] and simulator.get_context().get_time() < end - 1e-9:
             simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.1))
     finally:

@@ -31,13 +31,13 @@ from pydrake.systems.lcm import ApplyLcmBusConfig, LcmPublisherSystem, LcmSubscr
 
 from diagrams.station.config import LcmHandDriver, StationConfig, check_station_config
 from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
-from diagrams.systems.hand_watchdog import HandFault, HandWatchdog, check_status_joints
+from diagrams.systems.hand_watchdog import STATUS_LIMIT_TOLERANCE, HandFault, HandWatchdog, status_problem
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
 from learned.tactile.reading import TactileReading
 
 __all__ = ["HandFault", "HandStatusReceiver", "HandTactileReceiver", "MakeHandHardwareInterface",
-           "check_tactile_message", "lcm_hand_driver"]
+           "check_tactile_message", "lcm_hand_driver", "rest_position"]
 
 
 def lcm_hand_driver(config: StationConfig, what: str) -> LcmHandDriver:
@@ -50,11 +50,65 @@ def lcm_hand_driver(config: StationConfig, what: str) -> LcmHandDriver:
     return driver
 
 
+def rest_position(hand: HandSpec) -> np.ndarray:
+    """The finite pose the watchdog holds on a trip where no usable status ever came and no
+    ``safe_position`` is given: the hand's open pose (``HandSpec.open_pose``) clipped into its
+    joint limits."""
+    return np.clip(np.asarray(hand.open_pose, dtype=float), hand.lower, hand.upper)
+
+
+def lcm_url_problem(url: str) -> str | None:
+    """Why liblcm cannot open ``url``, in its own words where it gives them ("LCM provider
+    "bogus" not found", "Bad multicast IP address ..."); None where it opens. ``DrakeLcm``
+    itself accepts such a URL and then drops every message, so this asks the liblcm that
+    Drake ships (``lcm_create``, then ``lcm_destroy``); None where that library cannot be
+    found (nothing to check with)."""
+    import ctypes
+    import os
+    import tempfile
+    from pathlib import Path
+
+    import pydrake
+
+    library = Path(pydrake.__file__).parent / "lib" / "libdrake_vendor_lcm.so"
+    try:
+        lcm = ctypes.CDLL(str(library))
+        create, destroy = lcm.drake_vendor_lcm_create, lcm.drake_vendor_lcm_destroy
+    except (OSError, AttributeError):
+        return None
+    create.restype, create.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+    destroy.restype, destroy.argtypes = None, [ctypes.c_void_p]
+    with tempfile.TemporaryFile() as said:  # liblcm says why on stderr (fd 2): keep it for the message
+        saved = os.dup(2)
+        try:
+            os.dup2(said.fileno(), 2)
+            handle = create(url.encode())
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        said.seek(0)
+        words = " ".join(said.read().decode(errors="replace").replace("Error:", "").split())
+    if handle:
+        destroy(handle)
+        return None
+    return f"liblcm cannot open it ({words})" if words else "liblcm cannot open it"
+
+
+def check_lcm_url(url: str, what: str) -> None:
+    """A ValueError "``what`` '``url``': liblcm cannot open it (...)" where `lcm_url_problem`
+    finds one."""
+    problem = lcm_url_problem(url)
+    if problem:
+        raise ValueError(f"{what} '{url}': {problem}")
+
+
 def driver_lcm(builder: DiagramBuilder, config: StationConfig, driver: LcmHandDriver, lcm=None):
     """The DrakeLcmInterface to use: ``lcm`` where given, else the driver's bus added to
-    ``builder`` with ``ApplyLcmBusConfig`` (so that the diagram pumps it)."""
+    ``builder`` with ``ApplyLcmBusConfig`` (so that the diagram pumps it); a ValueError naming
+    the bus's URL where liblcm cannot open it (`check_lcm_url`)."""
     if lcm is not None:
         return lcm
+    check_lcm_url(config.lcm_buses[driver.lcm_bus].lcm_url, f"lcm_buses.{driver.lcm_bus}.lcm_url")
     buses = ApplyLcmBusConfig({driver.lcm_bus: config.lcm_buses[driver.lcm_bus]}, builder)
     return buses.Find("hand_driver", driver.lcm_bus)
 
@@ -86,23 +140,40 @@ class HandStatusReceiver(LeafSystem):
         output_ports:
         - hand.state
 
-    ``hand.state`` is [joint_position_measured (n), joint_velocity_estimated (n)], zeros until
-    a status has arrived. A status with another number of joints than ``num_joints`` is a
-    ValueError (naming ``channel``) when the output is evaluated.
+    ``hand.state`` is [joint_position_measured (n), joint_velocity_estimated (n)] of the status
+    where it is usable (`status_problem`: ``num_joints`` joints and entries, all finite, the
+    positions within ``limit_tolerance`` rad of [``lower``, ``upper``]); where the status is
+    not usable, the last usable one's, kept at every simulator step (a per-step unrestricted
+    update); zeros until a usable status has arrived. A malformed or non-finite status never
+    raises and never reaches ``hand.state``: the watchdog (``hand.fault``) reports it.
     """
 
-    def __init__(self, num_joints: int, channel: str = "status"):
+    def __init__(self, num_joints: int, channel: str = "status", lower=None, upper=None,
+                 limit_tolerance: float = STATUS_LIMIT_TOLERANCE):
         super().__init__()
         self._n, self._channel = num_joints, channel
+        self._lower, self._upper, self._tolerance = lower, upper, limit_tolerance
+        self._last = self.DeclareAbstractState(AbstractValue.Make(np.zeros(2 * num_joints)))
         self.DeclareAbstractInputPort("lcmt_allegro_status", AbstractValue.Make(lcmt_allegro_status()))
-        self.DeclareVectorOutputPort("hand.state", 2 * num_joints, self._calc, {self.all_input_ports_ticket()})
+        self.DeclareVectorOutputPort("hand.state", 2 * num_joints, self._calc,
+                                     {self.all_input_ports_ticket(), self.abstract_state_ticket(self._last)})
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._keep)
+
+    def _usable(self, context) -> np.ndarray | None:
+        status = self.get_input_port().Eval(context)
+        if status.num_joints == 0 or status_problem(status, self._n, self._channel, self._lower, self._upper,
+                                                    self._tolerance) is not None:
+            return None
+        return np.concatenate([status.joint_position_measured, status.joint_velocity_estimated]).astype(float)
+
+    def _keep(self, context, state):
+        x = self._usable(context)
+        if x is not None:
+            state.get_mutable_abstract_state(self._last).set_value(x)
 
     def _calc(self, context, output):
-        status = self.get_input_port().Eval(context)
-        if not check_status_joints(status, self._n, self._channel):
-            output.SetFromVector(np.zeros(2 * self._n))
-            return
-        output.SetFromVector(np.concatenate([status.joint_position_measured, status.joint_velocity_estimated]))
+        x = self._usable(context)
+        output.SetFromVector(context.get_abstract_state(self._last).get_value() if x is None else x)
 
 
 class HandTactileReceiver(LeafSystem):
@@ -176,7 +247,12 @@ def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
     ``hand.desired_state`` (2n: its positions are sent, its velocities ignored),
     ``hand.state`` (2n, from the status), ``hand.tactile_pressure`` (T), ``hand.tactile``
     (`TactileReading`, zero normals) and ``hand.contact_wrenches`` (16 x 6, zeros where the hand
-    reports none). ``hand.fault`` (a `HandFault`) exists in hardware mode only. Subsystems:
+    reports none). ``hand.fault`` (a `HandFault`) exists in hardware mode only: the watchdog's
+    verdict on a status that stopped, a status that is malformed, not finite or beyond the
+    joint limits (``hand.state`` then keeps the last usable status), or a desired state that is
+    not finite; tripped, the command holds ``safe_position``, the last usable measured
+    position or `rest_position` (in that order of preference). Commands are clipped into the
+    hand's joint limits and are always finite. Subsystems:
     ``status_subscriber``, ``tactile_subscriber``, ``status_receiver``, ``tactile_receiver``,
     ``watchdog`` (`HandWatchdog`, updated every ``command_period``), ``command_publisher``
     (every ``command_period``) and, unless ``lcm`` is given, the bus's LcmInterfaceSystem.
@@ -198,11 +274,13 @@ def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
         driver.status_channel, lcmt_allegro_status, lcm))
     tactile_sub = builder.AddNamedSystem("tactile_subscriber", LcmSubscriberSystem.Make(
         driver.tactile_channel, lcmt_palmhand_tactile, lcm))
-    status = builder.AddNamedSystem("status_receiver", HandStatusReceiver(n, driver.status_channel))
+    status = builder.AddNamedSystem("status_receiver", HandStatusReceiver(
+        n, driver.status_channel, hand.lower, hand.upper))
     tactile = builder.AddNamedSystem("tactile_receiver", HandTactileReceiver(
         layout, len(hand.tactile_links), driver.tactile_channel))
     watchdog = builder.AddNamedSystem("watchdog", HandWatchdog(
-        n, driver.command_period, driver.status_timeout, driver.safe_position, driver.status_channel))
+        n, driver.command_period, driver.status_timeout, driver.safe_position, driver.status_channel,
+        lower=hand.lower, upper=hand.upper, rest_position=rest_position(hand), joint_names=hand.joint_names))
     publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
         driver.command_channel, lcmt_allegro_command, lcm, publish_period=driver.command_period))
     builder.Connect(status_sub.get_output_port(), status.get_input_port())

@@ -1,5 +1,7 @@
 """The hand-driver watchdog of a hand over LCM: it turns the desired state into the joint
-command, and holds the hand still when its status stops arriving."""
+command (finite, clipped into the joint limits), and holds the hand at a finite pose when its
+status stops arriving, arrives malformed, non-finite or beyond the limits, or the desired state
+is not finite."""
 
 from __future__ import annotations
 
@@ -29,30 +31,57 @@ class HandFault:
 NO_FAULT = HandFault()
 
 
-def check_status_joints(status: lcmt_allegro_status, num_joints: int, channel: str) -> bool:
-    """True where ``status`` is a hand's status (``num_joints`` > 0), False for the empty
-    message a subscriber holds before any has arrived; a ValueError naming the channel where
-    it has the wrong number of joints or arrays that disagree with it."""
+STATUS_LIMIT_TOLERANCE = 0.05  # rad a measured angle may lie beyond a joint limit before the status is bad
+
+
+def _joints_outside(theta: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float, names) -> str:
+    bad = np.flatnonzero(~((theta >= lower - tol) & (theta <= upper + tol)))
+    shown = ", ".join(f"{names[i] if names else i} {theta[i]:.3f}" for i in bad[:3])
+    return shown + (f" and {len(bad) - 3} more" if len(bad) > 3 else "")
+
+
+def status_problem(status: lcmt_allegro_status, num_joints: int, channel: str, lower=None, upper=None,
+                   tolerance: float = STATUS_LIMIT_TOLERANCE, joint_names=()) -> str | None:
+    """Why ``status`` is not a usable hand status, in words naming ``channel``; None where it is
+    one. A usable status has ``num_joints`` joints and that many measured positions and
+    estimated velocities, all finite, and every position within [``lower`` - ``tolerance``,
+    ``upper`` + ``tolerance``] (rad; no bound where ``lower``/``upper`` is None). The empty
+    message a subscriber holds before any has arrived (``num_joints`` = 0) is not usable either:
+    "no status yet" (test for it with ``status.num_joints == 0`` first)."""
     if status.num_joints == 0:
-        return False
+        return f"lcmt_allegro_status on {channel}: no status yet"
     if status.num_joints != num_joints:
-        raise ValueError(f"lcmt_allegro_status on {channel}: num_joints is {status.num_joints}, the hand "
-                         f"has {num_joints} joints")
+        return f"lcmt_allegro_status on {channel}: num_joints is {status.num_joints}, the hand has {num_joints} joints"
     for field in ("joint_position_measured", "joint_velocity_estimated"):
-        if len(getattr(status, field)) != num_joints:
-            raise ValueError(f"lcmt_allegro_status on {channel}: {field} has {len(getattr(status, field))} "
-                             f"entries, num_joints is {num_joints}")
-    return True
+        values = getattr(status, field)
+        if len(values) != num_joints:
+            return (f"lcmt_allegro_status on {channel}: {field} has {len(values)} entries, num_joints is "
+                    f"{num_joints}")
+        values = np.asarray(values, dtype=float)
+        if not np.isfinite(values).all():
+            bad = np.flatnonzero(~np.isfinite(values))
+            where = ", ".join(str(joint_names[i]) if joint_names else str(i) for i in bad[:3])
+            return (f"lcmt_allegro_status on {channel}: {field} is not finite at {len(bad)} joint(s) ({where}"
+                    f"{', ...' if len(bad) > 3 else ''})")
+    theta = np.asarray(status.joint_position_measured, dtype=float)
+    lo = np.full(num_joints, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+    hi = np.full(num_joints, np.inf) if upper is None else np.asarray(upper, dtype=float)
+    if not ((theta >= lo - tolerance) & (theta <= hi + tolerance)).all():
+        return (f"lcmt_allegro_status on {channel}: joint_position_measured more than {tolerance:g} rad beyond "
+                f"the joint limits at {_joints_outside(theta, lo, hi, tolerance, joint_names)}")
+    return None
 
 
 @dataclasses.dataclass(frozen=True)
 class WatchdogState:
     """The watchdog's abstract state (times in s of the diagram's clock).
 
-    ``start``: the time of its first update (NaN before); ``received``: whether any status has
-    arrived; ``last_utime``/``last_change``: the newest status's utime and when it was seen;
-    ``measured``: that status's joint positions; ``hold``: the positions commanded while
-    tripped (None while not); ``fault``: what ``hand.fault`` reports."""
+    ``start``: the time of its first update (NaN before); ``received``: whether a usable status
+    has arrived; ``last_utime``/``last_change``: the newest usable status's utime and when it
+    was seen; ``measured``: that status's joint positions (finite, near the limits);
+    ``hold``: the positions commanded while tripped (None while not); ``clipping``: whether
+    the desired state lay beyond the joint limits at the last update (logged once per
+    episode); ``fault``: what ``hand.fault`` reports."""
 
     start: float = math.nan
     received: bool = False
@@ -60,6 +89,7 @@ class WatchdogState:
     last_change: float = math.nan
     measured: np.ndarray | None = None
     hold: np.ndarray | None = None
+    clipping: bool = False
     fault: HandFault = NO_FAULT
 
     @property
@@ -69,7 +99,7 @@ class WatchdogState:
 
 class HandWatchdog(LeafSystem):
     """Sends ``hand.desired_state``'s positions as the hand's command while the hand's status
-    keeps coming; holds the hand when it stops.
+    keeps coming and is usable; holds the hand at a finite pose when it stops or goes bad.
 
     .. pydrake_system::
 
@@ -87,13 +117,30 @@ class HandWatchdog(LeafSystem):
     ``hand.command`` is the ``lcmt_allegro_command`` to publish (utime: the diagram time in
     us; positions only, ``num_torques`` = 0). ``hand.fault`` is a `HandFault`.
 
-    Every ``period`` s (a periodic unrestricted update) the watchdog notes whether the status's
-    utime has changed. Where it has not for longer than ``timeout`` s of diagram time, the
-    watchdog trips: from then on the command holds the joint positions of the last status
-    received (latched at the trip), or ``safe_position`` where one is given, whatever the
-    desired state, and ``hand.fault`` says why. A trip is latched: it holds even when status
-    comes back, until ``Reset`` (or a fresh context), because a hand that lost its link may
-    be anywhere and the desired state may be stale; a person decides when to go on.
+    The joint limits are ``lower`` and ``upper`` (rad; the hand's, ``HandSpec.lower`` /
+    ``upper``; unbounded where None). Commands: the desired positions are clipped into the
+    limits (a desired state beyond them is logged once at WARNING, not a fault); a desired
+    state that is not finite (NaN or inf) is never sent: the command holds instead (below)
+    and the watchdog trips at its next update. Every command it sends is finite and within
+    the limits.
+
+    Every ``period`` s (a periodic unrestricted update) the watchdog reads the status. It
+    trips when
+
+    - the status's utime has not changed for longer than ``timeout`` s of diagram time;
+    - the status is not usable (`status_problem`: the wrong number of joints or entries, a
+      position or velocity that is not finite, a position more than ``limit_tolerance`` rad
+      beyond a limit): a malformed status is a fault, never an exception;
+    - the desired state is not finite (while a status is being received).
+
+    Tripped, the command holds a finite pose whatever the desired state: ``safe_position``
+    where one is given, else the joint positions of the last usable status (latched at the
+    trip, clipped into the limits), else, where no usable status ever came,
+    ``rest_position`` (default: zeros clipped into the limits; the hardware station passes
+    the hand's open pose clipped into the limits). ``hand.fault`` says why. A trip is latched:
+    it holds even when good status comes back, until ``Reset`` (or a fresh context), because
+    a hand that lost its link may be anywhere and the desired state may be stale; a person
+    decides when to go on.
 
     Before any status has arrived the command is empty (``num_joints`` = 0, which a hand
     ignores), or ``safe_position`` where one is given; once ``timeout`` s have passed without
@@ -102,15 +149,30 @@ class HandWatchdog(LeafSystem):
     """
 
     def __init__(self, num_joints: int, period: float, timeout: float, safe_position=(),
-                 channel: str = "status"):
+                 channel: str = "status", lower=None, upper=None, rest_position=None,
+                 limit_tolerance: float = STATUS_LIMIT_TOLERANCE, joint_names=()):
         super().__init__()
         if not period > 0 or not timeout > 0:
             raise ValueError(f"HandWatchdog: period ({period}) and timeout ({timeout}) must be positive")
+        if not limit_tolerance >= 0:
+            raise ValueError(f"HandWatchdog: limit_tolerance ({limit_tolerance}) must be >= 0")
+        n = num_joints
+        self._lower = np.full(n, -np.inf) if lower is None else np.asarray(lower, dtype=float).reshape(-1)
+        self._upper = np.full(n, np.inf) if upper is None else np.asarray(upper, dtype=float).reshape(-1)
+        if self._lower.shape != (n,) or self._upper.shape != (n,) or not (self._lower <= self._upper).all():
+            raise ValueError(f"HandWatchdog: lower and upper must be {n} limits with lower <= upper")
         safe = np.asarray(safe_position, dtype=float).reshape(-1)
         if safe.size not in (0, num_joints):
             raise ValueError(f"HandWatchdog: safe_position has {safe.size} angles, the hand has {num_joints} joints")
+        if safe.size and not (np.isfinite(safe).all() and (safe >= self._lower).all() and (safe <= self._upper).all()):
+            raise ValueError("HandWatchdog: safe_position must be finite and within the joint limits")
+        rest = np.zeros(n) if rest_position is None else np.asarray(rest_position, dtype=float).reshape(-1)
+        if rest.shape != (n,) or not np.isfinite(rest).all():
+            raise ValueError(f"HandWatchdog: rest_position must be {n} finite angles")
         self._n, self._timeout, self._channel = num_joints, timeout, channel
+        self._tolerance, self._names = float(limit_tolerance), tuple(joint_names)
         self._safe = safe.copy() if safe.size else None
+        self._rest = np.clip(rest, self._lower, self._upper)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(WatchdogState()))
         self.DeclareVectorInputPort("hand.desired_state", 2 * num_joints)
         self.DeclareAbstractInputPort("hand.status", AbstractValue.Make(lcmt_allegro_status()))
@@ -120,6 +182,11 @@ class HandWatchdog(LeafSystem):
             {state, self.input_port_ticket(self.GetInputPort("hand.desired_state").get_index()), self.time_ticket()})
         self.DeclareAbstractOutputPort("hand.fault", lambda: AbstractValue.Make(NO_FAULT), self._calc_fault, {state})
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+
+    @property
+    def rest_position(self) -> np.ndarray:
+        """The pose held on a trip where no usable status ever came and no safe_position is given."""
+        return self._rest.copy()
 
     def watchdog_state(self, context) -> WatchdogState:
         """The state in the watchdog's own ``context``."""
@@ -131,14 +198,32 @@ class HandWatchdog(LeafSystem):
         self.GetMyMutableContextFromRoot(root_context).get_mutable_abstract_state(
             self._state_index).set_value(WatchdogState())
 
+    def _hold(self, s: WatchdogState) -> tuple[np.ndarray, str]:
+        """The finite pose to hold in state ``s`` and its name."""
+        if self._safe is not None:
+            return self._safe.copy(), "safe"
+        if s.measured is not None:
+            return np.clip(s.measured, self._lower, self._upper), "last measured"
+        return self._rest.copy(), "rest"
+
+    def _trip(self, s: WatchdogState, t: float, why: str) -> WatchdogState:
+        hold, name = self._hold(s)
+        reason = f"{why}; holding the {name} position"
+        _log.warning("hand watchdog tripped at t = %.3f s: %s", t, reason)
+        return dataclasses.replace(s, hold=hold, fault=HandFault(True, reason, t))
+
     def _update(self, context, state):
         s = self.watchdog_state(context)
         t = context.get_time()
         s = dataclasses.replace(s, start=t) if math.isnan(s.start) else s
         status = self.GetInputPort("hand.status").Eval(context)
-        fresh = check_status_joints(status, self._n, self._channel) and (
-            not s.received or status.utime != s.last_utime)
-        if fresh:
+        problem = None if status.num_joints == 0 else status_problem(
+            status, self._n, self._channel, self._lower, self._upper, self._tolerance, self._names)
+        fresh = status.num_joints != 0 and problem is None and (not s.received or status.utime != s.last_utime)
+        if problem is not None:
+            if not s.tripped:
+                s = self._trip(s, t, f"bad status: {problem}")
+        elif fresh:
             measured = np.array(status.joint_position_measured, dtype=float)
             if not s.received and s.fault.active:
                 _log.info("hand watchdog: first status on %s at t = %.3f s; fault cleared", self._channel, t)
@@ -148,16 +233,27 @@ class HandWatchdog(LeafSystem):
             waited = t - (s.last_change if s.received else s.start)
             if waited > self._timeout and not s.fault.active:
                 if s.received:
-                    reason = (f"no status on {self._channel} for {waited:.3f} s (timeout {self._timeout:g} s); "
-                              f"holding the {'safe' if self._safe is not None else 'last measured'} position")
-                    hold = (self._safe if self._safe is not None else s.measured).copy()
+                    s = self._trip(s, t, f"no status on {self._channel} for {waited:.3f} s "
+                                         f"(timeout {self._timeout:g} s)")
                 else:
                     reason = (f"no status ever received on {self._channel} in {waited:.3f} s "
                               f"(timeout {self._timeout:g} s)")
-                    hold = None
-                _log.warning("hand watchdog %s at t = %.3f s: %s", "tripped" if hold is not None else "fault",
-                             t, reason)
-                s = dataclasses.replace(s, hold=hold, fault=HandFault(True, reason, t))
+                    _log.warning("hand watchdog fault at t = %.3f s: %s", t, reason)
+                    s = dataclasses.replace(s, fault=HandFault(True, reason, t))
+        if s.received and not s.tripped:
+            desired = np.asarray(self.GetInputPort("hand.desired_state").Eval(context), dtype=float)[: self._n]
+            if not np.isfinite(desired).all():
+                bad = np.flatnonzero(~np.isfinite(desired))
+                where = ", ".join(str(self._names[i]) if self._names else str(i) for i in bad[:3])
+                s = self._trip(s, t, f"hand.desired_state is not finite at {len(bad)} joint(s) ({where}"
+                                     f"{', ...' if len(bad) > 3 else ''}); nothing non-finite is sent")
+            else:
+                beyond = not ((desired >= self._lower).all() and (desired <= self._upper).all())
+                if beyond and not s.clipping:
+                    _log.warning("hand watchdog at t = %.3f s: hand.desired_state beyond the joint limits at %s; "
+                                 "clipped into them", t,
+                                 _joints_outside(desired, self._lower, self._upper, 0.0, self._names))
+                s = dataclasses.replace(s, clipping=beyond) if beyond != s.clipping else s
         state.get_mutable_abstract_state(self._state_index).set_value(s)
 
     def _calc_command(self, context, output):
@@ -165,7 +261,9 @@ class HandWatchdog(LeafSystem):
         if s.tripped:
             position = s.hold
         elif s.received:
-            position = np.asarray(self.GetInputPort("hand.desired_state").Eval(context))[: self._n]
+            desired = np.asarray(self.GetInputPort("hand.desired_state").Eval(context), dtype=float)[: self._n]
+            # A non-finite desired state trips at the next update; until then it is held, never sent.
+            position = np.clip(desired, self._lower, self._upper) if np.isfinite(desired).all() else self._hold(s)[0]
         else:
             position = self._safe
         message = lcmt_allegro_command()

@@ -198,7 +198,10 @@ def test_watchdog_sends_the_safe_position(hand):
         MakeHandHardwareInterface(lcm_config(safe_position=beyond.tolist()), hand)
 
 
-def test_messages_of_the_wrong_size_are_errors(hand):
+def test_a_malformed_status_is_a_fault_and_a_malformed_tactile_message_an_error(hand):
+    """A status with 19 joints is the watchdog's fault (the station goes on, hand.state stays
+    zeros; more cases in test_hardware_faults.py); a tactile message with 400 taxels is an
+    error naming its channel when a tactile output is read."""
     builder = DiagramBuilder()
     bus = DrakeLcm("memq://")
     lcm = builder.AddSystem(LcmInterfaceSystem(bus))
@@ -217,11 +220,11 @@ def test_messages_of_the_wrong_size_are_errors(hand):
         setattr(status, field, [0.0] * 19)
     bus.Publish(DRIVER.status_channel, status.encode(), 0.0)
     simulator = Simulator(diagram, context)
-    with pytest.raises(ValueError, match="lcmt_allegro_status on PALMHAND_STATUS: num_joints is 19"):
-        simulator.AdvanceTo(0.01)
+    simulator.AdvanceTo(0.01)
     station_context = station.GetMyContextFromRoot(context)
-    with pytest.raises(ValueError, match="num_joints is 19, the hand has 20"):
-        station.GetOutputPort("hand.state").Eval(station_context)
+    fault = station.GetOutputPort("hand.fault").Eval(station_context)
+    assert fault.active and "lcmt_allegro_status on PALMHAND_STATUS: num_joints is 19, the hand has 20" in fault.reason
+    assert np.array_equal(station.GetOutputPort("hand.state").Eval(station_context), np.zeros(40))
     with pytest.raises(ValueError, match="lcmt_palmhand_tactile on PALMHAND_TACTILE: 400 taxels"):
         station.GetOutputPort("hand.tactile_pressure").Eval(station_context)
 
@@ -415,6 +418,8 @@ def test_a_grasp_over_lcm_matches_the_simulated_station(hand, can, power_grasp, 
     closed_at = protocol.closer.progress(closer_context).closed_at
     simulator.AdvanceTo(closed_at + config.protocol.hold_duration + 2 * PERIOD)
     outcome = protocol.judge.outcome(protocol.judge.GetMyContextFromRoot(context))
+    fault = station.GetOutputPort("hand.fault").Eval(station.GetMyContextFromRoot(context))
+    assert not fault.active, fault.reason  # a real grasp: no status beyond the limits' tolerance, no NaN
 
     reference = RolloutRunner(hand, can, verification=True).verify(power_grasp)
     expected = can_runner.run(power_grasp).outcome
