@@ -94,6 +94,10 @@ class DiffusionMethod(GraspMethod):
 
     weights: Path
 
+    def load_weights(self) -> tuple[Path, ...]:
+        model = _model(self.weights)
+        return (self.weights, _where2grasp().weights_dir) if model.config.anchored else (self.weights,)
+
     def propose(self, request: GraspRequest) -> RankedGrasps:
         model = _model(self.weights)
         scores = _where2grasp().predict(request.points_O) if model.config.anchored else None

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 
@@ -96,3 +97,10 @@ class GraspMethod(abc.ABC):
     @abc.abstractmethod
     def propose(self, request: GraspRequest) -> RankedGrasps:
         ...
+
+    def load_weights(self) -> tuple[Path, ...]:
+        """Loads every saved model ``propose`` reads (once per process, as ``propose`` would)
+        and returns their directories, so a run loads and digests them before it starts and a
+        missing or damaged file fails the run, not every object; () for a method without
+        saved models."""
+        return ()

@@ -90,6 +90,13 @@ class TactileRefinedMethod(GraspMethod):
     def needs_geometry(self) -> bool:
         return make_method(self.base).needs_geometry
 
+    def load_weights(self) -> tuple[Path, ...]:
+        """The refiner, its tactile encoder, the object feature's model and the base method's."""
+        _, encoder = load_refiner(self.weights)
+        found = [self.weights, *([] if encoder is None else [encoder.weights_dir]),
+                 shipped_model(anchored=False).weights_dir, *make_method(self.base).load_weights()]
+        return tuple(dict.fromkeys(Path(d) for d in found))
+
     def propose(self, request: GraspRequest) -> RankedGrasps:
         if request.verifier is None:
             raise ValueError(f"{self.base} + tactile refiner: needs a verifier (settle-close to read tactile); "
