@@ -3,8 +3,10 @@ settle-close-hold (protocol v1, no disturbance test), labelled with the outcome 
 settled tactile signature, written as one HDF5 shard per object (`learned.datasets.grasp_shards`).
 
 Files in the output directory:
-- ``build.json``: the build's settings; a resumed build must match them, and a directory
-  holding another build or an eval run is refused (nothing in it is touched).
+- ``build.json``: the build's settings and ``weights`` (the sha256 of every weights file the
+  generator loads); a resumed build must match them, and a directory holding another build or
+  an eval run is refused (nothing in it is touched), as is one another build is writing to
+  (``.palmgrasp.lock``, `diagrams.runs.run_lock`).
 - ``shards/<object>.h5``: one object's records, written atomically when the object is done.
 - ``errors.jsonl``: one record per object that could not be built, with its reason (an object
   whose worker process died, e.g. killed, is retried first; see `run_tasks`).
@@ -35,14 +37,19 @@ from pathlib import Path
 import numpy as np
 
 from diagrams.methods.interface import GraspMethod
-from diagrams.methods.registry import method_class
 from diagrams.protocol.outcome import INVALID, GraspOutcome
 from diagrams.protocol.rollout import RolloutResult, RolloutRunner
 from diagrams.runs.jsonl import read_jsonl
-from diagrams.runs.manifest import check_method_and_split, claim_manifest, directory_kind, resolve_station_config
-from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks
+from diagrams.runs.manifest import (
+    check_method_and_split,
+    claim_manifest,
+    directory_kind,
+    load_method,
+    resolve_station_config,
+)
+from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks, worker_count
 from diagrams.runs.objects import object_seed, select_objects, worker_context
-from diagrams.runs.parallel import check_workers
+from diagrams.runs.parallel import check_workers, ray_connection
 from diagrams.runs.propose import propose_grasps
 from diagrams.station.config import protocol_label, station_config_from_yaml
 from hand_models import NUM_TACTILE, HandSpec
@@ -202,29 +209,38 @@ def _arrays(results: list[RolloutResult], rows: list[tuple], scores: np.ndarray,
     }
 
 
-def _check_run_wide(settings: BuildSettings, workers: int | None) -> None:
-    """ValueError, before anything is written, for what would fail every object: a worker
-    count below one, an object that is not in the library or not of the build's split, a
-    generator that cannot be made."""
+def _check_run_wide(settings: BuildSettings, workers: int | None) -> tuple[Callable[[], GraspMethod], dict]:
+    """The generator's class and its weights' digests (`load_method`); a ValueError, before
+    anything is written, for what would fail every object: a worker count below one, an object
+    that is not in the library or not of the build's split, a generator that cannot be made or
+    whose weights cannot be loaded."""
     check_workers(workers)
     library = ObjectLibrary.default()
     wrong = [oid for oid in settings.object_ids if library.info(oid).split != settings.split]
     if wrong:
         raise ValueError(f"object ids not of the '{settings.split}' split: {wrong[:5]}")
-    method_class(settings.generator)()
+    return load_method(settings.generator, "--generator")
 
 
-def _open_build(settings: BuildSettings, out: Path) -> dict[str, Path]:
-    """Claims ``out`` for the build (or checks it is this build's); returns its finished shards."""
+def _manifest(settings: BuildSettings, weights: dict[str, str]) -> dict:
+    """``build.json``: the settings and the generator's weights' digests."""
     wanted = dataclasses.asdict(settings)
-    wanted.update(object_ids=list(settings.object_ids), perturbation_bound=list(settings.perturbation_bound))
-    claim_manifest(out / "build.json", wanted, "a different build's shards")
+    wanted.update(object_ids=list(settings.object_ids), perturbation_bound=list(settings.perturbation_bound),
+                  weights=weights)
+    return wanted
+
+
+def _finished_shards(settings: BuildSettings, out: Path) -> dict[str, Path]:
+    """The finished shards of the build in ``out``, checked to be this build's, one per object."""
     done = {}
     for path in shard_paths(out):
         attrs = read_shard(path).attrs
         if attrs["build_id"] != settings.build_id():
             raise ValueError(f"shard '{path}' belongs to another build (build_id {attrs['build_id']}, "
                              f"this build {settings.build_id()})")
+        if attrs["object_id"] in done:
+            raise ValueError(f"shards '{done[attrs['object_id']]}' and '{path}' both hold object "
+                             f"'{attrs['object_id']}'")
         done[attrs["object_id"]] = path
     return done
 
@@ -238,27 +254,29 @@ def build_dataset(settings: BuildSettings, out: Path, workers: int | None = None
     if settings.object_ids is None:
         ids = select_objects(ObjectLibrary.default(), settings.split, settings.objects, settings.seed)
         settings = dataclasses.replace(settings, object_ids=tuple(ids))
-    _check_run_wide(settings, workers)
-    done = _open_build(settings, out)
-    errors_path = out / "errors.jsonl"
-    failed = {e["object_id"] for e in read_jsonl(errors_path)}
-    version = code_version()
-    work = _ObjectWork(settings, method_class(settings.generator), version)
-    tasks = [ObjectTask(oid, work) for oid in settings.object_ids if oid not in done and oid not in failed]
-    wall0, built = time.perf_counter(), 0
+    generator, weights = _check_run_wide(settings, workers)
+    with ray_connection(ray_address, worker_count(workers, len(settings.object_ids))), \
+            claim_manifest(out / "build.json", _manifest(settings, weights), "a different build's shards"):
+        done = _finished_shards(settings, out)
+        errors_path = out / "errors.jsonl"
+        failed = {e["object_id"] for e in read_jsonl(errors_path)}
+        version = code_version()
+        work = _ObjectWork(settings, generator, version)
+        tasks = [ObjectTask(oid, work) for oid in settings.object_ids if oid not in done and oid not in failed]
+        wall0, built = time.perf_counter(), 0
 
-    def write(result: ObjectResult) -> None:
-        nonlocal built
-        if result.error is None:
-            write_shard(out / SHARD_DIR / shard_name(result.object_id), result.value)
-            built += result.value.num_grasps
+        def write(result: ObjectResult) -> None:
+            nonlocal built
+            if result.error is None:
+                write_shard(out / SHARD_DIR / shard_name(result.object_id), result.value)
+                built += result.value.num_grasps
 
-    workers = run_object_tasks(_build_object, tasks, write, workers=workers,
-                               total=len(settings.object_ids) * settings.rows_per_object,
-                               done=len(done) * settings.rows_per_object, unit="grasp", desc=settings.generator,
-                               errors_path=errors_path, ray_address=ray_address, progress=progress)
-    wall = time.perf_counter() - wall0
-    info = dataset_info(out)
+        workers = run_object_tasks(_build_object, tasks, write, workers=workers,
+                                   total=len(settings.object_ids) * settings.rows_per_object,
+                                   done=len(done) * settings.rows_per_object, unit="grasp", desc=settings.generator,
+                                   errors_path=errors_path, ray_address=ray_address, progress=progress)
+        wall = time.perf_counter() - wall0
+        info = dataset_info(out)
     info["this_run"] = {"labelled_grasps": built, "wall_s": wall, "workers": workers,
                         "grasps_per_core_hour": built / (wall * workers / 3600) if built else 0.0}
     return info

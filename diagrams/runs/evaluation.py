@@ -8,9 +8,12 @@ The fair-comparison rule holds by construction (``docs/protocol.md``): a method 
 or returns another number counts as G failed grasps with reason ``method_error``.
 
 Files in the output directory:
-- ``run.json``: the run's settings, with the station config's full text, its sha256 and the
-  protocol label (with ``objects_dir``: ``objects_dir_files``, each file's sha256); a resumed
-  run must match them.
+- ``run.json``: the run's settings, with the station config's full text, its sha256, the
+  protocol label and ``weights``, the sha256 of every weights file the method loads (with
+  ``objects_dir``: ``objects_dir_files``, each file's sha256); a resumed run must match them,
+  and it refuses records of another config or object, or a second record of one grasp.
+- ``.palmgrasp.lock`` while a run writes (`diagrams.runs.run_lock`): a second run into the
+  same directory is refused, naming the first's pid.
 - ``grasps.jsonl``: one record per executed grasp (object id, category, split, source, grasp
   index, q, success, reason, displacement, penetration, closing time, disturbance, the
   rollout's timings, the verifier's counts and core-seconds for the object, ``propose_cpu_s``
@@ -40,15 +43,14 @@ from pathlib import Path
 import numpy as np
 
 from diagrams.methods.interface import GraspMethod
-from diagrams.methods.registry import method_class
 from diagrams.protocol.outcome import INVALID, METHOD_ERROR, GraspOutcome
 from diagrams.protocol.rollout import RolloutResult, RolloutRunner
 from diagrams.runs.jsonl import append_jsonl, read_jsonl, write_json
-from diagrams.runs.manifest import check_method_and_split, claim_manifest, resolve_station_config
+from diagrams.runs.manifest import check_method_and_split, claim_manifest, load_method, resolve_station_config
 from diagrams.runs.metrics import summarize
-from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks
+from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks, worker_count
 from diagrams.runs.objects import select_objects, worker_context
-from diagrams.runs.parallel import check_workers
+from diagrams.runs.parallel import check_workers, ray_connection
 from diagrams.runs.propose import propose_grasps
 from diagrams.station.config import protocol_label, station_config_digest, station_config_from_yaml
 from object_models import ObjectLibrary
@@ -190,9 +192,16 @@ def _write_tactile(out: Path, relative: str, arrays: dict[str, np.ndarray]) -> N
 
 
 def _check_records(records: list[dict], path: Path, settings: EvalSettings) -> None:
-    """Every record of a resumed run must come from this run's config and object list."""
+    """Every record of a resumed run must come from this run's config and object list, and be
+    the only one of its (object, grasp index)."""
     wanted = set(settings.object_ids)
+    seen: dict[tuple, int] = {}
     for line, record in enumerate(records, start=1):
+        key = (record.get("object_id"), record.get("grasp_index"))
+        if key in seen:
+            raise ValueError(f"{path} line {line}: a second record of object '{key[0]}' grasp {key[1]} (the "
+                             f"first is line {seen[key]}); two runs wrote into this directory at once")
+        seen[key] = line
         if record.get("config_sha256") != settings.config_sha256:
             raise ValueError(f"{path} line {line}: a record of another station config "
                              f"(config_sha256 {record.get('config_sha256')}, this run {settings.config_sha256})")
@@ -223,45 +232,48 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
                    progress: bool = True, ray_address: str | None = None) -> dict:
     """Runs (or resumes) an evaluation into ``out`` and returns its summary; objects go to
     ``workers`` processes here, or to the Ray cluster at ``ray_address`` (see `run_tasks`).
-    Every run-wide setting is checked before anything is written."""
+    Every run-wide setting is checked before anything is written: the worker count, the
+    method (built, its weights loaded and their digests recorded in ``run.json``), the
+    objects, the Ray cluster (connected), the output directory (claimed and locked for the run)."""
     check_workers(workers)
-    method = method_class(settings.method)
-    method()  # a method that cannot even be built fails the run here, not per object
+    method, weights = load_method(settings.method, "--method")
     settings, wanted = run_manifest(settings)
+    wanted["weights"] = weights
     object_ids = settings.object_ids
     label, differences = settings.protocol
     out = Path(out)
-    claim_manifest(out / "run.json", wanted, "a different run")
-    grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
-    records = read_jsonl(grasps_path)
-    _check_records(records, grasps_path, settings)
-    errors = read_jsonl(errors_path)
-    done: dict[str, set[int]] = {}
-    for record in records:
-        done.setdefault(record["object_id"], set()).add(record["grasp_index"])
-    failed = {e["object_id"] for e in errors}
-    tasks = [ObjectTask(oid, _ObjectWork(settings, method, frozenset(done.get(oid, ()))))
-             for oid in object_ids if oid not in failed and len(done.get(oid, ())) < settings.grasps]
+    with ray_connection(ray_address, worker_count(workers, len(object_ids))), \
+            claim_manifest(out / "run.json", wanted, "a different run"):
+        grasps_path, errors_path = out / "grasps.jsonl", out / "errors.jsonl"
+        records = read_jsonl(grasps_path)
+        _check_records(records, grasps_path, settings)
+        errors = read_jsonl(errors_path)
+        done: dict[str, set[int]] = {}
+        for record in records:
+            done.setdefault(record["object_id"], set()).add(record["grasp_index"])
+        failed = {e["object_id"] for e in errors}
+        tasks = [ObjectTask(oid, _ObjectWork(settings, method, frozenset(done.get(oid, ()))))
+                 for oid in object_ids if oid not in failed and len(done.get(oid, ())) < settings.grasps]
 
-    def write(result: ObjectResult) -> None:
-        if result.error is not None:
-            errors.append({"object_id": result.object_id, "reason": result.error})
-            return
-        graded = result.value
-        for record in graded.records:
-            if record["grasp_index"] in graded.tactile:
-                _write_tactile(out, record["tactile_file"], graded.tactile[record["grasp_index"]])
-        append_jsonl(grasps_path, graded.records)
-        records.extend(graded.records)
+        def write(result: ObjectResult) -> None:
+            if result.error is not None:
+                errors.append({"object_id": result.object_id, "reason": result.error})
+                return
+            graded = result.value
+            for record in graded.records:
+                if record["grasp_index"] in graded.tactile:
+                    _write_tactile(out, record["tactile_file"], graded.tactile[record["grasp_index"]])
+            append_jsonl(grasps_path, graded.records)
+            records.extend(graded.records)
 
-    run_object_tasks(_evaluate_object, tasks, write, workers=workers, total=len(object_ids) * settings.grasps,
-                     done=len(records), unit="grasp", desc=settings.method, errors_path=errors_path,
-                     ray_address=ray_address, progress=progress, progress_label="verified")
-    summary = summarize(records, settings.disturbance, seed=settings.seed)
-    summary.update(protocol_version=label, protocol_differences=differences, config_sha256=settings.config_sha256,
-                   method=settings.method, split=settings.split, object_errors=len(errors),
-                   verifier=_verifier_totals(records))
-    write_json(out / "summary.json", summary)
+        run_object_tasks(_evaluate_object, tasks, write, workers=workers, total=len(object_ids) * settings.grasps,
+                         done=len(records), unit="grasp", desc=settings.method, errors_path=errors_path,
+                         ray_address=ray_address, progress=progress, progress_label="verified")
+        summary = summarize(records, settings.disturbance, seed=settings.seed)
+        summary.update(protocol_version=label, protocol_differences=differences,
+                       config_sha256=settings.config_sha256, method=settings.method, split=settings.split,
+                       object_errors=len(errors), verifier=_verifier_totals(records))
+        write_json(out / "summary.json", summary)
     return summary
 
 

@@ -3,6 +3,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.evaluation import EvalSettings, run_evaluation
@@ -128,3 +129,103 @@ def test_run_records_the_config_contents_not_a_path(complete_run, tmp_path):
     assert "hold_duration: 1.0" in settings.station_config
     with pytest.raises(ValueError, match="--config: .*hold_durationn"):
         EvalSettings("heuristic", "seen", 1, 1, 1, station_config="protocol:\n  hold_durationn: 1.0\n")
+
+
+def _weights_copy(tmp_path, name="palm_diffusion"):
+    """A copy of shipped weights that a test may damage or replace."""
+    import shutil
+
+    from learned.pretrained import SHIPPED_WEIGHTS
+    copy = tmp_path / name
+    shutil.copytree(SHIPPED_WEIGHTS / name, copy)
+    return copy
+
+
+PALM = dict(objects=1, grasps=1, candidates=2, disturbance=False)
+
+
+def test_damaged_weights_fail_the_run_before_anything_is_written(tmp_path, monkeypatch):
+    from diagrams.methods.diffusion import PalmDiffusionMethod
+    weights = _weights_copy(tmp_path)
+    data = bytearray((weights / "model.safetensors").read_bytes())
+    data[len(data) // 2] ^= 0xFF  # one flipped byte in the middle of the tensors
+    (weights / "model.safetensors").write_bytes(bytes(data))
+    monkeypatch.setattr(PalmDiffusionMethod, "weights", weights)
+    settings = EvalSettings("palm-diffusion", "seen", **PALM)
+    with pytest.raises(ValueError, match="--method 'palm-diffusion': its weights cannot be loaded: "
+                                         ".*model.safetensors': digest mismatch"):
+        run_evaluation(settings, tmp_path / "out", workers=1, progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_json_holds_the_weights_digests_and_a_resume_with_other_weights_is_refused_naming_them(
+        tmp_path, monkeypatch):
+    from diagrams.methods.diffusion import PalmDiffusionMethod
+    from learned.diffusion.grasp_diffusion import GraspDiffusion
+    from learned.pretrained import SHIPPED_WEIGHTS
+    from learned.tensor_files import file_sha256
+    weights = _weights_copy(tmp_path)
+    monkeypatch.setattr(PalmDiffusionMethod, "weights", weights)
+    settings = EvalSettings("palm-diffusion", "seen", **PALM)
+    out = tmp_path / "out"
+    run_evaluation(settings, out, workers=1, progress=False)
+    recorded = json.loads((out / "run.json").read_text())["weights"]
+    before = file_sha256(weights / "model.safetensors")
+    assert recorded == {str(weights.resolve()): before,
+                        "where2grasp": file_sha256(SHIPPED_WEIGHTS / "where2grasp" / "model.safetensors")}
+    model = GraspDiffusion.from_pretrained(weights)  # retrained in place: other valid weights in the same folder
+    with torch.no_grad():
+        next(model.parameters()).add_(1e-3)
+    model.save_pretrained(weights, model.provenance)
+    after = file_sha256(weights / "model.safetensors")
+    lines = (out / "grasps.jsonl").read_text()
+    with pytest.raises(ValueError, match=f"differs in: weights: {weights.resolve()} \\({before[:12]} in run.json, "
+                                         f"{after[:12]} now\\)"):
+        run_evaluation(settings, out, workers=1, progress=False)
+    assert (out / "grasps.jsonl").read_text() == lines
+
+
+def test_an_lcm_hand_driver_is_refused_before_the_run():
+    with pytest.raises(ValueError, match="--config: hand_driver is an !LcmHandDriver .*!SimHandDriver"):
+        EvalSettings("heuristic", "seen", 1, 1, 1, station_config="hand_driver: !LcmHandDriver {}\n")
+
+
+def test_a_second_record_of_a_grasp_is_refused_on_resume(complete_run, settings, tmp_path):
+    out, _ = complete_run
+    lines = (out / "grasps.jsonl").read_text().splitlines(keepends=True)
+    (tmp_path / "run.json").write_text((out / "run.json").read_text())
+    (tmp_path / "grasps.jsonl").write_text(lines[0] + lines[1] + lines[0])
+    with pytest.raises(ValueError, match="grasps.jsonl line 3: a second record of object .* grasp 0 "
+                                         "\\(the first is line 1\\)"):
+        run_evaluation(settings, tmp_path, workers=1, progress=False)
+
+
+LOCK_HOLDER = '''
+import sys, time
+from pathlib import Path
+from diagrams.runs.run_lock import directory_lock
+with directory_lock(Path(sys.argv[1])):
+    print("locked", flush=True)
+    time.sleep(300)
+'''
+
+
+@pytest.mark.timeout(120)
+def test_a_run_into_a_directory_another_process_writes_to_is_refused_naming_it(complete_run, settings, tmp_path):
+    import subprocess
+    import sys
+    out, _ = complete_run
+    for name in ("run.json", "grasps.jsonl"):
+        (tmp_path / name).write_text((out / name).read_text().splitlines(keepends=True)[0] if name != "run.json"
+                                     else (out / name).read_text())
+    before = (tmp_path / "grasps.jsonl").read_text()
+    holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(ValueError, match=f"is in use by process {holder.pid} "):
+            run_evaluation(settings, tmp_path, workers=1, progress=False)
+        assert (tmp_path / "grasps.jsonl").read_text() == before
+    finally:
+        holder.kill()
+        holder.wait()
+    assert run_evaluation(settings, tmp_path, workers=1, progress=False)["grasps"] == 4  # the dead holder's lock is taken over
