@@ -7,11 +7,18 @@ scale (`user/<name>-<digest>`), so a second call with the same file and scale on
 Processing takes seconds to about half a minute (mostly the convex decomposition); while it
 runs, a progress bar on stderr names each of its stages (`load_user_mesh(progress=False)`: none).
 The asset has id `user/<name>`, source, category and split `user`: never 'seen' or 'unseen'.
+
+A file with NaN or infinite vertex coordinates is refused (not repaired by dropping the
+triangles that use them). `check_extent` is the one size check of a user's object, meshes and
+clouds alike (`diagrams.runs.cloud_grasps`): an object outside 1 cm to 0.5 m is refused, and where
+millimetres or centimetres would make it hand-sized the message says so and what to do where
+it is read (a `Remedy`: `--scale` for `grasp --mesh`, converting the file where no flag scales it).
 """
 
 import contextlib
 import hashlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +36,7 @@ SUFFIXES = (".stl", ".obj", ".ply")
 MIN_EXTENT, MAX_EXTENT = 0.01, 0.5  # m: the largest extent of a hand-held object
 TYPICAL_EXTENT = 0.1  # m: of the units that give a plausible extent, the hint names the one nearest this
 UNITS = ((1e-3, "millimetres"), (1e-2, "centimetres"))
+Remedy = Callable[[float, str, float], str]  # (metres per file unit, its name, the extent so) -> what to do
 BAR_FORMAT = "{l_bar}{bar}| {n_fmt}/{total_fmt} stages [{elapsed}{postfix}]"  # the stage named in the postfix
 
 
@@ -39,16 +47,17 @@ def mesh_digest(path: Path, scale: float) -> str:
     return digest.hexdigest()
 
 
-def read_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
-    """The file's triangles in metres; ObjectError naming the file for an unreadable, empty or
-    implausibly sized mesh (with a hint at the scale that looks right)."""
+def read_mesh(path: Path, scale: float = 1.0, remedy: Remedy | None = None) -> trimesh.Trimesh:
+    """The file's triangles in metres; ObjectError naming the file for an unreadable or empty
+    mesh, NaN or infinite vertices, or an implausible size (with ``remedy``'s hint at the units
+    that look right; default: the `grasp --mesh` flag, `scale_remedy`)."""
     path = Path(path)
     if path.suffix.lower() not in SUFFIXES:
         raise ObjectError(f"mesh file '{path}': suffix '{path.suffix}' is not one of {', '.join(SUFFIXES)}")
     if not scale > 0 or not np.isfinite(scale):
         raise ObjectError(f"mesh file '{path}': --scale {scale:g} must be a positive number")
-    try:
-        mesh = trimesh.load_mesh(path, file_type=path.suffix[1:].lower())
+    try:  # unprocessed, so that NaN vertices are seen here (processing drops their triangles silently)
+        mesh = trimesh.load_mesh(path, file_type=path.suffix[1:].lower(), process=False)
     except FileNotFoundError:
         raise ObjectError(f"mesh file '{path}': no such file") from None
     except Exception as error:  # noqa: BLE001 - trimesh's loaders raise many kinds on a malformed file
@@ -57,25 +66,55 @@ def read_mesh(path: Path, scale: float = 1.0) -> trimesh.Trimesh:
         mesh = mesh.to_mesh()
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise ObjectError(f"mesh file '{path}': holds no triangles")
+    check_finite_vertices(path, mesh)
+    mesh.process()  # what loading with trimesh's default does: merge duplicate vertices
     mesh.apply_scale(scale)
-    check_extent(path, mesh, scale)
+    note = f" at --scale {scale:g}" if remedy is None else f" at scale {scale:g}" if scale != 1.0 else ""
+    check_extent(f"mesh file '{path}'", float(np.max(mesh.extents)), remedy or scale_remedy(scale), note)
     return mesh
 
 
-def check_extent(path: Path, mesh: trimesh.Trimesh, scale: float) -> None:
-    """ObjectError unless the largest extent is that of a hand-held object (1 cm to 0.5 m)."""
-    extent = float(np.max(mesh.extents))
+def check_finite_vertices(path: Path, mesh: trimesh.Trimesh) -> None:
+    """ObjectError naming the file and the count unless every vertex coordinate is finite."""
+    bad = ~np.all(np.isfinite(mesh.vertices), axis=1)
+    if np.any(bad):
+        faces = int(np.sum(np.any(bad[mesh.faces], axis=1)))
+        raise ObjectError(f"mesh file '{path}': {int(bad.sum())} of {len(bad)} vertices have NaN or infinite "
+                          f"coordinates ({faces} of {len(mesh.faces)} triangles use them); fix or re-export the file")
+
+
+def check_extent(name: str, extent: float, remedy: Remedy, note: str = "") -> None:
+    """ObjectError ``"{name}: largest extent ... m{note} is not that of a hand-held object (0.01
+    to 0.5 m)"`` unless ``extent`` (m) is in that range. Where the values read as millimetres or
+    centimetres give a hand-sized extent (the one nearest 0.1 m if both do), the message ends
+    with ``remedy(metres per unit, unit, the extent in metres that gives)``."""
     if MIN_EXTENT <= extent <= MAX_EXTENT:
         return
-    problem = f"mesh file '{path}': largest extent {extent:.4g} m at --scale {scale:g} is not that of a hand-held " \
-              f"object ({MIN_EXTENT:g} to {MAX_EXTENT:g} m)"
+    problem = f"{name}: largest extent {extent:.4g} m{note} is not that of a hand-held object " \
+              f"({MIN_EXTENT:g} to {MAX_EXTENT:g} m)"
     plausible = [(abs(np.log(extent * factor / TYPICAL_EXTENT)), factor, unit) for factor, unit in UNITS
                  if MIN_EXTENT <= extent * factor <= MAX_EXTENT]
     if plausible:
         _, factor, unit = min(plausible)
-        hint = f"looks like {unit}, pass" if scale == 1.0 else "try"
-        raise ObjectError(f"{problem}; {hint} --scale {scale * factor:g} ({extent * factor:.3g} m)")
+        raise ObjectError(f"{problem}; {remedy(factor, unit, extent * factor)}")
     raise ObjectError(problem)
+
+
+def scale_remedy(scale: float) -> Remedy:
+    """The hint where ``--scale`` sets the units (`palmgrasp grasp --mesh`), the file read at ``scale``."""
+    def remedy(factor: float, unit: str, metres: float) -> str:
+        flag = f"looks like {unit}, pass --scale {factor:g}" if scale == 1.0 else f"try --scale {scale * factor:g}"
+        return f"{flag} ({metres:.3g} m)"
+    return remedy
+
+
+def convert_remedy(what: str = "the file", then: str = "") -> Remedy:
+    """The hint where no flag scales the values (a cloud, a file of `--objects-dir`): convert
+    ``what`` to metres; ``then`` (formatted with ``{factor}``) follows, if given."""
+    def remedy(factor: float, unit: str, metres: float) -> str:
+        hint = f"looks like {unit}: convert {what} to metres (coordinates x {factor:g}: {metres:.3g} m)"
+        return hint + then.replace("{factor}", f"{factor:g}")
+    return remedy
 
 
 def user_object_id(path: Path) -> str:
@@ -84,10 +123,12 @@ def user_object_id(path: Path) -> str:
 
 
 def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None, category: str = SOURCE,
-                   cache: AssetCache | None = None, progress: bool = True) -> ObjectAsset:
+                   cache: AssetCache | None = None, progress: bool = True,
+                   remedy: Remedy | None = None) -> ObjectAsset:
     """The processed asset of a mesh file (id `object_id`, default `user/<stem>`), from the cache
     when the same file and scale were processed before; ObjectError naming the file otherwise.
-    ``progress``: a bar over the processing stages while the file is processed (not when cached)."""
+    ``progress``: a bar over the processing stages while the file is processed (not when cached);
+    ``remedy``: the units hint of a mis-sized file (`read_mesh`)."""
     path = Path(path)
     object_id = object_id or user_object_id(path)
     cache = cache or AssetCache(default_cache_root())
@@ -97,7 +138,7 @@ def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None,
     key = f"{object_id}-{digest[:16]}"
 
     def build(folder: Path) -> None:
-        mesh = ycb.repair(read_mesh(path, scale))
+        mesh = ycb.repair(read_mesh(path, scale, remedy))
         try:
             processing.validate_mesh(object_id, mesh)  # a bad file fails here, before any bar is shown
             with tqdm(total=2, desc=f"processing '{path.name}'", bar_format=BAR_FORMAT, disable=not progress) as bar:
@@ -123,7 +164,8 @@ def _stage(bar: tqdm, name: str):
 
 class UserMeshes:
     """The mesh files under one folder (recursively) as objects `user/<relative path without
-    suffix>`, category the file's folder name (its stem at the top level), files in metres.
+    suffix>`, category the file's folder name (its stem at the top level), files in metres (no
+    flag scales them: a file in other units is refused with a hint to convert it).
     `files` maps each relative path to its sha256, so a run can record and recheck them."""
 
     def __init__(self, directory: Path):
@@ -155,5 +197,8 @@ class UserMeshes:
         """The processed asset of one of the folder's objects (cached as `load_user_mesh` does)."""
         if object_id not in self._paths:
             raise ObjectError(f"object '{object_id}': not a mesh file of --objects-dir '{self.directory}'")
-        return load_user_mesh(self._paths[object_id], object_id=object_id, category=self.category(object_id),
-                              progress=False)
+        path = self._paths[object_id]
+        remedy = convert_remedy("the file", f"; --objects-dir reads metres, or grasp the file alone with palmgrasp "
+                                            f"grasp --mesh '{path}' --scale {{factor}}")
+        return load_user_mesh(path, object_id=object_id, category=self.category(object_id), progress=False,
+                              remedy=remedy)

@@ -11,11 +11,19 @@ A cloud file is a PLY (points, with ``nx ny nz`` vertex normals if it has them) 
 position), in metres. Missing normals are estimated with Drake (`PointCloud.EstimateNormals`)
 and turned toward the viewpoint or, without one, away from the centroid, which is wrong on
 concave surfaces seen from outside them (the inside of a bowl): give normals or a viewpoint there.
+
+A cloud is refused, in one line naming it, when it is not that of a hand-held object (largest
+extent 1 cm to 0.5 m, `object_models.user_mesh.check_extent`, with the meshes' hint at
+millimetres or centimetres) or its viewpoint is not three finite numbers. A cloud of more than
+`MAX_POINTS` points is downsampled to that many (`learned.points.cloud_checks.downsample_index`,
+seeded), and `grasp_cloud_file` says so.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -28,9 +36,19 @@ from diagrams.runs.own_object import grasp_record, score_line
 from diagrams.runs.propose import checked_proposal
 from diagrams.station.cameras import cloud_frame, estimate_normals
 from hand_models import HandSpec
-from learned.points.cloud_checks import check_cloud
+from learned.points.cloud_checks import (
+    MAX_POINTS,
+    check_cloud,
+    check_viewpoint,
+    downsample_index,
+    downsampling_note,
+    farthest_point_index,
+    thin_index,
+)
+from object_models.user_mesh import check_extent, convert_remedy
 
 CLOUD_SUFFIXES = (".ply", ".npz")
+NPY_MAGIC, ZIP_MAGIC = b"\x93NUMPY", b"PK"
 
 
 def cloud_methods() -> list[str]:
@@ -48,13 +66,18 @@ def _cloud_method(method: str | GraspMethod) -> GraspMethod:
 
 
 def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: HandSpec, candidates: int, grasps: int,
-                      seed: int, name: str = "cloud") -> RankedGrasps:
+                      seed: int, name: str = "cloud", max_points: int = MAX_POINTS) -> RankedGrasps:
     """``grasps`` ranked grasps of ``method`` (of ``candidates``) for a cloud in a z-up frame
-    F, planned in the cloud frame K and returned in F. Bad input is a ValueError naming ``name``."""
+    F, planned in the cloud frame K and returned in F. Bad input (also a cloud that is not
+    hand-sized in metres) is a ValueError naming ``name``. A cloud of more than ``max_points``
+    is downsampled to that many first (seeded by ``seed``; `read_cloud_file` does it and says so)."""
     instance = _cloud_method(method)
     points_F, normals_F = check_cloud(points_F, normals_F, name)
     if normals_F is None:
         raise ValueError(f"{name}: no normals (estimate them: `read_cloud_file` does)")
+    check_cloud_extent(points_F, name, convert_remedy("the points"))
+    keep = downsample_index(points_F, max_points, np.random.default_rng([seed, 1]))
+    points_F, normals_F = points_F[keep], normals_F[keep]
     p_FK = cloud_frame(points_F).translation()
     request = GraspRequest(points_F - p_FK, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
                            verifier=None)
@@ -64,30 +87,82 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     return RankedGrasps(q_F, ranked.scores, ranked.details)
 
 
-def read_cloud_file(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(points, normals) (N, 3) of a PLY or NPZ cloud file, normals estimated where it has none
-    (see the module doc)."""
+def check_cloud_extent(points: np.ndarray, name: str, remedy) -> None:
+    """ObjectError (a ValueError) naming ``name`` unless the cloud's largest extent is that of a
+    hand-held object, with the meshes' units hint (`object_models.user_mesh.check_extent`)."""
+    check_extent(name, float(np.max(np.ptp(points, axis=0))), remedy)
+
+
+@dataclasses.dataclass(frozen=True)
+class CloudFile:
+    """A cloud file as read: points and normals (N, 3) in the file's frame, how many points the
+    file holds, and, when it held more than were kept, how they were downsampled."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    file_points: int
+    downsampled: str | None = None
+
+
+def read_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(points, normals) (N, 3) of a PLY or NPZ cloud file (see `load_cloud_file`)."""
+    cloud = load_cloud_file(path, max_points, seed)
+    return cloud.points, cloud.normals
+
+
+def load_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> CloudFile:
+    """A PLY or NPZ cloud file, checked (see the module doc), at most ``max_points`` of it (more
+    are downsampled, seeded by ``seed``), normals estimated where it has none."""
     path = Path(path)
+    name = f"cloud file '{path}'"
     if not path.is_file():
-        raise ValueError(f"cloud file '{path}': no such file")
+        raise ValueError(f"{name}: no such file")
     if path.suffix.lower() not in CLOUD_SUFFIXES:
-        raise ValueError(f"cloud file '{path}': expected one of {CLOUD_SUFFIXES}, got '{path.suffix}'")
+        raise ValueError(f"{name}: expected one of {CLOUD_SUFFIXES}, got '{path.suffix}'")
+    if path.suffix.lower() == ".npz" and (problem := _not_npz(path)):
+        raise ValueError(f"{name}: {problem}")
     try:
         if path.suffix.lower() == ".npz":
-            with np.load(path, allow_pickle=False) as data:
-                if "points" not in data:
-                    raise ValueError(f"holds {sorted(data.files)}, no 'points'")
-                points = np.asarray(data["points"], float)
-                normals = np.asarray(data["normals"], float) if "normals" in data else None
-                viewpoint = np.asarray(data["viewpoint"], float).reshape(3) if "viewpoint" in data else None
+            points, normals, viewpoint = _read_npz(path)
         else:
             (points, normals), viewpoint = _read_ply(path), None
-    except (OSError, ValueError, KeyError, IndexError) as error:
-        raise ValueError(f"cloud file '{path}': unreadable ({error})") from None
-    points, normals = check_cloud(points, normals, f"cloud file '{path}'")
+    except (OSError, ValueError, KeyError, IndexError, TypeError, zipfile.BadZipFile) as error:
+        raise ValueError(f"{name}: unreadable ({error})") from None
+    points, normals = check_cloud(points, normals, name)
+    viewpoint = None if viewpoint is None else check_viewpoint(viewpoint, name)
+    check_cloud_extent(points, name, convert_remedy("the file", "; grasp --cloud reads metres, --scale is for meshes"))
+    file_points, downsampled = len(points), None
+    if file_points > max_points:  # thinned before normals are estimated (dense enough for them), sampled after
+        subset = thin_index(file_points, max_points, np.random.default_rng(seed))
+        points, normals = points[subset], None if normals is None else normals[subset]
     if normals is None:
         normals = estimate_normals(points, viewpoint)
-    return check_cloud(points, normals, f"cloud file '{path}' (estimated normals)")
+    if file_points > max_points:
+        keep = farthest_point_index(points, max_points)
+        points, normals = points[keep], normals[keep]
+        downsampled = downsampling_note(file_points, max_points, seed)
+    points, normals = check_cloud(points, normals, f"{name} (estimated normals)")
+    return CloudFile(points, normals, file_points, downsampled)
+
+
+def _not_npz(path: Path) -> str | None:
+    """Why the file is not an NPZ archive, from its first bytes (None: it looks like one)."""
+    with path.open("rb") as file:
+        magic = file.read(len(NPY_MAGIC))
+    if magic.startswith(ZIP_MAGIC):
+        return None
+    held = "a single .npy array, as numpy.save writes" if magic == NPY_MAGIC else "no zip archive"
+    return f"not an NPZ archive ({held}); write one with numpy.savez(file, points=..., [normals=...], [viewpoint=...])"
+
+
+def _read_npz(path: Path) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    with np.load(path, allow_pickle=False) as data:
+        if "points" not in data:
+            raise ValueError(f"holds {sorted(data.files)}, no 'points'")
+        points = np.asarray(data["points"], float)
+        normals = np.asarray(data["normals"], float) if "normals" in data else None
+        viewpoint = np.asarray(data["viewpoint"], float) if "viewpoint" in data else None
+    return points, normals, viewpoint
 
 
 def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
@@ -108,7 +183,10 @@ def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int =
     start = time.perf_counter()
     if grasps <= 0 or candidates < grasps:
         raise ValueError(f"need --grasps > 0 and --candidates >= --grasps; got {grasps}, {candidates}")
-    points, normals = read_cloud_file(path)
+    cloud = load_cloud_file(path, seed=seed)
+    points, normals = cloud.points, cloud.normals
+    if cloud.downsampled:
+        print(f"cloud file '{path}': {cloud.downsampled}")
     hand = HandSpec.load()
     ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, f"cloud file '{path}'")
     records = [grasp_record(index, q, score, hand, frame="F") for index, (q, score) in
@@ -117,7 +195,8 @@ def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int =
         print(score_line(index, score))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "grasps.json", {"cloud": str(path), "points": len(points), "method": method, "seed": seed,
+    write_json(out / "grasps.json", {"cloud": str(path), "points": len(points), "file_points": cloud.file_points,
+                                     "downsampled": cloud.downsampled, "method": method, "seed": seed,
                                      "candidates": candidates, "frame": "F, the cloud file's frame",
                                      "p_FK": cloud_frame(points).translation().tolist(), "simulated": False,
                                      "grasps": records})

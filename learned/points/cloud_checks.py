@@ -1,4 +1,5 @@
-"""The checks every object point cloud passes before a model or a method sees it."""
+"""The checks every object point cloud passes before a model or a method sees it, the check of
+a camera viewpoint, and the downsampling of a cloud too large for the models (`downsample_index`)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,11 @@ import numpy as np
 
 MIN_POINTS = 16
 FLAT_RMS = 1e-4  # m: a cloud thinner than this along a principal axis is a line or a plane
+# A larger cloud is downsampled to this many points: palm-diffusion's time and memory grow with
+# N (2,048 points: 1.5 s to propose 64 candidates here; 8,192: 8 s; 1,000,000: 108 s and 4 GB for
+# `grasp --cloud`), and the models saw clouds of 1,024 (library and camera clouds).
+MAX_POINTS = 2048
+THIN = 4  # farthest-point sampling runs on a seeded random subset of THIN * num points of a larger cloud
 
 
 def check_cloud(points, normals=None, name: str = "cloud", min_points: int = MIN_POINTS):
@@ -29,6 +35,57 @@ def check_cloud(points, normals=None, name: str = "cloud", min_points: int = MIN
     if spread[2] < FLAT_RMS:
         raise ValueError(f"{name}: all points lie on a plane (spread {spread * 1e3} mm along the principal axes)")
     return points, normals
+
+
+def check_viewpoint(viewpoint, name: str = "cloud") -> np.ndarray:
+    """The viewpoint (a camera's position) as a float array (3,); a ValueError names ``name``
+    unless it is three finite numbers."""
+    array = np.asarray(viewpoint, dtype=float)
+    if array.size != 3:
+        raise ValueError(f"{name}: viewpoint must be 3 numbers (x, y, z), got shape {array.shape}")
+    array = array.reshape(3)
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: viewpoint {array.tolist()} is not finite")
+    return array
+
+
+def thin_index(count: int, num: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices (sorted) of a random ``THIN * num`` of ``count`` points (all of them when fewer)."""
+    if count <= THIN * num:
+        return np.arange(count)
+    return np.sort(rng.choice(count, THIN * num, replace=False))
+
+
+def farthest_point_index(points: np.ndarray, num: int) -> np.ndarray:
+    """Indices (num,) of ``num`` farthest-point samples of ``points`` (N, 3), the first point first
+    (deterministic: the same points give the same indices)."""
+    x, y, z = (np.ascontiguousarray(points[:, axis], dtype=float) for axis in range(3))
+    if num >= len(x):
+        return np.arange(len(x))
+    index = np.empty(num, dtype=np.int64)
+    distance = np.full(len(x), np.inf)
+    current = 0
+    for k in range(num):
+        index[k] = current
+        np.minimum(distance, (x - x[current]) ** 2 + (y - y[current]) ** 2 + (z - z[current]) ** 2, out=distance)
+        current = int(distance.argmax())
+    return index
+
+
+def downsample_index(points: np.ndarray, num: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``num`` of ``points`` (N, 3) (all of them when N <= num): farthest-point
+    sampling of a random ``THIN * num`` of them (`thin_index`), so deterministic for a given
+    ``rng`` seed and in time linear in N."""
+    if len(points) <= num:
+        return np.arange(len(points))
+    subset = thin_index(len(points), num, rng)
+    return subset[farthest_point_index(points[subset], num)]
+
+
+def downsampling_note(count: int, num: int, seed: int) -> str:
+    """How `downsample_index` chose ``num`` of ``count`` points, in words."""
+    subset = f"a random {THIN * num} of them" if count > THIN * num else "them"
+    return f"{count} points downsampled to {num} (farthest-point sampling of {subset}, seed {seed})"
 
 
 def _array(values, what: str) -> np.ndarray:

@@ -52,6 +52,14 @@ def sheet() -> trimesh.Trimesh:
     return trimesh.Trimesh([[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0], [0.05, 0.05, 0.01]], [[0, 1, 2], [1, 3, 2]])
 
 
+def can_with_nan_vertex() -> trimesh.Trimesh:
+    """The can with one vertex at NaN: the 6 triangles around it (trimesh's processing drops them)."""
+    can = can_mesh()
+    vertices = can.vertices.copy()
+    vertices[5] = np.nan
+    return trimesh.Trimesh(vertices, can.faces, process=False)
+
+
 @pytest.mark.parametrize("name, content, scale, message", [
     ("missing.stl", None, 1.0, "no such file"),
     ("notes.txt", "a note", 1.0, "suffix '.txt' is not one of .stl, .obj, .ply"),
@@ -65,8 +73,11 @@ def sheet() -> trimesh.Trimesh:
     ("crumb.stl", lambda: can_mesh().apply_scale(0.01), 1.0, r"largest extent 0.00146 m .* \(0.01 to 0.5 m\)$"),
     ("can_scaled.stl", can_mesh, 1000.0, r"at --scale 1000 .*; try --scale 1 \(0.146 m\)"),
     ("can.stl", can_mesh, -1.0, "--scale -1 must be a positive number"),
+    ("nan.stl", can_with_nan_vertex, 1.0,  # an STL stores each triangle's corners: the NaN vertex 6 times
+     r"6 of 1536 vertices have NaN or infinite coordinates \(6 of 512 triangles use them\)"),
+    ("nan.obj", can_with_nan_vertex, 1.0, r"1 of 258 vertices have NaN or infinite coordinates \(6 of 512 triangles"),
 ], ids=["missing", "suffix", "unreadable", "empty", "no-faces", "not-watertight", "millimetres", "centimetres",
-        "too-small", "scaled-too-far", "bad-scale"])
+        "too-small", "scaled-too-far", "bad-scale", "nan-vertex-stl", "nan-vertex-obj"])
 def test_a_bad_mesh_file_is_an_error_naming_the_file_and_the_defect(tmp_path, cache, name, content, scale, message):
     path = tmp_path / name
     if callable(content):
@@ -103,3 +114,16 @@ def test_a_folder_names_its_meshes_by_path_and_refuses_two_files_of_one_id(tmp_p
     with pytest.raises(ObjectError, match=r"'cups/deep/blue.obj' and 'cups/deep/blue.stl' are both object "
                                           r"'user/cups/deep/blue'"):
         UserMeshes(tmp_path)
+
+
+def test_a_millimetre_file_in_a_folder_gets_a_hint_it_can_follow_there(tmp_path):
+    """`eval --objects-dir` has no --scale: the hint says to convert the file or grasp it alone."""
+    can_mesh().apply_scale(1000).export(tmp_path / "can_mm.stl")
+    with pytest.raises(ObjectError) as error:
+        UserMeshes(tmp_path).load("user/can_mm")
+    message = str(error.value)
+    assert message.startswith(f"mesh file '{tmp_path / 'can_mm.stl'}': largest extent 146 m is not that of a "
+                              f"hand-held object (0.01 to 0.5 m); looks like millimetres: convert the file to metres "
+                              f"(coordinates x 0.001: 0.146 m); --objects-dir reads metres, or grasp the file alone")
+    assert message.endswith(f"palmgrasp grasp --mesh '{tmp_path / 'can_mm.stl'}' --scale 0.001")
+    assert "pass --scale" not in message and "at --scale" not in message

@@ -2,10 +2,12 @@ import json
 
 import numpy as np
 import pytest
+import trimesh
 
 from diagrams.cli import main
-from diagrams.runs.cloud_grasps import cloud_methods, grasps_from_cloud, read_cloud_file
+from diagrams.runs.cloud_grasps import cloud_methods, grasps_from_cloud, load_cloud_file, read_cloud_file
 from diagrams.station.cameras import estimate_normals
+from learned.points.cloud_checks import MAX_POINTS, downsample_index
 
 
 def write_ply(path, points, normals=None):
@@ -56,10 +58,18 @@ def bad_file(folder, kind, points, normals):
     if kind == "junk":
         (folder / "junk.ply").write_bytes(b"not a ply")
         return folder / "junk.ply"
+    if kind == "npy":  # an array saved with numpy.save, renamed
+        np.save(folder / "points.npy", points)
+        return (folder / "points.npy").rename(folder / "npy.npz")
     with_nan = np.where(np.arange(len(points))[:, None] == 3, np.nan, points)
     arrays = {"other": {"xyz": points}, "nan": {"points": with_nan},
               "zero": {"points": points, "normals": 0 * normals}, "few": {"points": points[:5]},
-              "flat": {"points": points * [1, 1, 0]}}[kind]
+              "flat": {"points": points * [1, 1, 0]},
+              "nan-viewpoint": {"points": points, "viewpoint": [np.nan, 0.0, 1.0]},
+              "viewpoint-shape": {"points": points, "viewpoint": [0.0, 1.0]},
+              "millimetres": {"points": points * 1000, "normals": normals},
+              "centimetres": {"points": points * 100},
+              "crumb": {"points": points * 1e-2, "normals": normals}}[kind]
     np.savez(folder / f"{kind}.npz", **arrays)
     return folder / f"{kind}.npz"
 
@@ -67,12 +77,58 @@ def bad_file(folder, kind, points, normals):
 @pytest.mark.parametrize("kind, message", [
     ("missing", "no such file"), ("suffix", "expected one of"), ("junk", "unreadable"), ("other", "no 'points'"),
     ("nan", "NaN or infinite"), ("zero", "zero length"), ("few", "5 points"), ("flat", "on a plane"),
+    ("npy", r"not an NPZ archive \(a single .npy array, as numpy.save writes\); write one with numpy.savez"),
+    ("nan-viewpoint", r"viewpoint \[nan, 0.0, 1.0\] is not finite"),
+    ("viewpoint-shape", r"viewpoint must be 3 numbers \(x, y, z\), got shape \(2,\)"),
+    ("millimetres", r"largest extent 1\d\d(\.\d+)? m is not that of a hand-held object \(0.01 to 0.5 m\); looks like "
+                    r"millimetres: convert the file to metres \(coordinates x 0.001: 0.1\d+ m\); grasp --cloud reads "
+                    r"metres, --scale is for meshes$"),
+    ("centimetres", r"looks like centimetres: convert the file to metres \(coordinates x 0.01"),
+    ("crumb", r"largest extent 0.001\d+ m is not that of a hand-held object \(0.01 to 0.5 m\)$"),
 ])
 def test_bad_cloud_files_are_errors_naming_the_file(tmp_path, can, kind, message):
     path = bad_file(tmp_path, kind, can.points_O, can.normals_O)
     with pytest.raises(ValueError, match=message) as error:
         read_cloud_file(path)
     assert path.name in str(error.value)
+
+
+def test_a_cloud_in_millimetres_given_as_arrays_is_refused(hand, can):
+    with pytest.raises(ValueError, match=r"^scan: largest extent .* looks like millimetres: convert the points to "
+                                         r"metres \(coordinates x 0.001"):
+        grasps_from_cloud("palm-diffusion", can.points_O * 1000, can.normals_O, hand, 8, 2, seed=0, name="scan")
+
+
+def test_downsampling_is_seeded_and_spreads_the_points():
+    points = np.random.default_rng(0).uniform(-0.05, 0.05, (50_000, 3))
+    first = downsample_index(points, 512, np.random.default_rng(3))
+    assert np.array_equal(first, downsample_index(points, 512, np.random.default_rng(3)))
+    assert not np.array_equal(first, downsample_index(points, 512, np.random.default_rng(4)))
+    assert len(np.unique(first)) == 512
+    kept = points[first]
+    gaps = np.sort(np.linalg.norm(kept[:, None] - kept[None], axis=-1), axis=1)[:, 1]
+    assert gaps.min() > 0.004  # farthest-point: no two kept points close together (random: about 0.1 mm)
+    assert np.array_equal(downsample_index(points[:100], 512, np.random.default_rng(3)), np.arange(100))
+
+
+def test_a_large_cloud_is_downsampled_and_the_command_says_so(tmp_path, capsys):
+    """200,000 points without normals: thinned, normals estimated toward the viewpoint, sampled
+    to MAX_POINTS, and the command's output and grasps.json say so."""
+    can = trimesh.creation.capsule(height=0.08, radius=0.033, count=[16, 16])
+    points = trimesh.sample.sample_surface(can, 200_000, seed=0)[0] + [0.0, 0.0, 0.5]
+    viewpoint = np.array([0.0, 0.0, 1.0])
+    np.savez(tmp_path / "big.npz", points=points, viewpoint=viewpoint)
+    cloud = load_cloud_file(tmp_path / "big.npz", seed=2)
+    assert cloud.points.shape == cloud.normals.shape == (MAX_POINTS, 3) and cloud.file_points == 200_000
+    assert cloud.downsampled == f"200000 points downsampled to {MAX_POINTS} (farthest-point sampling of a random " \
+                                f"{4 * MAX_POINTS} of them, seed 2)"
+    assert np.all(np.sum(cloud.normals * (viewpoint - cloud.points), axis=1) >= 0)
+    assert np.array_equal(cloud.points, load_cloud_file(tmp_path / "big.npz", seed=2).points)
+    assert main(["grasp", "--cloud", str(tmp_path / "big.npz"), "--grasps", "2", "--candidates", "8",
+                 "--out", str(tmp_path / "out")]) == 0
+    assert f"200000 points downsampled to {MAX_POINTS}" in capsys.readouterr().out
+    written = json.loads((tmp_path / "out" / "grasps.json").read_text())
+    assert (written["points"], written["file_points"]) == (MAX_POINTS, 200_000) and "seed 0" in written["downsampled"]
 
 
 def test_cli_grasp_cloud_writes_grasps_in_the_files_frame(tmp_path, can, capsys):
@@ -82,6 +138,7 @@ def test_cli_grasp_cloud_writes_grasps_in_the_files_frame(tmp_path, can, capsys)
     written = json.loads((tmp_path / "out" / "grasps.json").read_text())
     assert written["simulated"] is False and len(written["grasps"]) == 3
     assert np.allclose(written["p_FK"], can.points_O.mean(axis=0) + [0.0, 0.0, 0.5], atol=1e-6)
+    assert (written["file_points"], written["downsampled"]) == (len(can.points_O), None)
     X_FH = np.array(written["grasps"][0]["X_FH"])
     assert np.allclose(X_FH[:3, 3], written["grasps"][0]["q"][:3])
     assert main(["grasp", "--cloud", str(cloud), "--method", "heuristic", "--out", str(tmp_path / "no")]) == 2
