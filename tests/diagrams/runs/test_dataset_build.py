@@ -52,6 +52,23 @@ def complete_build(settings, tmp_path_factory):
     return out
 
 
+def test_build_json_records_the_generators_weights(complete_build, tmp_path, monkeypatch):
+    assert json.loads((complete_build / "build.json").read_text())["weights"] == {}  # the heuristic has none
+    from diagrams.methods.diffusion import PalmDiffusionMethod
+    from diagrams.runs.manifest import load_method
+    from learned.pretrained import SHIPPED_WEIGHTS
+    from learned.tensor_files import file_sha256
+    _, weights = load_method("palm-diffusion", "--generator")
+    assert weights == {name: file_sha256(SHIPPED_WEIGHTS / name / "model.safetensors")
+                       for name in ("palm_diffusion", "where2grasp")}
+    missing = tmp_path / "gone"
+    monkeypatch.setattr(PalmDiffusionMethod, "weights", missing)
+    with pytest.raises(ValueError, match=f"--generator 'palm-diffusion': its weights cannot be loaded: .*'{missing}'"):
+        build_dataset(BuildSettings("palm-diffusion", "seen", objects=1, grasps_per_object=1), tmp_path / "out",
+                      workers=1, progress=False)
+    assert not (tmp_path / "out").exists()
+
+
 def test_build_writes_one_shard_per_object_with_the_schema(complete_build, settings):
     paths = shard_paths(complete_build)
     assert len(paths) == OBJECTS
@@ -200,6 +217,8 @@ def typo_config(tmp_path_factory):
     text = DEFAULT_STATION_YAML.read_text()
     (folder / "typo.yaml").write_text(text.replace("time_step:", "time_stp:", 1))
     (folder / "v9.yaml").write_text(text.replace("version: v1", "version: v9", 1))
+    (folder / "friction.yaml").write_text("contact:\n  friction: -1\n")
+    (folder / "lcm.yaml").write_text("hand_driver: !LcmHandDriver {}\n")
     return folder
 
 
@@ -208,6 +227,9 @@ def typo_config(tmp_path_factory):
     (["--workers", "0"], "--workers 0: must be at least 1"),
     (["--config", "typo.yaml"], "typo.yaml: The fields \\['time_stp'\\] were unknown"),
     (["--config", "v9.yaml"], "protocol version 'v9' is not the one this code implements"),
+    (["--config", "friction.yaml"], "friction.yaml: contact.friction -1.0: must be a finite number >= 0"),
+    (["--config", "lcm.yaml"], "--config: hand_driver is an !LcmHandDriver"),
+    (["--ray-address", "bogus"], "--ray-address 'bogus': cannot connect \\(ValueError: Invalid address format"),
 ])
 def test_run_wide_settings_are_checked_before_anything_is_written(tmp_path, typo_config, capsys, extra, message):
     extra = [str(typo_config / e) if e.endswith(".yaml") else e for e in extra]
