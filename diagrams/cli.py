@@ -105,11 +105,13 @@ def _parser() -> argparse.ArgumentParser:
 
 # The exit status of a command whose stdout was closed early: a shell's for a SIGPIPE (128 + 13).
 BROKEN_PIPE_STATUS = 141
+INTERRUPTED_STATUS = 130  # a shell's for SIGINT (128 + 2): Ctrl-C
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Runs ``palmgrasp`` on ``argv``; its exit status (2: an error it names, `BROKEN_PIPE_STATUS`:
-    stdout was closed before the command ended)."""
+    """Runs ``palmgrasp`` on ``argv``; its exit status (2: an error it names in one line, an
+    OS error included; `BROKEN_PIPE_STATUS`: stdout was closed before the command ended;
+    `INTERRUPTED_STATUS`: Ctrl-C, with one line saying how to resume where a command can)."""
     args = _parser().parse_args(argv)
     try:
         with _without_meshcat_url():
@@ -118,10 +120,29 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `palmgrasp list objects | head`: the reader is gone, end quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # what is still buffered goes nowhere
         return BROKEN_PIPE_STATUS
-    except (ValueError, KeyError, FileNotFoundError) as error:
-        print(f"palmgrasp {args.command}: error: {error}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"\npalmgrasp {_name(args)}: interrupted{_how_to_resume(args)}", file=sys.stderr)
+        return INTERRUPTED_STATUS
+    except (ValueError, KeyError, OSError) as error:  # OSError: no such file, not a directory, permission, ...
+        print(f"palmgrasp {_name(args)}: error: {error}", file=sys.stderr)
         return 2
     return status
+
+
+def _name(args) -> str:
+    """The command as typed: ``eval``, ``dataset build``, ``train diffusion``."""
+    if args.command == "dataset":
+        return f"dataset {args.dataset_command}"
+    if args.command == "train":
+        return f"train {args.model}"
+    return args.command
+
+
+def _how_to_resume(args) -> str:
+    """What an interrupted command's line adds: the commands that resume say how."""
+    if args.command in ("eval", "train") or (args.command == "dataset" and args.dataset_command == "build"):
+        return "; run the same command again to resume (what is finished is kept)"
+    return ""
 
 
 @contextlib.contextmanager
@@ -144,6 +165,9 @@ def _not_meshcat_url(record: logging.LogRecord) -> bool:
 def _run(args) -> int:
     """Runs the parsed command; its exit status."""
     from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD
+    if args.command in ("grasp", "demo"):
+        from diagrams.runs.manifest import check_output_directory
+        check_output_directory(args.out)  # before the mesh is processed or a grasp proposed
     if args.command == "demo":
         from diagrams.demo import run_demo
         from object_models import DEFAULT_OBJECT_ID

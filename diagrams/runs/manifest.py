@@ -87,7 +87,7 @@ def claim_manifest(manifest: Path, wanted: dict, what: str):
         yield
 
 
-def _check_output_directory(out: Path) -> None:
+def check_output_directory(out: Path) -> None:
     """ValueError unless ``out`` is a directory this process may write to, or one it may create."""
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out '{out}': is a file, not a directory")
@@ -107,7 +107,7 @@ def _check_claim(manifest: Path, wanted: dict, what: str) -> bool:
     out = manifest.parent
     if manifest.name not in RUN_FILES:
         raise ValueError(f"manifest '{manifest}': not one of {sorted(RUN_FILES)}")
-    _check_output_directory(out)
+    check_output_directory(out)
     kind, own_files = RUN_FILES[manifest.name]
     for other, (other_kind, other_files) in RUN_FILES.items():
         found = [n for n in (other, *other_files) if n not in own_files and (out / n).exists()]

@@ -229,12 +229,12 @@ def check_station_config(config: StationConfig, source: str = "station config") 
     sample the plant at step boundaries whatever the step; the contact model is point contact."""
     config.protocol.check(source)
     config.contact.check(source)
-    _check_ranges(config.plant, "plant", source)
     step, period = config.plant.time_step, config.protocol.control_period
     steps = period / step if step > 0 else 0.0
-    if step <= 0 or steps < 1 or abs(steps - round(steps)) > 1e-9:
+    if not math.isfinite(steps) or step <= 0 or steps < 1 or abs(steps - round(steps)) > 1e-9:
         raise ValueError(f"{source}: protocol.control_period {period} must be a positive whole "
                          f"multiple of plant.time_step {step}")
+    _check_ranges(config.plant, "plant", source)
     if config.plant.contact_model != "point":
         raise ValueError(f"{source}: plant.contact_model '{config.plant.contact_model}': the station's "
                          f"object pieces and hand primitives support only 'point'")

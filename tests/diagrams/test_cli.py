@@ -1,4 +1,5 @@
 import base64
+import contextlib
 import json
 import logging
 import os
@@ -60,7 +61,16 @@ EVAL = ["eval", "--method", "heuristic", "--split", "seen", "--objects", "1", "-
     ("protocol:\n  version: v2\n", [], "protocol version 'v2' is not the one this code implements"),
     (None, ["--time-step", "-0.002"], "--time-step -0.002: protocol.control_period 0.004 must be a positive whole"),
     (None, ["--workers", "-4"], "--workers -4: must be at least 1"),
-], ids=["config-typo", "protocol-version", "time-step", "workers"])
+    ("protocol:\n  hold_duration: -2\n", [], "station.yaml: protocol.hold_duration -2.0: must be a finite number > 0"),
+    ("protocol:\n  gravity: .nan\n", [], "station.yaml: protocol.gravity nan: must be a finite number > 0"),
+    ("contact:\n  friction: -1\n", [], "station.yaml: contact.friction -1.0: must be a finite number >= 0"),
+    ("hand_driver: !LcmHandDriver {}\n", [], "--config: hand_driver is an !LcmHandDriver"),
+    ("protocol: [\n", [], r"station.yaml: not valid YAML \(line 2, column 1\)"),
+    ("protocol:\n  hold_duration: abc\n", [],
+     r"station.yaml: key protocol.hold_duration \(line 2\): could not convert string to float: 'abc'"),
+    (None, ["--ray-address", "bogus"], r"--ray-address 'bogus': cannot connect \(ValueError: Invalid address"),
+], ids=["config-typo", "protocol-version", "time-step", "workers", "hold", "gravity", "friction", "lcm-driver",
+        "not-yaml", "wrong-type", "ray-address"])
 def test_run_wide_errors_fail_the_eval_before_anything_is_written(tmp_path, capsys, config, flags, message):
     if config is not None:
         (tmp_path / "station.yaml").write_text(config)
@@ -77,6 +87,74 @@ def test_an_out_that_is_a_file_is_named(tmp_path, capsys):
     assert main(EVAL + ["--out", str(tmp_path / "taken")]) == 2
     assert "taken" in capsys.readouterr().err
     assert (tmp_path / "taken").read_text() == "not a directory"
+    assert main(EVAL + ["--out", str(tmp_path / "taken" / "run")]) == 2  # below a file: no NotADirectoryError
+    err = capsys.readouterr().err.strip()
+    assert err == f"palmgrasp eval: error: --out '{tmp_path}/taken/run': '{tmp_path}/taken' is a file, not a directory"
+
+
+@pytest.mark.parametrize("source", ["--mesh", "--cloud"])
+def test_grasp_checks_its_out_before_the_mesh_is_processed(tmp_path, capsys, monkeypatch, source):
+    import diagrams.runs.cloud_grasps as cloud_grasps
+    import diagrams.runs.own_object as own_object
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the mesh or cloud was processed")
+    monkeypatch.setattr(own_object, "grasp_own_object", refuse)
+    monkeypatch.setattr(cloud_grasps, "grasp_cloud_file", refuse)
+    (tmp_path / "out").write_text("a file")
+    assert main(["grasp", source, str(tmp_path / "mug.stl"), "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err.strip() == f"palmgrasp grasp: error: --out '{tmp_path}/out': is a file, not a directory"
+
+
+# As root, a command runs without the capabilities that let root read and write anywhere.
+AS_A_USER = (["setpriv", "--inh-caps=-dac_override,-dac_read_search", "--bounding-set=-dac_override,-dac_read_search"]
+             if os.geteuid() == 0 else [])
+
+
+@pytest.mark.skipif(os.geteuid() == 0 and shutil.which("setpriv") is None, reason="root without setpriv")
+def test_an_os_error_is_one_line_and_exit_2(tmp_path):
+    import tempfile
+    top = Path(tempfile.mkdtemp())
+    try:
+        config = top / "station.yaml"
+        config.write_text("protocol:\n  hold_duration: 1.0\n")
+        config.chmod(0o000)
+        done = subprocess.run([*AS_A_USER, sys.executable, "-m", "diagrams.cli", *EVAL, "--config", str(config),
+                               "--out", str(top / "out")], capture_output=True, text=True, cwd=ROOT, timeout=300)
+        assert done.returncode == 2, done.stderr
+        assert done.stderr.strip() == f"palmgrasp eval: error: [Errno 13] Permission denied: '{config}'"
+        assert not (top / "out").exists()
+    finally:
+        shutil.rmtree(top)
+
+
+@pytest.mark.timeout(300)
+def test_ctrl_c_is_one_line_saying_how_to_resume_and_exit_130(tmp_path):
+    """A real Ctrl-C (SIGINT to the process group) while two workers evaluate; the same
+    command then resumes the run to its end."""
+    import signal
+    import time
+    command = ["eval", "--method", "heuristic", "--split", "seen", "--objects", "2", "--grasps", "2",
+               "--candidates", "4", "--no-disturbance", "--workers", "2", "--out", str(tmp_path / "run")]
+    process = subprocess.Popen([sys.executable, "-m", "diagrams.cli", *command], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, cwd=ROOT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (tmp_path / "run" / "run.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(3)  # the workers are starting or evaluating
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+    assert process.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines()[-1] == ("palmgrasp eval: interrupted; run the same command again to resume "
+                                            "(what is finished is kept)")
+    assert main(command) == 0
+    assert len((tmp_path / "run" / "grasps.jsonl").read_text().splitlines()) == 4
 
 
 def test_list_objects_names_the_objects_with_category_and_split(capsys):
