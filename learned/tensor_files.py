@@ -1,6 +1,7 @@
 """Named tensors in safetensors files, read and copied into a module with every check.
 
-`read_tensors` turns a truncated or unparsable file into one ValueError naming it;
+`read_tensors` turns a truncated, unparsable or (given its digest) damaged file into one
+ValueError naming it;
 `load_state_checked` refuses missing, unexpected (unless allowed), misshaped and non-finite
 tensors, naming them; `file_sha256` is the digest a saved model records of its weights.
 """
@@ -21,14 +22,18 @@ def file_sha256(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def read_tensors(path) -> dict[str, torch.Tensor]:
+def read_tensors(path, sha256: str | None = None) -> dict[str, torch.Tensor]:
     """The tensors of a safetensors file; a missing file is a FileNotFoundError, a truncated or
-    unparsable one a ValueError naming it."""
+    unparsable one, or one whose bytes' digest is not ``sha256`` (when given), a ValueError naming it."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"'{path}': no such file")
+    data = path.read_bytes()
+    digest = None if sha256 is None else hashlib.sha256(data).hexdigest()
+    if digest != sha256:
+        raise ValueError(f"'{path}': damaged (its sha256 {digest[:12]}... is not the recorded {sha256[:12]}...)")
     try:
-        return load(path.read_bytes())
+        return load(data)
     except (SafetensorError, ValueError, RuntimeError) as e:
         raise ValueError(f"'{path}': not a readable safetensors file ({e})") from None
 

@@ -17,7 +17,6 @@ BUILD_HINT = "the default corpus is built by `make tactile-corpus`"
 SIGNATURE_FIELDS = ("pressure", "joint_angles", "contact_wrenches")
 
 
-
 @dataclass
 class Signatures:
     """Signatures of some objects' simulated rows: pressure (N, T), joint_angles (N, 20),
@@ -64,10 +63,14 @@ def corpus_dataset(corpus, splits=("seen",)) -> GraspDataset:
 
 def split_objects(object_ids: list[str], val_fraction: float, seed: int) -> tuple[list[str], list[str]]:
     """(training ids, validation ids): a seeded pick of ``val_fraction`` of the objects, at
-    least one; fewer than two objects cannot be split (a ValueError)."""
+    least one; fewer than two objects, or a fraction that leaves none to train on, cannot be
+    split (a ValueError)."""
     if len(object_ids) < 2:
         raise ValueError(f"tactile corpus: {len(object_ids)} object(s) with simulated grasps; at least 2 are "
                          f"needed, one to train on and one to select on ({BUILD_HINT})")
-    order = np.random.default_rng(seed + 1).permutation(len(object_ids))
     n_val = max(1, int(round(val_fraction * len(object_ids))))
+    if n_val >= len(object_ids):
+        raise ValueError(f"tactile corpus: val_fraction {val_fraction} of {len(object_ids)} objects holds out "
+                         f"{n_val}, leaving none to train on")
+    order = np.random.default_rng(seed + 1).permutation(len(object_ids))
     return sorted(object_ids[i] for i in order[n_val:]), sorted(object_ids[i] for i in order[:n_val])

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +40,7 @@ from hand_models.palm_anchor import palm_anchor_H
 from learned.datasets.grasp_dataset import GraspDataset
 from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 from learned.provenance import Provenance
+from learned.training.checks import check_config, each, held_out_split, number, text, whole
 from learned.training.optim import OptimConfig, make_optimizer
 from learned.training.run_directory import RunDirectory, run_trainer, step_options, step_overrides, trainer_parser
 from learned.where2grasp.model import DEFAULT_WEIGHTS, Where2Grasp
@@ -70,6 +72,15 @@ class DiffusionTrainConfig:
     seed: int = 0
     threads: int = 0  # torch threads (0: torch's default)
     device: str = "cpu"
+
+    def __post_init__(self):
+        check_config(self, {"objects_per_batch": whole(1), "grasps_per_object": whole(1), "palm_jitter": number(0.0),
+                            "tilt_max": number(0.0, math.pi), "scale_range": _scale_range, "where2grasp": text})
+
+
+def _scale_range(value) -> str | None:
+    problem = each(number(0.0, above=True))(value)
+    return problem or (None if value[0] <= value[1] else "must be (low, high) with low <= high")
 
 
 @dataclass
@@ -209,15 +220,13 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     if not config.model.joint_lower:
         config = dataclasses.replace(config, model=dataclasses.replace(
             config.model, joint_lower=tuple(map(float, hand.lower)), joint_upper=tuple(map(float, hand.upper))))
-    run = RunDirectory(out_dir, config)
     if config.threads:
         torch.set_num_threads(config.threads)
-    objects = training_objects(config, hand, library)
-    if len(objects) < 2:
-        raise ValueError(f"train diffusion: only {len(objects)} objects with successful grasps in {config.corpus}")
-    order = np.random.default_rng(config.seed + 1).permutation(len(objects))
-    n_val = int(round(config.val_fraction * len(objects)))
-    val, fit = [objects[i] for i in order[:n_val]], [objects[i] for i in order[n_val:]]
+    objects = training_objects(config, hand, library)  # the corpus and the weights read before the claim
+    val_index, fit_index = held_out_split(len(objects), config.val_fraction, config.seed,
+                                          f"train diffusion: objects with successful grasps in {list(config.corpus)}")
+    val, fit = [objects[i] for i in val_index], [objects[i] for i in fit_index]
+    run = RunDirectory(out_dir, config)
     weights = draw_weights(fit, config.balance)
 
     torch.manual_seed(config.seed)  # the run's entry point: module initialisation

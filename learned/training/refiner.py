@@ -36,6 +36,7 @@ from learned.refiner.perturbation import KINDS
 from learned.refiner.rows import RefinerRows, cloud_features, load_encoder, refiner_rows
 from learned.tactile.corpus import DEFAULT_CORPUS, split_objects
 from learned.tactile.encoder import ENCODERS
+from learned.training.checks import check_config
 from learned.training.optim import OptimConfig, make_optimizer
 from learned.training.run_directory import RunDirectory, run_trainer, step_options, step_overrides, trainer_parser
 from object_models.holdout import training_pool
@@ -62,6 +63,7 @@ class RefinerTrainConfig:
     device: str = "cpu"
 
     def __post_init__(self):
+        check_config(self)
         if self.encoder not in (*ENCODERS, "none"):
             raise ValueError(f"refiner encoder '{self.encoder}': expected one of {[*ENCODERS, 'none']}")
 

@@ -1,14 +1,17 @@
 """A training run's directory, shared by every trainer:
 
     out_dir/train_config.yaml   every field of the run's config; another config is refused
-    out_dir/checkpoint_<n>/     model and optimizer tensors, state.json (`learned.training.checkpoints`)
+    out_dir/checkpoint_<n>/     model and optimizer tensors, state.json, their digests (`learned.training.checkpoints`)
     out_dir/history.jsonl       one record per epoch, rewritten after each
     out_dir/model/              the final model (`PretrainedModel.save_pretrained`, with provenance)
 
-`RunDirectory(out_dir, config)` claims the directory; `resume` restores the latest checkpoint's
-history and random generators; `save_checkpoint` writes one atomically with them;
-`train_steps` is the step-based trainers' loop around them, and `run_trainer` their command
-line's config and error handling.
+`RunDirectory(out_dir, config)` claims the directory: a trainer builds it only after its config
+(valid by construction, `learned.training.checks`) and its inputs (corpus, weights, objects,
+split) have been read, so a bad config or input writes nothing. `resume` restores the latest
+undamaged checkpoint's history and random generators (a damaged one is named and the one before
+it taken); `save_checkpoint` writes one atomically with them; `save_model` refuses a model with
+non-finite weights; `train_steps` is the step-based trainers' loop around them, and
+`run_trainer` their command line's config and error handling (one line on stderr, exit 2).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import argparse
 import dataclasses
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,7 +34,7 @@ from tqdm import tqdm
 from learned.config_io import config_from_dict, config_to_dict, load_config_file, write_config_file
 from learned.pretrained import PretrainedModel
 from learned.provenance import Provenance
-from learned.training.checkpoints import latest_checkpoint, load_checkpoint, load_optimizer, save_checkpoint
+from learned.training.checkpoints import DIGESTS, checkpoints, load_checkpoint, load_optimizer, save_checkpoint
 from learned.training.optim import optimizer_step
 
 CONFIG_FILE, HISTORY_FILE, MODEL_DIR = "train_config.yaml", "history.jsonl", "model"
@@ -62,15 +66,31 @@ class RunDirectory:
         write_config_file(config, path)
 
     def resume(self, rng: np.random.Generator, generator: torch.Generator) -> Resumed | None:
-        """The latest checkpoint (None: a fresh run), with the history and both generators restored."""
-        checkpoint = latest_checkpoint(self.out_dir)
-        if checkpoint is None:
-            return None
-        tensors, optimizer, state = load_checkpoint(checkpoint)
-        self.history = state.pop("history")
-        rng.bit_generator.state = state.pop("np_rng")
-        generator.set_state(torch.tensor(state.pop("torch_rng"), dtype=torch.uint8))
-        return Resumed(checkpoint, tensors, optimizer, state)
+        """The latest undamaged checkpoint (None: a fresh run), with the history and both
+        generators restored. A damaged checkpoint (a file that fails its digest or does not
+        parse) is named on stderr and the one before it is taken; with none left the run starts
+        afresh, saying so. The damaged files are left for the run to overwrite."""
+        damaged = []
+        for checkpoint in reversed(checkpoints(self.out_dir)):
+            try:
+                tensors, optimizer, state = load_checkpoint(checkpoint)
+            except (ValueError, OSError) as e:
+                print(f"{checkpoint.name} refused: {e}", file=sys.stderr)
+                damaged.append(checkpoint.name)
+                continue
+            if damaged:
+                print(f"falling back to {checkpoint.name}, the latest undamaged checkpoint", file=sys.stderr)
+            if not (checkpoint / DIGESTS).is_file():
+                print(f"{checkpoint.name}: no {DIGESTS} (written before checkpoints recorded digests); "
+                      f"resumed unchecked", file=sys.stderr)
+            self.history = state.pop("history")
+            rng.bit_generator.state = state.pop("np_rng")
+            generator.set_state(torch.tensor(state.pop("torch_rng"), dtype=torch.uint8))
+            return Resumed(checkpoint, tensors, optimizer, state)
+        if damaged:
+            print(f"no undamaged checkpoint in '{self.out_dir}' ({', '.join(damaged)} refused): starting afresh",
+                  file=sys.stderr)
+        return None
 
     def log(self, record: dict) -> None:
         """Appends one record to the history and rewrites history.jsonl (strict JSON: a NaN or
@@ -88,8 +108,14 @@ class RunDirectory:
         return save_checkpoint(self.out_dir, index, tensors, opt, state)
 
     def save_model(self, model: PretrainedModel, provenance: Provenance) -> Path:
-        """The final model in ``out_dir/model/``, with the history written alongside."""
+        """The final model in ``out_dir/model/``, with the history written alongside; a model
+        with non-finite weights (a diverged run) is a ValueError and no model is written."""
         self._write_history()
+        bad = [name for name, value in model.state_dict().items()
+               if value.is_floating_point() and not torch.isfinite(value).all()]
+        if bad:
+            raise ValueError(f"'{self.out_dir}': training diverged: non-finite weights in {len(bad)} tensor(s) "
+                             f"({', '.join(bad[:4])}); no model written (see the losses in {HISTORY_FILE})")
         return model.save_pretrained(self.out_dir / MODEL_DIR, provenance)
 
     def train_steps(self, model: torch.nn.Module, opt: torch.optim.Optimizer, rng: np.random.Generator,
@@ -157,13 +183,15 @@ def run_trainer(name: str, config_class, config_path, overrides: dict, train: Ca
                 adjust: Callable = lambda config: config) -> None:
     """A trainer's command: its config (``config_path``, a strict YAML of ``config_class``
     fields, or the defaults) with the ``overrides`` that are not None, then ``adjust``, trained
-    into ``out_dir``; a bad config or input ends the command with one line naming it."""
+    into ``out_dir``; a bad config, input or output directory ends the command with one line
+    on stderr naming it and exit status 2 (as ``palmgrasp``'s own errors and argparse's)."""
     try:
         config = load_config_file(config_class, config_path) if config_path else config_class()
         config = adjust(dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None}))
         directory = train(config, out_dir)
-    except (ValueError, FileNotFoundError) as e:
-        raise SystemExit(f"train {name}: error: {e}") from None
+    except (ValueError, OSError) as e:
+        print(f"palmgrasp train {name}: error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
     print(f"model written to {directory}")
 
 

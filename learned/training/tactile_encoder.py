@@ -29,6 +29,7 @@ from learned.provenance import Provenance
 from learned.tactile.corpus import DEFAULT_CORPUS, Signatures, read_signatures, split_objects
 from learned.tactile.encoder import ENCODERS, TactileEncoder, TactileEncoderConfig
 from learned.tactile.pretraining import AugmentConfig, PretrainingWeights, pretraining_loss, wrench_r2
+from learned.training.checks import check_config
 from learned.training.optim import OptimConfig, make_optimizer
 from learned.training.run_directory import RunDirectory, run_trainer, step_options, step_overrides, trainer_parser
 from object_models.holdout import training_pool
@@ -54,6 +55,7 @@ class TactileTrainConfig:
     device: str = "cpu"
 
     def __post_init__(self):
+        check_config(self)
         if self.kind not in ENCODERS:
             raise ValueError(f"tactile encoder kind '{self.kind}': expected one of {sorted(ENCODERS)}")
 

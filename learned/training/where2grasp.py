@@ -26,6 +26,7 @@ from learned.points.augment import augment
 from learned.points.point_mae import MAEHeadConfig, PointMAEPretrainer
 from learned.provenance import Provenance
 from learned.training.checkpoints import load_optimizer
+from learned.training.checks import check_config, each, held_out_split, number, whole
 from learned.training.optim import OptimConfig, make_optimizer, optimizer_step
 from learned.training.run_directory import RunDirectory, run_trainer, trainer_parser
 from learned.where2grasp.losses import where2grasp_loss
@@ -62,6 +63,14 @@ class TrainConfig:
     jitter: float = 0.0005  # m, Gaussian noise on the coordinates
     threads: int | None = None  # torch CPU threads (None: torch's default)
     device: str = "cpu"
+
+    def __post_init__(self):
+        check_config(self, {"max_objects": whole(1), "scales": each(number(0.0, above=True)),
+                            "pretrain_epochs": whole(0), "pretrain_lr": number(0.0, above=True),
+                            "encoder_lr_factor": number(0.0, above=True), "lambda_reg": number(0.0),
+                            "lambda_rank": number(0.0), "huber_delta": number(0.0, above=True),
+                            "rank_temperature": number(0.0, above=True), "partial_probability": number(0.0, 1.0),
+                            "jitter": number(0.0)})
 
 
 @dataclass
@@ -166,21 +175,18 @@ def validation_spearman(model: Where2Grasp, objects: list[ObjectTargets], scale_
 
 def train(config: TrainConfig, out_dir, library=None) -> Path:
     """Runs (or resumes) a training run into `out_dir`; returns the directory of the final model."""
-    run = RunDirectory(out_dir, config)
-    if config.threads:
-        torch.set_num_threads(config.threads)
     if library is None:
         from object_models import ObjectLibrary
         library = ObjectLibrary.default()
     ids = pick_objects(library, config)
+    held_out_split(len(ids), config.val_fraction, config.seed, "train where2grasp")  # before the claim
+    run = RunDirectory(out_dir, config)
+    if config.threads:
+        torch.set_num_threads(config.threads)
     objects = build_targets(ids, config.scales, run.out_dir / "targets.npz", library)
-    if len(objects) < 2:
-        raise ValueError(f"train: only {len(objects)} usable objects")
-    split_rng = np.random.default_rng(config.seed + 1)
-    order = split_rng.permutation(len(objects))
-    n_val = int(round(config.val_fraction * len(objects)))
-    val = [objects[i] for i in order[:n_val]]
-    fit = [objects[i] for i in order[n_val:]]
+    val_index, fit_index = held_out_split(len(objects), config.val_fraction, config.seed, "train where2grasp")
+    val = [objects[i] for i in val_index]
+    fit = [objects[i] for i in fit_index]
     unit_scale = int(np.argmin(np.abs(np.array(config.scales) - 1.0)))
 
     torch.manual_seed(config.seed)  # the run's entry point: module initialisation

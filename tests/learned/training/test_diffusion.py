@@ -58,6 +58,15 @@ def test_unseen_and_holdout_objects_never_enter_training(tmp_path, foreign):
     write_shard(corpus / "shards" / shard_name(object_id), shard)
     with pytest.raises(ValueError, match="outside the training pool"):
         train(dataclasses.replace(tiny(), corpus=(str(corpus),)), tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # read before the run directory is claimed
+
+
+def test_missing_weights_or_too_few_objects_are_refused_before_the_run_directory(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        train(tiny(where2grasp=str(tmp_path / "no_weights")), tmp_path / "out")
+    with pytest.raises(ValueError, match=r"objects with successful grasps in .*: val_fraction 0.9 of 3 objects"):
+        train(tiny(val_fraction=0.9), tmp_path / "out")
+    assert not (tmp_path / "out").exists()
 
 
 def _object(source, category, index):

@@ -7,6 +7,9 @@ import numpy as np
 import pytest
 import torch
 
+from hand_models import HandSpec
+from learned.provenance import Provenance
+from learned.tactile.encoder import MlpTactileEncoder, TactileEncoderConfig
 from learned.training.checkpoints import load_optimizer
 from learned.training.run_directory import CONFIG_FILE, RunDirectory
 
@@ -91,3 +94,18 @@ def test_history_is_strict_json_with_non_finite_values_named(tmp_path):
     lines = [json.loads(line, parse_constant=refuse) for line in history]
     assert lines == [{"step": 1, "loss": 0.5, "val_loss": None, "non_finite": ["val_loss"]},
                      {"step": 2, "loss": None, "val_loss": 0.25, "non_finite": ["loss"]}]
+
+
+def test_a_diverged_model_is_refused_and_not_written(tmp_path):
+    config = TactileEncoderConfig.for_hand(HandSpec.load(), token_dim=8, hidden=16, rounds=1, z_dim=4,
+                                           projector_dim=4)
+    encoder = MlpTactileEncoder(config)
+    with torch.no_grad():
+        next(encoder.parameters()).fill_(float("nan"))  # what NaN losses leave behind
+    run = RunDirectory(tmp_path / "run", Config())
+    with pytest.raises(ValueError, match=r"training diverged: non-finite weights in 1 tensor\(s\) .*no model written"):
+        run.save_model(encoder, Provenance(trained_on=("a",), selected_on=("b",)))
+    assert not (tmp_path / "run" / "model").exists()
+    with torch.no_grad():
+        next(encoder.parameters()).fill_(0.5)
+    assert (run.save_model(encoder, Provenance(trained_on=("a",), selected_on=("b",))) / "model.safetensors").is_file()

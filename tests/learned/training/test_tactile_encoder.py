@@ -5,6 +5,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from safetensors.torch import load_file
 
 from diagrams.cli import main as cli
 from learned.datasets.grasp_dataset import shard_paths
@@ -71,5 +72,29 @@ def test_the_cli_trains_and_a_wrong_kind_is_refused(tmp_path, capsys):
                 "--corpus", *CORPUS]) == 0
     assert MlpTactileEncoder.from_pretrained(tmp_path / "run" / "model").config.z_dim == 4
     config.write_text("kind: transformer\n")
-    with pytest.raises(SystemExit, match="kind 'transformer': expected one of"):
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stopped:  # exit 2 with one line, as palmgrasp's own errors
         cli(["train", "tactile-encoder", "--out", str(tmp_path / "other"), "--config", str(config)])
+    err = capsys.readouterr().err.strip()
+    assert stopped.value.code == 2 and len(err.splitlines()) == 1
+    assert err.startswith("palmgrasp train tactile-encoder: error: ") and "kind 'transformer': expected one of" in err
+    assert not (tmp_path / "other").exists()
+
+
+def test_a_flipped_byte_in_the_latest_checkpoint_is_refused_and_the_run_ends_the_same(tmp_path, capsys):
+    config = tiny(kind="mlp")
+    train(config, tmp_path / "complete")
+    copy = tmp_path / "copy"
+    shutil.copytree(tmp_path / "complete", copy)
+    shutil.rmtree(copy / "model")
+    weights = copy / "checkpoint_0008" / "model.safetensors"
+    data = bytearray(weights.read_bytes())
+    data[-1] ^= 0x01  # the high byte of the last float: the loaded model would differ
+    weights.write_bytes(bytes(data))
+    capsys.readouterr()
+    train(config, copy)
+    err = capsys.readouterr().err
+    assert "checkpoint_0008 refused:" in err and "falling back to checkpoint_0006" in err
+    a = load_file(str(tmp_path / "complete" / "model" / "model.safetensors"))
+    b = load_file(str(copy / "model" / "model.safetensors"))
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
