@@ -56,8 +56,9 @@ def load_method(name: str, flag: str) -> tuple[Callable[[], GraspMethod], dict[s
     records so that a resume with other weights is refused. A method that cannot be built or
     whose weights cannot be loaded is a ValueError naming it and the file, before a run starts."""
     factory = method_class(name)
+    instance = factory()  # a method that cannot even be built fails the run here, not per object
     try:
-        directories = factory().load_weights()
+        directories = instance.load_weights() if hasattr(instance, "load_weights") else ()
     except (OSError, ValueError, RuntimeError) as error:
         raise ValueError(f"{flag} '{name}': its weights cannot be loaded: {error}") from None
     return factory, {_weights_name(Path(d)): file_sha256(Path(d) / WEIGHTS_FILE) for d in directories}
