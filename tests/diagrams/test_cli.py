@@ -103,7 +103,8 @@ def test_grasp_checks_its_out_before_the_mesh_is_processed(tmp_path, capsys, mon
     monkeypatch.setattr(cloud_grasps, "grasp_cloud_file", refuse)
     (tmp_path / "out").write_text("a file")
     assert main(["grasp", source, str(tmp_path / "mug.stl"), "--out", str(tmp_path / "out")]) == 2
-    assert capsys.readouterr().err.strip() == f"palmgrasp grasp: error: --out '{tmp_path}/out': is a file, not a directory"
+    err = capsys.readouterr().err.strip()
+    assert err == f"palmgrasp grasp: error: --out '{tmp_path}/out': is a file, not a directory"
 
 
 # As root, a command runs without the capabilities that let root read and write anywhere.

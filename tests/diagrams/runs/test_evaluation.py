@@ -228,4 +228,5 @@ def test_a_run_into_a_directory_another_process_writes_to_is_refused_naming_it(c
     finally:
         holder.kill()
         holder.wait()
-    assert run_evaluation(settings, tmp_path, workers=1, progress=False)["grasps"] == 4  # the dead holder's lock is taken over
+    # the dead holder's lock is taken over
+    assert run_evaluation(settings, tmp_path, workers=1, progress=False)["grasps"] == 4
