@@ -238,14 +238,16 @@ def method_rows() -> list[str]:
     what it needs (yes or -) and its description, the defaults marked."""
     from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD, method_info, method_names
     defaults = {DEFAULT_METHOD: " (the default)", DEFAULT_CLOUD_METHOD: " (the default from a cloud)"}
+    names = method_names()
+    column = max(24, 2 + max(map(len, names)))  # a method of one's own may have a long name
     rows = ["model: needs the object's model (a mesh); cloud: works from a point cloud alone; "
             "tactile: reads the hand's tactile signatures",
-            f"{'method':<24}{'model':<7}{'cloud':<7}{'tactile':<9}description"]
-    for name in method_names():
+            f"{'method':<{column}}{'model':<7}{'cloud':<7}{'tactile':<9}description"]
+    for name in names:
         info = method_info(name)
         needs = "".join(f"{'yes' if need else '-':<{width}}" for need, width in
                         ((info.needs_model, 7), (info.from_cloud, 7), (info.tactile, 9)))
-        rows.append(f"{name:<24}{needs}{info.description}{defaults.get(name, '')}")
+        rows.append(f"{name:<{column}}{needs}{info.description}{defaults.get(name, '')}")
     return rows
 
 

@@ -254,3 +254,14 @@ def test_make_install_says_what_it_installs_and_how_long_before_pip_runs_quietly
                             check=True).stdout.splitlines()
     install = next(i for i, line in enumerate(recipe) if "pip install" in line and "-e " in line)
     assert re.search(r"^echo .*installing palmgrasp .*about \d+ minutes", recipe[install - 1])
+
+
+def test_list_methods_keeps_its_columns_for_a_long_name_of_ones_own(capsys, monkeypatch):
+    from diagrams.methods import registry
+    from diagrams.methods.heuristic import NormalStandoffHeuristic
+
+    long_name = "a-method-of-ones-own-with-a-long-name"
+    monkeypatch.setitem(registry._REGISTERED, long_name, NormalStandoffHeuristic)
+    assert main(["list", "methods"]) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith(long_name))
+    assert row.split()[:4] == [long_name, "yes", "-", "-"]  # the heuristic needs the model, reads no tactile
