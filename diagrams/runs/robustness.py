@@ -31,6 +31,7 @@ from diagrams.runs.metrics import summarize
 from diagrams.runs.object_tasks import ObjectResult, ObjectTask, run_object_tasks
 from diagrams.runs.objects import worker_context
 from diagrams.runs.parallel import check_workers
+from diagrams.runs.run_lock import directory_lock
 from diagrams.station.config import station_config_from_yaml
 
 ROBUST_FILE = "robust.jsonl"
@@ -71,9 +72,15 @@ def _lost(object_id: str, held: _HeldGrasps, reason: str) -> list[dict]:
 
 def run_robustness(run_dir: Path, workers: int | None = None, progress: bool = True) -> dict:
     """Runs (or resumes) the disturbance test on the run in ``run_dir`` and returns its
-    `summarize` summary with robust SR (overall and per source) and ``mismatches``."""
+    `summarize` summary with robust SR (overall and per source) and ``mismatches``; it holds
+    the run directory's lock (`directory_lock`) while it writes there."""
     check_workers(workers)
     run_dir = Path(run_dir)
+    with directory_lock(run_dir):
+        return _disturbance_test(run_dir, workers, progress)
+
+
+def _disturbance_test(run_dir: Path, workers: int | None, progress: bool) -> dict:
     settings = json.loads((run_dir / "run.json").read_text())
     if settings["disturbance"]:
         raise ValueError(f"{run_dir}: this run already has the disturbance test in its records")

@@ -82,3 +82,21 @@ def test_an_unfinished_run_or_one_with_the_test_is_refused(plain_run, disturbed_
     (run_dir / "grasps.jsonl").write_text("".join(lines[:-1]))
     with pytest.raises(ValueError, match="not finished"):
         run_robustness(run_dir, progress=False)
+
+
+def test_the_test_refuses_a_run_another_process_writes_to(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "run.json").write_text("{}")
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from pathlib import Path; "
+                               "from diagrams.runs.run_lock import directory_lock\n"
+                               "with directory_lock(Path(sys.argv[1])):\n print('locked', flush=True); time.sleep(60)",
+                               str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(ValueError, match=f"in use by process {holder.pid}"):
+            run_robustness(tmp_path, workers=1, progress=False)
+    finally:
+        holder.kill()
+        holder.wait()
