@@ -1,5 +1,5 @@
 """The per-grasp records behind the README's Tables I and II (``results/tables``) must be what
-``benchmarks/method_sr.py`` would run today: the same objects, budget and station config. A
+``benchmarks/method_sr.py`` would run today: the same objects, budget, station config and weights. A
 change to any of them makes these fail, and the tables must then be run again."""
 
 import json
@@ -9,6 +9,7 @@ import pytest
 
 from diagrams.runs.evaluation import run_manifest
 from diagrams.runs.jsonl import read_jsonl
+from diagrams.runs.manifest import load_method
 from diagrams.runs.metrics import summarize
 
 ROOT = Path(__file__).parents[1]
@@ -22,7 +23,8 @@ def test_there_are_committed_table_runs():
 @pytest.mark.parametrize("run", RUNS, ids=lambda run: f"{run.parent.name}/{run.name}")
 def test_committed_run_is_what_method_sr_runs_now(run, load_benchmark):
     split, method = run.parent.name, run.name
-    _, wanted = run_manifest(load_benchmark("method_sr.py").table_settings(method, split))
+    _, weights = load_method(method, "--method")
+    _, wanted = run_manifest(load_benchmark("method_sr.py").table_settings(method, split), weights)
     assert json.loads((run / "run.json").read_text()) == wanted
     records = read_jsonl(run / "grasps.jsonl")
     assert {r["config_sha256"] for r in records} <= {wanted["config_sha256"]}

@@ -209,9 +209,9 @@ def _check_records(records: list[dict], path: Path, settings: EvalSettings) -> N
             raise ValueError(f"{path} line {line}: object '{record.get('object_id')}' is not one of this run's")
 
 
-def run_manifest(settings: EvalSettings) -> tuple[EvalSettings, dict]:
-    """The settings with their object list resolved, and their run's manifest (``run.json``),
-    which a resumed run must match."""
+def run_manifest(settings: EvalSettings, weights: dict[str, str]) -> tuple[EvalSettings, dict]:
+    """The settings with their object list resolved, and their run's manifest (``run.json``)
+    with the digests of the method's ``weights`` (`load_method`), which a resumed run must match."""
     user_meshes = UserMeshes(Path(settings.objects_dir)) if settings.objects_dir is not None else None
     if user_meshes is not None:
         object_ids = user_meshes.ids()
@@ -222,7 +222,7 @@ def run_manifest(settings: EvalSettings) -> tuple[EvalSettings, dict]:
     settings = dataclasses.replace(settings, object_ids=tuple(object_ids), objects=len(object_ids))
     wanted = dataclasses.asdict(settings)
     wanted.update(object_ids=list(object_ids), config_sha256=settings.config_sha256,
-                  protocol_version=settings.protocol[0])
+                  protocol_version=settings.protocol[0], weights=weights)
     if user_meshes is not None:  # a resume refuses a folder whose files changed
         wanted["objects_dir_files"] = user_meshes.files
     return settings, wanted
@@ -237,8 +237,7 @@ def run_evaluation(settings: EvalSettings, out: Path, workers: int | None = None
     objects, the Ray cluster (connected), the output directory (claimed and locked for the run)."""
     check_workers(workers)
     method, weights = load_method(settings.method, "--method")
-    settings, wanted = run_manifest(settings)
-    wanted["weights"] = weights
+    settings, wanted = run_manifest(settings, weights)
     object_ids = settings.object_ids
     label, differences = settings.protocol
     out = Path(out)
