@@ -70,7 +70,8 @@ class MethodInfo:
 def method_info(name: str) -> MethodInfo:
     """What the method ``name`` is and needs, read from its class and saved configs: no model is loaded."""
     factory = method_class(name)
-    return MethodInfo(name, getattr(factory, "description", ""), factory.from_cloud, _reads_tactile(factory))
+    description = getattr(factory, "description", "") or "(a method of one's own, without a description)"
+    return MethodInfo(name, description, factory.from_cloud, _reads_tactile(factory))
 
 
 def _reads_tactile(factory) -> bool:

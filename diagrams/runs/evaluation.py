@@ -197,16 +197,16 @@ def _check_records(records: list[dict], path: Path, settings: EvalSettings) -> N
     wanted = set(settings.object_ids)
     seen: dict[tuple, int] = {}
     for line, record in enumerate(records, start=1):
-        key = (record.get("object_id"), record.get("grasp_index"))
-        if key in seen:
-            raise ValueError(f"{path} line {line}: a second record of object '{key[0]}' grasp {key[1]} (the "
-                             f"first is line {seen[key]}); two runs wrote into this directory at once")
-        seen[key] = line
         if record.get("config_sha256") != settings.config_sha256:
             raise ValueError(f"{path} line {line}: a record of another station config "
                              f"(config_sha256 {record.get('config_sha256')}, this run {settings.config_sha256})")
         if record.get("object_id") not in wanted:
             raise ValueError(f"{path} line {line}: object '{record.get('object_id')}' is not one of this run's")
+        key = (record.get("object_id"), record.get("grasp_index"))
+        if key in seen:
+            raise ValueError(f"{path} line {line}: a second record of object '{key[0]}' grasp {key[1]} (the "
+                             f"first is line {seen[key]}); two runs wrote into this directory at once")
+        seen[key] = line
 
 
 def run_manifest(settings: EvalSettings, weights: dict[str, str]) -> tuple[EvalSettings, dict]:
