@@ -1,11 +1,15 @@
 """A user's own mesh file (STL, OBJ or PLY) as an `ObjectAsset`, processed as library objects are.
 
-The mesh is scaled (metres = file units * scale), repaired with the YCB scans' repair, checked
-with `processing.validate_mesh`, cut into convex pieces by the same coacd settings, and written
+The mesh is scaled (metres = file units * scale), repaired by `repair.repair_user_mesh` (the YCB
+scans' repair first, then merged texture seams or MeshFix's hole filling where that leaves it
+not watertight, within 1% of the largest extent of the file), checked with
+`processing.validate_mesh`, cut into convex pieces by the same coacd settings, and written
 by `processing.process` into the asset cache. The entry is keyed by the file's sha256 and the
 scale (`user/<name>-<digest>`), so a second call with the same file and scale only reads it.
 Processing takes seconds to about half a minute (mostly the convex decomposition); while it
-runs, a progress bar on stderr names each of its stages (`load_user_mesh(progress=False)`: none).
+runs, a progress bar on stderr names each of its stages and a line says the repair used
+(`load_user_mesh(progress=False)`: neither). The repair used and its distance to the file are
+the asset's ``provenance["repair"]`` (`repair.Repair`).
 The asset has id `user/<name>`, source, category and split `user`: never 'seen' or 'unseen'.
 
 A file with NaN or infinite vertex coordinates is refused (not repaired by dropping the
@@ -18,6 +22,7 @@ it is read (a `Remedy`: `--scale` for `grasp --mesh`, converting the file where 
 import contextlib
 import hashlib
 import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -25,7 +30,7 @@ import numpy as np
 import trimesh
 from tqdm import tqdm
 
-from object_models import processing, ycb
+from object_models import processing, repair, ycb
 from object_models.asset import ObjectAsset
 from object_models.cache import AssetCache, default_cache_root
 from object_models.errors import ObjectError
@@ -41,9 +46,12 @@ BAR_FORMAT = "{l_bar}{bar}| {n_fmt}/{total_fmt} stages [{elapsed}{postfix}]"  # 
 
 
 def mesh_digest(path: Path, scale: float) -> str:
-    """sha256 of the file's bytes, the scale and the processing parameters."""
+    """sha256 of the file's bytes, the scale and the processing parameters (the repair's version
+    among them, so that an entry made before the repair was recorded is made again)."""
     digest = hashlib.sha256(Path(path).read_bytes())
-    digest.update(json.dumps({"scale": scale, "coacd": ycb.COACD_PARAMS}, sort_keys=True).encode())
+    params = {"scale": scale, "coacd": ycb.COACD_PARAMS, "repair": repair.REPAIR_VERSION,
+              "repair_bound": repair.DISTANCE_BOUND}
+    digest.update(json.dumps(params, sort_keys=True).encode())
     return digest.hexdigest()
 
 
@@ -138,14 +146,17 @@ def load_user_mesh(path: Path, scale: float = 1.0, object_id: str | None = None,
     key = f"{object_id}-{digest[:16]}"
 
     def build(folder: Path) -> None:
-        mesh = ycb.repair(read_mesh(path, scale, remedy))
-        try:
-            processing.validate_mesh(object_id, mesh)  # a bad file fails here, before any bar is shown
+        mesh = read_mesh(path, scale, remedy)
+        try:  # a bad file fails here, before any bar is shown
+            mesh, repaired = repair.repair_user_mesh(object_id, mesh)
+            if progress:
+                print(f"'{path.name}': {repaired.describe()}", file=sys.stderr)
             with tqdm(total=2, desc=f"processing '{path.name}'", bar_format=BAR_FORMAT, disable=not progress) as bar:
                 with _stage(bar, "convex pieces"):
                     pieces = ycb.decompose(mesh, preprocess=False)
                 with _stage(bar, "SDF grid, point cloud, files"):
-                    raw = processing.RawObject(mesh, pieces, {"file": str(path), "sha256": digest, "scale": scale})
+                    raw = processing.RawObject(mesh, pieces, {"file": str(path), "sha256": digest, "scale": scale,
+                                                                "repair": repaired.to_dict()})
                     processing.process(object_id, raw, folder)
         except (ObjectError, RuntimeError, ValueError) as error:
             raise ObjectError(f"mesh file '{path}': {error}") from error
