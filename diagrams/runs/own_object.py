@@ -3,7 +3,8 @@
 The mesh becomes an asset as library objects do (`object_models.user_mesh`), the method gets
 the same request as in a benchmark run (`propose_grasps`), and each grasp is executed under
 protocol v1 with a Meshcat replay and a PNG (`RecordedRollouts`), unless ``sim=False``: then
-the PNG shows the hand at q, before closing. ``out/grasps.json`` holds one record per grasp:
+the PNG shows the hand at q, before closing; a previous call's grasp files in ``out`` are
+removed first. ``out/grasps.json`` holds one record per grasp:
 rank, score, q, X_OH (4x4), the joint angles by name and, when simulated, the outcome
 (success, reason, detail, displacement, penetration) and the files.
 """
@@ -43,6 +44,8 @@ def grasp_own_object(path: Path, scale: float = 1.0, method: str = DEFAULT_METHO
     ranked, _ = propose_with_progress(method, asset, hand, config, candidates, grasps, seed)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    for stale in [*out.glob("grasp_*_final.png"), *out.glob("grasp_*_pregrasp.png"), *out.glob("grasp_*_replay.html")]:
+        stale.unlink()  # a previous call's files: only this call's stand beside its grasps.json
     rollouts = RecordedRollouts(hand, asset, config) if sim else None
     records = []
     for index, (q, score) in enumerate(zip(ranked.q, ranked.scores)):

@@ -77,3 +77,11 @@ def test_a_bad_input_exits_2_with_one_line_naming_it(tmp_path, capsys, name, mak
     if name != "box.stl":
         assert f"mesh file '{path}'" in err
     assert not out.exists()
+
+
+def test_a_reused_out_keeps_only_this_calls_grasp_files(tmp_path, can_stl):
+    out = tmp_path / "out"
+    grasp_own_object(can_stl, method="heuristic", grasps=3, candidates=8, out=out, sim=False)
+    grasp_own_object(can_stl, method="heuristic", grasps=1, candidates=8, out=out, sim=False)
+    assert sorted(p.name for p in out.glob("grasp_*")) == ["grasp_0_pregrasp.png"]
+    assert len(json.loads((out / "grasps.json").read_text())["grasps"]) == 1
