@@ -53,12 +53,23 @@ def AddStationCameras(builder, scene_graph, cameras: list[CameraConfig]) -> None
         sensor = builder.AddNamedSystem(f"camera_{camera.name}", RgbdSensor(
             scene_graph.world_frame_id(), X_WC, depth_camera))
         builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
-        to_cloud = builder.AddNamedSystem(f"camera_{camera.name}_to_cloud", DepthImageToPointCloud(
-            depth_camera.core().intrinsics(), PixelType.kDepth32F))
-        builder.Connect(sensor.depth_image_32F_output_port(), to_cloud.depth_image_input_port())
-        builder.Connect(sensor.body_pose_in_world_output_port(), to_cloud.camera_pose_input_port())
-        builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{camera.name}.depth_image")
-        builder.ExportOutput(to_cloud.point_cloud_output_port(), f"{camera.name}.point_cloud")
+        ExportCameraPorts(builder, camera, sensor.depth_image_32F_output_port(),
+                          sensor.body_pose_in_world_output_port())
+
+
+def ExportCameraPorts(builder, camera: CameraConfig, depth_image_port, X_WC_port) -> None:
+    """A station camera's ports, whatever gives its image: ``camera_<name>_to_cloud`` (a
+    ``DepthImageToPointCloud`` with the camera's intrinsics) from ``depth_image_port`` (32-bit
+    float, m) and ``X_WC_port`` (the camera's pose in W), and ``<name>.depth_image`` and
+    ``<name>.point_cloud`` (in W) exported. The simulated station feeds it an ``RgbdSensor``,
+    the hardware station an LCM camera (`diagrams.station.camera_lcm`)."""
+    _, depth_camera = camera.MakeCameras()
+    to_cloud = builder.AddNamedSystem(f"camera_{camera.name}_to_cloud", DepthImageToPointCloud(
+        depth_camera.core().intrinsics(), PixelType.kDepth32F))
+    builder.Connect(depth_image_port, to_cloud.depth_image_input_port())
+    builder.Connect(X_WC_port, to_cloud.camera_pose_input_port())
+    builder.ExportOutput(depth_image_port, f"{camera.name}.depth_image")
+    builder.ExportOutput(to_cloud.point_cloud_output_port(), f"{camera.name}.point_cloud")
 
 
 def object_pose_for_view(X_WC: RigidTransform, direction_O: np.ndarray, distance: float) -> RigidTransform:

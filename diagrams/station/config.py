@@ -250,6 +250,9 @@ def check_station_config(config: StationConfig, source: str = "station config") 
         raise ValueError(f"{source}: cameras: two cameras share a name ({names})")
     for camera in config.cameras:
         check_camera(camera, source)
+        if isinstance(config.hand_driver, LcmHandDriver) and camera.lcm_bus != config.hand_driver.lcm_bus:
+            raise ValueError(f"{source}: camera '{camera.name}': lcm_bus '{camera.lcm_bus}'; over LCM the "
+                             f"cameras' images come on the hand driver's bus '{config.hand_driver.lcm_bus}'")
     config.tactile.check()
 
 

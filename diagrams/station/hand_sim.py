@@ -34,6 +34,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 
+from diagrams.station.camera_lcm import AddCameraLcmPublishers
 from diagrams.station.config import SimHandDriver, StationConfig
 from diagrams.station.hardware import check_lcm_url, driver_lcm, lcm_hand_driver
 from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
@@ -212,13 +213,17 @@ def MakeHandSim(config: StationConfig, hand: HandSpec, asset: ObjectAsset, lcm=N
         - hand.desired_state
         - every output of the simulation station, under its name (hand.state, hand.tactile,
           hand.tactile_pressure, hand.contact_wrenches, object.pose, object.state,
-          contact_results, body_poses, query_object)
+          contact_results, body_poses, query_object, <camera>.depth_image,
+          <camera>.point_cloud)
 
     Subsystems: ``station`` (``MakeGraspStation(hardware=False)`` with ``config`` but a
     ``SimHandDriver``), ``command_subscriber`` -> ``command_receiver`` (`HandCommandReceiver`,
     updated every plant step) -> the station's ``hand.desired_state``, ``status_sender`` ->
     ``status_publisher`` and ``tactile_sender`` -> ``tactile_publisher`` (every
-    ``status_period``), and, unless ``lcm`` is given, the bus's LcmInterfaceSystem.
+    ``status_period``), per camera of ``config.cameras`` ``camera_<name>_to_lcm`` ->
+    ``camera_<name>_publisher`` (its depth images as Drake's ``lcmt_image_array``, every 1 /
+    ``fps``: `diagrams.station.camera_lcm.AddCameraLcmPublishers`), and, unless ``lcm`` is
+    given, the bus's LcmInterfaceSystem.
     ``hand.desired_state`` (out) is what the plant tracks; the station's outputs are the
     ground truth a hardware-mode station sees through LCM.
 
@@ -262,6 +267,7 @@ def MakeHandSim(config: StationConfig, hand: HandSpec, asset: ObjectAsset, lcm=N
     builder.Connect(station.GetOutputPort("hand.tactile_pressure"), tactile.GetInputPort("hand.tactile_pressure"))
     builder.Connect(station.GetOutputPort("hand.contact_wrenches"), tactile.GetInputPort("hand.contact_wrenches"))
     builder.Connect(tactile.get_output_port(), tactile_pub.get_input_port())
+    AddCameraLcmPublishers(builder, station, config.cameras, lcm)
 
     builder.ExportOutput(receiver.get_output_port(), "hand.desired_state")
     for i in range(station.num_output_ports()):

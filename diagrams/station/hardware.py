@@ -4,7 +4,8 @@
 returns, in the manner of ``manipulation``'s ``MakeHardwareStation(hardware=True)``: LCM
 subscribers for the hand's status and tactile messages, a publisher of its command every
 ``command_period`` s, and a watchdog between the desired state and the command. The hand at
-the other end is a real one or ``palmgrasp hand-sim`` (``diagrams.station.hand_sim``).
+the other end is a real one or ``palmgrasp hand-sim`` (``diagrams.station.hand_sim``). The
+config's cameras come over the same bus (`diagrams.station.camera_lcm`).
 
 Messages (``config.hand_driver``, an ``LcmHandDriver``): ``drake.lcmt_allegro_command`` out
 on ``command_channel``; ``drake.lcmt_allegro_status`` and
@@ -29,6 +30,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import ApplyLcmBusConfig, LcmPublisherSystem, LcmSubscriberSystem
 
+from diagrams.station.camera_lcm import AddCameraLcmReceivers
 from diagrams.station.config import LcmHandDriver, StationConfig, check_station_config
 from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
 from diagrams.systems.hand_watchdog import STATUS_LIMIT_TOLERANCE, HandFault, HandWatchdog, status_problem
@@ -242,6 +244,8 @@ def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
         - hand.tactile
         - hand.contact_wrenches
         - hand.fault
+        - <camera>.depth_image (per configured camera)
+        - <camera>.point_cloud (per configured camera)
 
     Port names and sizes are the simulation's (``MakeGraspStation(hardware=False)``):
     ``hand.desired_state`` (2n: its positions are sent, its velocities ignored),
@@ -256,6 +260,10 @@ def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
     ``status_subscriber``, ``tactile_subscriber``, ``status_receiver``, ``tactile_receiver``,
     ``watchdog`` (`HandWatchdog`, updated every ``command_period``), ``command_publisher``
     (every ``command_period``) and, unless ``lcm`` is given, the bus's LcmInterfaceSystem.
+    Each camera of ``config.cameras`` adds ``<name>.depth_image`` and ``<name>.point_cloud``
+    (in W), as the simulated cameras do, from its images on ``lcm``
+    (`diagrams.station.camera_lcm.AddCameraLcmReceivers`; before the first image they are an
+    error naming the channel: wait for one with `wait_for_camera_image`).
 
     ``lcm``: a DrakeLcmInterface to use instead of ``config.lcm_buses[driver.lcm_bus]``, e.g.
     an ``LcmInterfaceSystem`` the caller added to an outer diagram (see the module docstring).
@@ -293,6 +301,7 @@ def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
     for name in ("hand.tactile_pressure", "hand.tactile", "hand.contact_wrenches"):
         builder.ExportOutput(tactile.GetOutputPort(name), name)
     builder.ExportOutput(watchdog.GetOutputPort("hand.fault"), "hand.fault")
+    AddCameraLcmReceivers(builder, config.cameras, lcm)
     diagram = builder.Build()
     diagram.set_name("GraspStation")
     return diagram

@@ -3,10 +3,10 @@
 ``MakeGraspStation(config, hand, asset, meshcat, hardware=False)`` is the one entry point, in
 the style of ``manipulation``'s ``MakeHardwareStation``: in simulation it builds the
 MultibodyPlant + SceneGraph, the hand from its model file, the object from its processed
-asset, the read-only tactile sensors and optional Meshcat; with ``hardware=True`` the LCM
-interface to a hand. Both export the hand's ports under the same names
-(``<instance>.<signal>``); the protocol's systems (closer, hold load, judge) live outside
-(`diagrams.protocol.diagram`).
+asset, the read-only tactile sensors, the cameras and optional Meshcat; with ``hardware=True``
+the LCM interface to a hand and its cameras. Both export the hand's and the cameras' ports
+under the same names (``<instance>.<signal>``); the protocol's systems (closer, hold load,
+judge) live outside (`diagrams.protocol.diagram`).
 
 Frames: the hand's palm frame H is welded at the world origin (X_WH = I); a grasp q places
 the object at X_WO = X_OH^-1. The plant's gravity field is zero: the hand base is fixed and
@@ -49,7 +49,8 @@ OBJECT_COLOR = np.array([0.85, 0.55, 0.25, 1.0])
 def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset | None = None, meshcat=None,
                      hardware: bool = False, tactile: bool = True, lcm=None):
     """Builds the station diagram: the simulated hand and object, or (``hardware=True``) the
-    LCM interface to a hand (`diagrams.station.hardware`), with the same hand ports.
+    LCM interface to a hand and its cameras (`diagrams.station.hardware`), with the same hand
+    and camera ports.
 
     .. pydrake_system::
 
@@ -68,8 +69,8 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
         - contact_results (simulation only)
         - body_poses (simulation only)
         - query_object (simulation only)
-        - <camera>.depth_image (simulation only, per configured camera)
-        - <camera>.point_cloud (simulation only, per configured camera)
+        - <camera>.depth_image (per configured camera)
+        - <camera>.point_cloud (per configured camera)
 
     ``hand.desired_state`` is [theta_desired, theta_dot_desired] (40) in the hand model's
     joint order, tracked by the plant's PD actuators (on hardware: the positions are sent).
@@ -81,16 +82,14 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
     (``tactile=False`` leaves them out). ``object.applied_force`` takes spatial forces on the
     object (the protocol's hold load); ``object.pose`` is X_WO and ``object.state`` its
     free-body state. Each camera of ``config.cameras`` adds ``<name>.depth_image`` and
-    ``<name>.point_cloud`` (in W; `diagrams.station.cameras`). The simulated station's
+    ``<name>.point_cloud`` (in W; `diagrams.station.cameras`; on hardware from the camera's
+    images over LCM, `diagrams.station.camera_lcm`). The simulated station's
     subsystems are named ``plant``, ``scene_graph``, ``contact_wrenches``, ``tactile_sensor``
     and, with Meshcat, ``meshcat_visualizer``.
     ``lcm`` (hardware only) is the LCM interface to use instead of the config's bus.
     """
     check_station_config(config)
     if hardware:
-        if config.cameras:
-            raise ValueError(f"station config: cameras {[c.name for c in config.cameras]}: the hardware station "
-                             f"has no camera driver yet (simulated cameras only)")
         from diagrams.station.hardware import MakeHandHardwareInterface
         return MakeHandHardwareInterface(config, hand, lcm=lcm)
     if not isinstance(config.hand_driver, SimHandDriver):

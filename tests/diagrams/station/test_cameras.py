@@ -3,6 +3,7 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
+from pydrake.lcm import DrakeLcmParams
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from diagrams.station.cameras import capture_views, cloud_frame, object_pose_for_view
@@ -70,6 +71,8 @@ def test_cameras_are_checked(camera_config, hand):
         station_config_from_yaml(text.replace("base_frame: world", "base_frame: hand::palm"), "cams.yaml")
     with pytest.raises(ValueError, match="share a name"):
         station_config_from_yaml(text + text[text.index("- name"):], "cams.yaml")
-    hardware = dataclasses.replace(camera_config, hand_driver=LcmHandDriver())
-    with pytest.raises(ValueError, match="no camera driver yet"):
-        MakeGraspStation(hardware, hand, hardware=True)
+    other_bus = dataclasses.replace(camera_config, hand_driver=LcmHandDriver(lcm_bus="hand"),
+                                    lcm_buses={**camera_config.lcm_buses, "hand": DrakeLcmParams()})
+    with pytest.raises(ValueError, match="camera 'camera0': lcm_bus 'default'; over LCM the cameras' images come "
+                                         "on the hand driver's bus 'hand'"):
+        MakeGraspStation(other_bus, hand, hardware=True)
