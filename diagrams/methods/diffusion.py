@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diagrams.methods.grasp_projection import GraspProjection, ProjectionConfig, cloud_projection
+from diagrams.methods.grasp_projection import CloudPreCheck, GraspProjection, ProjectionConfig, cloud_projection
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.protocol.precheck import passes_penetration
 from diagrams.station.config import ProtocolConfig
@@ -109,8 +109,9 @@ class DiffusionMethod(GraspMethod):
             depth = request.verifier.penetration(candidates.q)
             passed = request.verifier.passes(depth)
         else:
-            depth = projection.deepest(torch.as_tensor(candidates.q).to(projection.points_O)).double().numpy()
-            passed = passes_penetration(depth, ProtocolConfig())  # protocol v1's bound on the stand-in
+            precheck = CloudPreCheck(projection, ProtocolConfig())  # protocol v1's bound on the stand-in
+            depth = precheck.depths(candidates.q)
+            passed = passes_penetration(depth, precheck.protocol)
         return rank_candidates(candidates, scores, depth, passed, request.num_grasps)
 
 

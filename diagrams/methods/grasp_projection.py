@@ -22,6 +22,8 @@ import torch
 
 from diagrams.methods.force_closure.energies import penetration_energy
 from diagrams.methods.force_closure.hand_geometry import HandGeometry
+from diagrams.protocol.precheck import passes_penetration
+from diagrams.station.config import ProtocolConfig
 from hand_models import HandKinematics, HandSpec, grasp_to_transform, matrix_to_rotation_6d, rotation_6d_to_matrix
 
 
@@ -118,3 +120,26 @@ def cloud_projection(hand: HandSpec, points_O, normals_O, config: ProjectionConf
     points = torch.as_tensor(np.asarray(points_O), dtype=dtype, device=device)
     normals = torch.as_tensor(np.asarray(normals_O), dtype=dtype, device=device)
     return GraspProjection(hand, points, CloudDistance(points, normals), config)
+
+
+class CloudPreCheck:
+    """Phase 1's stand-in where only a cloud is known: the deepest overlap of the hand with the
+    cloud's surface at q (`GraspProjection.deepest`), against the protocol's bound. It has
+    `diagrams.protocol.precheck.PreCheck`'s ``depths``, ``passes`` and ``protocol``, so a ranker
+    reads either."""
+
+    def __init__(self, projection: GraspProjection, protocol: ProtocolConfig):
+        self.projection, self.protocol = projection, protocol
+
+    @classmethod
+    def of_cloud(cls, hand: HandSpec, points_O, normals_O, protocol: ProtocolConfig) -> CloudPreCheck:
+        return cls(cloud_projection(hand, points_O, normals_O), protocol)
+
+    def depths(self, q: np.ndarray) -> np.ndarray:
+        """The stand-in penetration (m) at each grasp q (B, 29)."""
+        q = torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)
+        return self.projection.deepest(q).double().cpu().numpy()
+
+    def passes(self, q: np.ndarray) -> np.ndarray:
+        """Whether each grasp q (B, 29) is within the protocol's penetration bound."""
+        return passes_penetration(self.depths(q), self.protocol)

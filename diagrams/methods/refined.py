@@ -31,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,7 @@ import torch
 from diagrams.methods.diffusion import shipped_model
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method
-from diagrams.protocol.verifier import GraspVerifier
+from diagrams.protocol.verifier import GraspVerifier, VerifiedGrasp
 from hand_models import HandSpec
 from learned.refiner.model import REFINER_WEIGHTS, TactileRefiner, refine
 from learned.tactile.encoder import ENCODERS, TactileEncoder
@@ -119,17 +120,34 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     and, with an encoder, settle-close)."""
     start = time.perf_counter()
     if encoder is None:  # the critic reads q and the cloud only: the pre-check is all it needs
-        verified, good = None, verifier.passes(verifier.penetration(candidates))
+        verified = [None] * len(candidates)
+        good = verifier.passes(verifier.penetration(candidates))
     else:
-        verified = [_settle_close(verifier, q) for q in candidates]
+        verified = [settle_close(verifier, q) for q in candidates]
         good = np.array([v is not None and v.precheck_failure is None for v in verified])
-    verify_end = time.perf_counter()
-    stats = RefinementStats(verified=int(good.sum()), verify_s=verify_end - start)
-    rest = candidates[~good]
+    verify_s = time.perf_counter() - start
+    ranked, stats = refine_verified(refiner, encoder, candidates, verified, good, points_O, hand, num_grasps,
+                                    lambda q: verifier.passes(verifier.penetration(q)))
+    stats.verify_s = verify_s
+    return ranked, stats
+
+
+def refine_verified(refiner: TactileRefiner, encoder: TactileEncoder | None, candidates: np.ndarray,
+                    verified: list[VerifiedGrasp | None], good: np.ndarray, points_O: np.ndarray, hand: HandSpec,
+                    num_grasps: int, passes: Callable[[np.ndarray], np.ndarray], actor: bool = True,
+                    rest: np.ndarray | None = None) -> tuple[RankedGrasps, RefinementStats]:
+    """Steps 2-4 of the module doc: the best ``num_grasps`` of candidates (n, 29) whose
+    signatures ``verified`` (n; None where not read) were read where ``good`` (n, bool), then
+    ``rest`` (m, 29; default: the candidates not ``good``, in their order) unscored.
+    ``passes(q)`` is the pre-check a refined grasp must pass (else it falls back to its
+    candidate); ``actor=False`` keeps every candidate as it is (the critic re-ranks them)."""
+    start_s = time.perf_counter()
+    stats = RefinementStats(verified=int(good.sum()))
+    rest = candidates[~good] if rest is None else rest
     if not good.any():
-        kept = min(num_grasps, len(candidates))
+        kept = min(num_grasps, len(rest))
         nothing = {name: np.full(kept, np.nan) for name in DETAILS}
-        return RankedGrasps(candidates[:num_grasps], np.full(kept, -np.inf), nothing), stats
+        return RankedGrasps(rest[:num_grasps], np.full(kept, -np.inf), nothing), stats
     cloud = shipped_model(anchored=False).object_feature(points_O)
     z_t = None
     if encoder is not None:
@@ -137,30 +155,37 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
             z_t = encoder(np.stack([verified[i].pressure for i in np.flatnonzero(good)]),
                           np.stack([verified[i].theta for i in np.flatnonzero(good)]))
     start = candidates[good]
+    steps = (JOINT_STEPS, POSE_STEPS) if actor else (0, 0)
     refined = refine(refiner, torch.as_tensor(start, dtype=torch.float32), z_t, cloud, hand.lower, hand.upper,
-                     JOINT_STEPS, POSE_STEPS)
+                     *steps)
     final = refined.q.double().numpy()
     moved = ~refined.refused.numpy()
     if moved.any():
-        back = np.flatnonzero(moved)[~verifier.passes(verifier.penetration(final[moved]))]
+        back = np.flatnonzero(moved)[~passes(final[moved])]
         final[back], moved[back] = start[back], False
         stats.fell_back = len(back)
     stats.moved = int(moved.sum())
-    with torch.no_grad():
-        values = torch.sigmoid(refiner.critic_logits(torch.as_tensor(final, dtype=torch.float32), z_t, cloud))
-    mean, std = values.mean(0).double().numpy(), values.std(0).double().numpy()
-    score = mean - std if RANKING == "lcb" else mean
+    score, mean, std = critic_score(refiner, final, z_t, cloud)
     order = np.argsort(-score, kind="stable")
     q_all = np.concatenate([final[order], rest])
     scores = np.concatenate([score[order], np.full(len(rest), -np.inf)])
-    stats.refine_s = time.perf_counter() - verify_end
+    stats.refine_s = time.perf_counter() - start_s
     unverified = np.full(len(rest), np.nan)
     details = {name: np.concatenate([column[order], unverified])[:num_grasps]
                for name, column in zip(DETAILS, (mean, std, moved.astype(float)))}
     return RankedGrasps(q_all[:num_grasps], scores[:num_grasps], details), stats
 
 
-def _settle_close(verifier: GraspVerifier, q):
+def critic_score(refiner: TactileRefiner, q: np.ndarray, z_t, cloud) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ranking score (`RANKING`) of grasps q (n, 29), and the ensemble's mean and std of
+    the success probability, each (n,)."""
+    with torch.no_grad():
+        values = torch.sigmoid(refiner.critic_logits(torch.as_tensor(q, dtype=torch.float32), z_t, cloud))
+    mean, std = values.mean(0).double().numpy(), values.std(0).double().numpy()
+    return (mean - std if RANKING == "lcb" else mean), mean, std
+
+
+def settle_close(verifier: GraspVerifier, q):
     """The verified grasp, or None where the simulation failed (it then ranks with the
     candidates that failed the pre-check)."""
     try:

@@ -30,6 +30,10 @@ BUILTIN_METHODS = {
     "refined-mlp-encoder": "diagrams.methods.refined:RefinedWithMlpEncoder",
     "refined-unanchored": "diagrams.methods.refined:RefinedUnanchored",
     "force-closure-refined": "diagrams.methods.refined:RefinedForceClosure",
+    "tactile-refined-k1": "diagrams.methods.budgeted:TactileRefinedK1",
+    "tactile-refined-k2": "diagrams.methods.budgeted:TactileRefinedK2",
+    "tactile-refined-k4": "diagrams.methods.budgeted:TactileRefinedK4",
+    "tactile-refined-k8": "diagrams.methods.budgeted:TactileRefinedK8",
 }
 
 _REGISTERED: dict[str, Callable[[], GraspMethod]] = {}

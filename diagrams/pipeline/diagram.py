@@ -1,40 +1,48 @@
 """The grasp pipeline as one diagram: point cloud -> palm anchors -> candidate grasps -> ranking
--> (refiner slot: `GraspRefiner`) -> the selected grasp -> the hand closer -> the station.
+-> the grasp to execute -> the hand closer -> the station; with a verification budget k, the
+hand closes at k chosen candidates first and the refiner works on what it reported.
 
 ``MakeGraspPipeline`` composes `AnchorField` (Where2Grasp), `GraspSampler` (palm-anchored or
-unanchored diffusion), `GraspRanker` (the score the diffusion methods rank by), an optional
-refiner, `GraspSelector` and the protocol's systems around a station, simulated or
-(``hardware=True``) a hand over LCM. It ranks exactly as the ``palm-diffusion`` method does
-(the same functions), so for the same seed the diagram and ``palmgrasp eval`` produce the
-same grasps. Each learned system's output depends on its inputs only: the models run once
-per cloud, however often the simulation evaluates what is downstream.
+unanchored diffusion), `GraspRanker` (the score the diffusion methods rank by), then either
+`GraspSelector` or the verification systems (`VerificationChooser`, `GraspVerification`,
+`GraspRefiner`), and the protocol's systems around a station, simulated or (``hardware=True``)
+a hand over LCM. It ranks exactly as the ``palm-diffusion`` method does and verifies and
+refines as the ``tactile-refined-k*`` methods do (the same functions), so for the same seed
+the diagram and ``palmgrasp eval`` produce the same grasps. Each learned system's output
+depends on its inputs only: the models run once per cloud, however often the simulation
+evaluates what is downstream.
 
-In simulation, ``StartGrasp`` puts the plant in the selected grasp's initial state (hand at
-theta, object at X_WO = X_OH^-1) and points the hold load along -z of O; then simulate.
+In simulation without verification, ``StartGrasp`` puts the plant in the selected grasp's
+initial state (hand at theta, object at X_WO = X_OH^-1) and points the hold load along -z of
+O; then simulate. With verification, `diagrams.pipeline.palm_placement` runs it.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.methods.diffusion import shipped_model
 from diagrams.pipeline.anchor_field import AnchorField
 from diagrams.pipeline.grasp_ranker import GraspRanker, GraspSelector
+from diagrams.pipeline.grasp_refiner import GraspRefiner, VerificationChooser
 from diagrams.pipeline.grasp_sampler import GraspSampler
+from diagrams.pipeline.verification import GraspVerification
 from diagrams.protocol.diagram import AddProtocol
 from diagrams.protocol.precheck import PreCheck
 from diagrams.station.config import StationConfig
 from diagrams.station.station import MakeGraspStation, SetGraspInitialState
 from hand_models import HandSpec, grasp_to_rigid_transform
+from hand_models.tactile_layout import TactileLayout
 from object_models import ObjectAsset
 
 HOLD_DIRECTION_O = np.array([0.0, 0.0, -1.0])
 
 
-def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset, *, meshcat=None,
+def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset | None = None, *, meshcat=None,
                       hardware: bool = False, lcm=None, anchored: bool = True, num_candidates: int = 64,
-                      num_grasps: int = 8, seed: int = 0, rank: int = 0, refiner: LeafSystem | None = None):
+                      num_grasps: int = 8, seed: int = 0, rank: int = 0, verify: int | None = None,
+                      actor: bool = True):
     """Builds the pipeline diagram.
 
     .. pydrake_system::
@@ -42,37 +50,58 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset,
         name: GraspPipeline
         input_ports:
         - object.cloud
+        - palm.reached (with ``verify``)
         - hold.direction_W (simulation only)
         output_ports:
         - object.anchor_scores (anchored only)
         - grasp.candidates
         - grasp.ranked
-        - grasp.refined (with a refiner)
-        - grasp.q
+        - grasp.q (without ``verify``)
+        - grasp.to_verify, verification.signatures, verification.status, grasp.refined,
+          palm.request (with ``verify``)
         - closer.status
         - grasp.outcome (simulation only)
         - every output of the station, under its name
 
     ``object.cloud`` is a Drake ``PointCloud`` with normals in the object frame O (e.g.
     ``make_point_cloud(asset.points_O, asset.normals_O)``, or a camera's). ``asset`` is the
-    object model the ranker's geometry-only pre-check reads (and, in simulation, the
-    station's object). ``num_candidates`` is the sampling budget, ``num_grasps`` how many
-    ranked grasps come out, ``seed`` seeds the sampler's torch generator and ``rank`` picks
-    the executed grasp. ``refiner`` fills the refiner slot: a system with input
-    ``grasp.ranked`` (then every candidate, ranked), optionally ``object.cloud``, and output
-    ``grasp.refined`` (``num_grasps`` `RankedGrasps`), e.g. `GraspRefiner`; without one the
-    ranker's best ``num_grasps`` go to the selector as they are. Subsystems: ``station``, ``anchor_field``,
-    ``sampler``, ``ranker``, ``refiner``, ``selector``, ``closer`` and, in simulation,
-    ``hold_load`` and ``judge``.
+    simulated station's object (its model: simulation only, a hardware pipeline takes none).
+    ``num_candidates`` is the sampling budget, ``num_grasps`` how many ranked grasps come out,
+    ``seed`` seeds the sampler's torch generator and ``rank`` picks the executed grasp.
+
+    Without ``verify`` the ranker's best ``num_grasps`` go to `GraspSelector` (``grasp.q``)
+    and the closer; in simulation the ranker pre-checks with the object model, as
+    ``palm-diffusion`` ranks in ``palmgrasp eval``, and `StartGrasp` puts the plant at the
+    selected grasp. With ``verify`` = k (1 to ``num_candidates``), the deployable pipeline of
+    the ``tactile-refined-k*`` methods, which reads no object model: the ranker pre-checks with
+    the cloud's stand-in, `VerificationChooser` picks k candidates by the no-tactile critic,
+    `GraspVerification` closes the hand at each through the closer and the station's ports, the
+    `GraspRefiner` (``actor`` on or off) refines them on the signatures read, and the sequencer
+    executes entry ``rank`` of ``grasp.refined`` with the same closer. Whoever moves the palm
+    answers ``palm.request`` with ``palm.reached`` (`diagrams.pipeline.palm_placement`).
+
+    Subsystems: ``station``, ``anchor_field``, ``sampler``, ``ranker``, ``selector`` (without
+    ``verify``) or ``chooser``, ``verification`` and ``refiner`` (with it), ``closer`` and, in
+    simulation, ``hold_load`` and ``judge``. A hardware pipeline given an ``asset``, a
+    simulated one without, and a ``verify`` outside 1 to ``num_candidates`` are ValueErrors.
     """
+    if hardware and asset is not None:
+        raise ValueError(f"MakeGraspPipeline: hardware=True takes no object model (got asset '{asset.id}'): the "
+                         f"pipeline plans from object.cloud, the hand reports the rest")
+    if not hardware and asset is None:
+        raise ValueError("MakeGraspPipeline: a simulated station needs the object's asset (the world to simulate)")
+    if verify is not None and not 1 <= verify <= num_candidates:
+        raise ValueError(f"MakeGraspPipeline: verify = {verify}: the verification budget k must be 1 to "
+                         f"num_candidates = {num_candidates}")
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", MakeGraspStation(
-        config, hand, None if hardware else asset, meshcat=meshcat, hardware=hardware, lcm=lcm))
+        config, hand, asset, meshcat=meshcat, hardware=hardware, lcm=lcm))
     sampler = builder.AddNamedSystem("sampler", GraspSampler(shipped_model(anchored), hand, num_candidates, seed))
-    ranked_count = num_candidates if refiner is not None else num_grasps  # a refiner sees every candidate
-    ranker = builder.AddNamedSystem("ranker", GraspRanker(PreCheck.of_object(hand, asset, config), ranked_count))
-    selector = builder.AddNamedSystem("selector", GraspSelector(rank, len(hand.joint_names)))
+    precheck = PreCheck.of_object(hand, asset, config) if verify is None and not hardware else None
+    ranker = builder.AddNamedSystem("ranker", GraspRanker(precheck, num_candidates if verify else num_grasps, hand,
+                                                          config.protocol))
     builder.ExportInput(sampler.GetInputPort("object.cloud"), "object.cloud")
+    builder.ConnectInput("object.cloud", ranker.GetInputPort("object.cloud"))
     if anchored:
         field = builder.AddNamedSystem("anchor_field", AnchorField())
         builder.ConnectInput("object.cloud", field.GetInputPort("object.cloud"))
@@ -80,20 +109,23 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset,
             builder.Connect(field.GetOutputPort("object.anchor_scores"), port)
         builder.ExportOutput(field.GetOutputPort("object.anchor_scores"), "object.anchor_scores")
     builder.Connect(sampler.GetOutputPort("grasp.candidates"), ranker.GetInputPort("grasp.candidates"))
-    ranked = ranker.GetOutputPort("grasp.ranked")
-    if refiner is not None:
-        builder.AddNamedSystem("refiner", refiner)
-        builder.Connect(ranked, refiner.GetInputPort("grasp.ranked"))
-        if refiner.HasInputPort("object.cloud"):
-            builder.ConnectInput("object.cloud", refiner.GetInputPort("object.cloud"))
-        ranked = refiner.GetOutputPort("grasp.refined")
-        builder.ExportOutput(ranked, "grasp.refined")
-    builder.Connect(ranked, selector.GetInputPort("grasp.ranked"))
-    protocol = AddProtocol(builder, station, hand, config, asset.mass, verification=hardware)
-    builder.Connect(selector.GetOutputPort("hand.preshape"), protocol.closer.GetInputPort("hand.preshape"))
     builder.ExportOutput(sampler.GetOutputPort("grasp.candidates"), "grasp.candidates")
     builder.ExportOutput(ranker.GetOutputPort("grasp.ranked"), "grasp.ranked")
-    builder.ExportOutput(selector.GetOutputPort("grasp.q"), "grasp.q")
+    mass = None if hardware else asset.mass
+    if verify is None:
+        selector = builder.AddNamedSystem("selector", GraspSelector(rank, len(hand.joint_names)))
+        builder.Connect(ranker.GetOutputPort("grasp.ranked"), selector.GetInputPort("grasp.ranked"))
+        protocol = AddProtocol(builder, station, hand, config, mass, verification=hardware)
+        builder.Connect(selector.GetOutputPort("hand.preshape"), protocol.closer.GetInputPort("hand.preshape"))
+        builder.ExportOutput(selector.GetOutputPort("grasp.q"), "grasp.q")
+    else:
+        verification = _add_verification(builder, station, ranker, hand, config, verify, num_grasps, rank, actor)
+        protocol = AddProtocol(builder, station, hand, config, mass, verification=hardware,
+                               status=verification.GetOutputPort("execution.closer_status"))
+        builder.Connect(verification.GetOutputPort("hand.preshape"), protocol.closer.GetInputPort("hand.preshape"))
+        builder.Connect(protocol.closer.GetOutputPort("closer.status"), verification.GetInputPort("closer.status"))
+        builder.ExportInput(verification.GetInputPort("palm.reached"), "palm.reached")
+        builder.ConnectInput("palm.reached", protocol.closer.GetInputPort("closer.trial"))
     builder.ExportOutput(protocol.closer.GetOutputPort("closer.status"), "closer.status")
     if not hardware:
         builder.ExportInput(protocol.load.GetInputPort("hold.direction_W"), "hold.direction_W")
@@ -104,6 +136,31 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset,
     diagram = builder.Build()
     diagram.set_name("GraspPipeline")
     return diagram
+
+
+def _add_verification(builder, station, ranker, hand: HandSpec, config: StationConfig, budget: int, num_grasps: int,
+                      rank: int, actor: bool) -> GraspVerification:
+    """The chooser, the verification sequencer and the refiner (see `MakeGraspPipeline`),
+    wired to the ranker and the station's hand ports and exported."""
+    chooser = builder.AddNamedSystem("chooser", VerificationChooser(hand, budget, config.protocol))
+    refiner = builder.AddNamedSystem("refiner", GraspRefiner(hand, num_grasps, config.protocol, actor))
+    verification = builder.AddNamedSystem("verification", GraspVerification(
+        len(hand.joint_names), TactileLayout.from_hand(hand).num_taxels, config.plant.time_step, budget, rank))
+    builder.Connect(ranker.GetOutputPort("grasp.ranked"), chooser.GetInputPort("grasp.ranked"))
+    builder.ConnectInput("object.cloud", chooser.GetInputPort("object.cloud"))
+    builder.ConnectInput("object.cloud", refiner.GetInputPort("object.cloud"))
+    builder.Connect(chooser.GetOutputPort("verification.split"), refiner.GetInputPort("verification.split"))
+    builder.Connect(chooser.GetOutputPort("grasp.to_verify"), verification.GetInputPort("grasp.to_verify"))
+    builder.Connect(verification.GetOutputPort("verification.signatures"),
+                    refiner.GetInputPort("verification.signatures"))
+    builder.Connect(refiner.GetOutputPort("grasp.refined"), verification.GetInputPort("grasp.refined"))
+    builder.Connect(station.GetOutputPort("hand.state"), verification.GetInputPort("hand.state"))
+    builder.Connect(station.GetOutputPort("hand.tactile_pressure"), verification.GetInputPort("hand.tactile_pressure"))
+    builder.ExportOutput(chooser.GetOutputPort("grasp.to_verify"), "grasp.to_verify")
+    for port in ("verification.signatures", "verification.status", "palm.request"):
+        builder.ExportOutput(verification.GetOutputPort(port), port)
+    builder.ExportOutput(refiner.GetOutputPort("grasp.refined"), "grasp.refined")
+    return verification
 
 
 def StartGrasp(pipeline, root_context) -> np.ndarray:

@@ -4,17 +4,21 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.perception import PointCloud
 from pydrake.systems.framework import LeafSystem
 
 from diagrams.methods.diffusion import GraspCandidates, rank_candidates
+from diagrams.methods.grasp_projection import CloudPreCheck
 from diagrams.methods.interface import RankedGrasps
 from diagrams.protocol.precheck import PreCheck, passes_penetration
-from hand_models import GRASP_DIM
+from diagrams.station.config import ProtocolConfig
+from diagrams.systems.point_cloud import cloud_arrays
+from hand_models import GRASP_DIM, HandSpec
 
 
 class GraspRanker(LeafSystem):
     """The best ``num_grasps`` candidates by the score of the diffusion methods
-    (`rank_candidates`: anchor score, pre-check penetration from a geometry-only probe).
+    (`rank_candidates`: anchor score, pre-check penetration).
 
     .. pydrake_system::
 
@@ -22,22 +26,26 @@ class GraspRanker(LeafSystem):
         input_ports:
         - grasp.candidates
         - object.anchor_scores (optional: unconnected for the unanchored model)
+        - object.cloud (read without a ``precheck``)
         output_ports:
         - grasp.ranked
 
     ``grasp.candidates`` is a `GraspCandidates`; ``grasp.ranked`` a `RankedGrasps`, best first.
-    ``precheck`` is the object's `PreCheck` (its geometry, as the methods' phase-1
-    pre-check reads it). The output depends on the inputs only.
+    ``precheck`` is the object's `PreCheck` (its model, as the methods' phase-1 pre-check reads
+    it) or, None where no model is known, the pre-check's stand-in from ``object.cloud`` (a Drake
+    ``PointCloud`` with normals in O; `CloudPreCheck`, bound by ``protocol``), as palm-diffusion
+    ranks from a cloud alone. The output depends on the inputs only.
     """
 
-    def __init__(self, precheck: PreCheck, num_grasps: int):
+    def __init__(self, precheck: PreCheck | None, num_grasps: int, hand: HandSpec, protocol: ProtocolConfig):
         super().__init__()
         if num_grasps <= 0:
             raise ValueError(f"GraspRanker: num_grasps must be positive, got {num_grasps}")
-        self._precheck, self._num_grasps = precheck, int(num_grasps)
+        self._precheck, self._num_grasps, self._hand, self._protocol = precheck, int(num_grasps), hand, protocol
         empty = GraspCandidates(np.zeros((0, GRASP_DIM)), np.zeros(0, dtype=np.int64))
         self.DeclareAbstractInputPort("grasp.candidates", AbstractValue.Make(empty))
         self.DeclareAbstractInputPort("object.anchor_scores", AbstractValue.Make(np.zeros(0)))
+        self.DeclareAbstractInputPort("object.cloud", AbstractValue.Make(PointCloud()))
         self.DeclareAbstractOutputPort(
             "grasp.ranked", lambda: AbstractValue.Make(RankedGrasps(np.zeros((0, GRASP_DIM)), np.zeros(0))),
             self._calc, {self.all_input_ports_ticket()})
@@ -46,8 +54,13 @@ class GraspRanker(LeafSystem):
         candidates = self.GetInputPort("grasp.candidates").Eval(context)
         scores_port = self.GetInputPort("object.anchor_scores")
         scores = scores_port.Eval(context) if scores_port.HasValue(context) else None
-        depth = self._precheck.depths(candidates.q)
-        output.set_value(rank_candidates(candidates, scores, depth, passes_penetration(depth, self._precheck.protocol),
+        precheck = self._precheck
+        if precheck is None:
+            cloud = self.GetInputPort("object.cloud").Eval(context)
+            points_O, normals_O = cloud_arrays(cloud, "GraspRanker object.cloud")
+            precheck = CloudPreCheck.of_cloud(self._hand, points_O, normals_O, self._protocol)
+        depth = precheck.depths(candidates.q)
+        output.set_value(rank_candidates(candidates, scores, depth, passes_penetration(depth, precheck.protocol),
                                          self._num_grasps))
 
 

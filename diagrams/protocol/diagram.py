@@ -32,15 +32,19 @@ class ProtocolSystems:
 
 
 def AddProtocol(builder: DiagramBuilder, station, hand: HandSpec, config: StationConfig,
-                object_mass: float | None = None, verification: bool = False, world=None) -> ProtocolSystems:
+                object_mass: float | None = None, verification: bool = False, world=None,
+                status=None) -> ProtocolSystems:
     """Adds the closer (``closer``) between the station's hand ports and, unless
     ``verification``, the hold load (``hold_load``) and judge (``judge``) on the simulated
     world's simulation-only ports; ``object_mass`` (kg) sizes the load. ``world`` is the
     diagram that simulates the object (``object.applied_force`` in, ``object.state`` and
     ``contact_results`` out, its plant as subsystem ``plant`` or inside ``station``): by
     default the station itself; for a hardware-mode station driving ``palmgrasp hand-sim``,
-    the hand-sim. The closer's ``hand.preshape`` and the load's ``hold.direction_W`` are left
-    for the caller to connect or fix."""
+    the hand-sim. ``status`` is the output port the load and judge read the closer's status
+    from (default: the closer's own ``closer.status``; a sequencer that closes the hand several
+    times passes only its execution's, `GraspVerification`'s ``execution.closer_status``). The
+    closer's ``hand.preshape`` and the load's ``hold.direction_W`` are left for the caller to
+    connect or fix."""
     closer = builder.AddNamedSystem("closer", HandCloser(hand, config.protocol,
                                                          TactileLayout.from_hand(hand).num_taxels))
     builder.Connect(station.GetOutputPort("hand.state"), closer.GetInputPort("hand.state"))
@@ -57,9 +61,10 @@ def AddProtocol(builder: DiagramBuilder, station, hand: HandSpec, config: Statio
     object_body = plant.GetBodyByName(OBJECT_INSTANCE).index()
     load = builder.AddNamedSystem("hold_load", HoldLoad(object_body, object_mass * config.protocol.gravity))
     judge = builder.AddNamedSystem("judge", GraspJudge(object_body, config.protocol))
-    builder.Connect(closer.GetOutputPort("closer.status"), load.GetInputPort("closer.status"))
+    status = closer.GetOutputPort("closer.status") if status is None else status
+    builder.Connect(status, load.GetInputPort("closer.status"))
     builder.Connect(load.GetOutputPort("object.applied_force"), world.GetInputPort("object.applied_force"))
-    builder.Connect(closer.GetOutputPort("closer.status"), judge.GetInputPort("closer.status"))
+    builder.Connect(status, judge.GetInputPort("closer.status"))
     builder.Connect(world.GetOutputPort("object.state"), judge.GetInputPort("object.state"))
     builder.Connect(world.GetOutputPort("contact_results"), judge.GetInputPort("contact_results"))
     return ProtocolSystems(closer, load, judge)

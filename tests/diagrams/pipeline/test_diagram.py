@@ -5,13 +5,10 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from diagrams.pipeline.diagram import MakeGraspPipeline, StartGrasp
-from diagrams.pipeline.grasp_refiner import GraspRefiner
-from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.objects import object_rng
 from diagrams.runs.propose import propose_grasps
 from diagrams.station.config import load_station_config
 from diagrams.systems.point_cloud import make_point_cloud
-from learned.refiner.model import REFINER_WEIGHTS
 
 CANDIDATES, GRASPS = 16, 4
 
@@ -69,17 +66,3 @@ def test_pipeline_grasp_has_the_runners_outcome(pipeline, context, can_runner):
     expected = can_runner.run(q).outcome
     assert outcome.reason == expected.reason
     assert outcome.displacement == pytest.approx(expected.displacement, abs=1e-12)
-
-
-def test_the_refiner_slot_refines_every_ranked_candidate(hand, can):
-    config = load_station_config()
-    verifier = GraspVerifier(hand, can, config)
-    refiner = GraspRefiner(REFINER_WEIGHTS[0], verifier, hand, GRASPS)  # the shipped one, with tactile input
-    pipeline = MakeGraspPipeline(config, hand, can, num_candidates=CANDIDATES, num_grasps=GRASPS, refiner=refiner)
-    context = pipeline.CreateDefaultContext()
-    pipeline.GetInputPort("object.cloud").FixValue(context, make_point_cloud(can.points_O, can.normals_O))
-    assert pipeline.GetOutputPort("grasp.ranked").Eval(context).q.shape == (CANDIDATES, 29)  # all, to the refiner
-    refined = pipeline.GetOutputPort("grasp.refined").Eval(context)
-    assert refined.q.shape == (GRASPS, 29) and np.all(np.diff(refined.scores) <= 0)
-    assert np.array_equal(pipeline.GetOutputPort("grasp.q").Eval(context), refined.q[0])
-    assert verifier.counts["settle_close"] == CANDIDATES and refiner.stats.verified > 0

@@ -1,0 +1,136 @@
+"""The deployable full pipeline: plan from the cloud, verify at most k candidates by closing the
+hand, refine, execute (issue 28). No object model enters it.
+
+For one object, `BudgetedTactileRefined`
+1. asks palm-diffusion for the whole candidate budget from the cloud alone (its ranking then
+   reads the cloud's pre-check stand-in, `CloudPreCheck`, never the object model);
+2. scores every candidate that passes that stand-in with the stability proxy, the shipped
+   critic without tactile input (``refined-no-tactile``'s ensemble: q and the cloud, no
+   closing), and verifies the best k (`split_for_verification`): the hand settles and closes
+   at each through the request's verifier, which returns the joint angles and taxel pressures
+   (in a diagram, `diagrams.pipeline.verification.GraspVerification` reads them from the
+   hand's ports instead);
+3. refines the verified candidates on their signatures and ranks them by the tactile critic
+   (`refine_verified`: the ``tactile-refined`` refiner, ``actor`` on or off), then the
+   unverified ones in the proxy's order, then those that failed.
+
+So with k = 64 it verifies what ``tactile-refined`` verifies, from the cloud's pre-check; with
+k < G, the executed grasps beyond the k verified ones are the proxy's best.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from diagrams.methods.diffusion import shipped_model
+from diagrams.methods.grasp_projection import CloudPreCheck
+from diagrams.methods.interface import GraspRequest, RankedGrasps
+from diagrams.methods.refined import (
+    RefinementStats,
+    TactileRefinedMethod,
+    critic_score,
+    load_refiner,
+    refine_verified,
+    settle_close,
+)
+from diagrams.methods.registry import make_method
+from diagrams.station.config import ProtocolConfig
+from hand_models import HandSpec
+from learned.refiner.model import REFINER_WEIGHTS
+
+PROXY_WEIGHTS = REFINER_WEIGHTS[1]  # the critic without tactile input
+
+
+@dataclasses.dataclass(frozen=True)
+class VerificationSplit:
+    """Candidates (n, 29) split for a verification budget: ``to_verify`` (k' <= k, the proxy's
+    best of those that pass the cloud's pre-check), ``unverified`` (the other passing ones, in
+    the proxy's order) and ``failed`` (the rest, in the base order); ``proxy`` the proxy's
+    score of ``to_verify`` then ``unverified``."""
+
+    to_verify: np.ndarray
+    unverified: np.ndarray
+    failed: np.ndarray
+    proxy: np.ndarray
+
+
+def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals_O: np.ndarray, hand: HandSpec,
+                           budget: int, protocol: ProtocolConfig | None = None) -> VerificationSplit:
+    """Step 2 of the module doc for candidates (n, 29) in the base order; ``budget`` is k."""
+    if not 1 <= budget:
+        raise ValueError(f"verification budget k = {budget}: verify at least one candidate")
+    protocol = protocol if protocol is not None else ProtocolConfig()
+    passed = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol).passes(candidates)
+    proxy, _ = load_refiner(PROXY_WEIGHTS)
+    cloud = shipped_model(anchored=False).object_feature(points_O)
+    score = critic_score(proxy, candidates[passed], None, cloud)[0] if passed.any() else np.zeros(0)
+    order = np.argsort(-score, kind="stable")
+    passing = candidates[passed][order]
+    return VerificationSplit(passing[:budget], passing[budget:], candidates[~passed], score[order])
+
+
+class BudgetedTactileRefined(TactileRefinedMethod):
+    """The module doc's method with budget ``verify`` (k) and the actor on or off."""
+
+    base, weights = "palm-diffusion", REFINER_WEIGHTS[0]
+    verify: int
+    actor: bool = True
+
+    def load_weights(self):
+        """The full pipeline's weights and the proxy's."""
+        return tuple(dict.fromkeys([*super().load_weights(), PROXY_WEIGHTS]))
+
+    def propose(self, request: GraspRequest) -> RankedGrasps:
+        if request.verifier is None:
+            raise ValueError(f"{self.name}: needs a hand to close at its candidates (a verifier, or the "
+                             f"diagram's verification: `palmgrasp pick`)")
+        if not 1 <= self.verify <= request.num_candidates:
+            raise ValueError(f"{self.name}: verification budget k = {self.verify}: must be 1 to the candidate "
+                             f"budget {request.num_candidates}")
+        start = time.perf_counter()
+        from_cloud = dataclasses.replace(request, verifier=None, num_grasps=request.num_candidates)
+        candidates = make_method(self.base).propose(from_cloud).q
+        split = split_for_verification(candidates, request.points_O, request.normals_O, request.hand, self.verify)
+        base_s = time.perf_counter() - start
+        verified = [settle_close(request.verifier, q) for q in split.to_verify]
+        verify_s = time.perf_counter() - start - base_s
+        ranked, self.stats = refine_split(split, verified, request.points_O, request.normals_O, request.hand,
+                                          request.num_grasps, self.actor)
+        self.stats.base_s, self.stats.verify_s = base_s, verify_s
+        return ranked
+
+
+def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
+                 actor: bool = True, protocol: ProtocolConfig | None = None) -> tuple[RankedGrasps, RefinementStats]:
+    """Step 3 of the module doc: ``verified`` holds the signature read at each of
+    ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read)."""
+    protocol = protocol if protocol is not None else ProtocolConfig()
+    refiner, encoder = load_refiner(REFINER_WEIGHTS[0])
+    good = np.array([v is not None and v.precheck_failure is None for v in verified], dtype=bool)
+    rest = np.concatenate([split.unverified, split.to_verify[~good], split.failed])
+    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol)
+    return refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand, num_grasps,
+                           precheck.passes, actor=actor, rest=rest)
+
+
+class TactileRefinedK1(BudgetedTactileRefined):
+    description = "the deployable pipeline: palm-diffusion from the cloud, the no-tactile critic's best one verified"
+    verify = 1
+
+
+class TactileRefinedK2(BudgetedTactileRefined):
+    description = "the deployable pipeline: palm-diffusion from the cloud, the no-tactile critic's best 2 verified"
+    verify = 2
+
+
+class TactileRefinedK4(BudgetedTactileRefined):
+    description = "the deployable pipeline: palm-diffusion from the cloud, the no-tactile critic's best 4 verified"
+    verify = 4
+
+
+class TactileRefinedK8(BudgetedTactileRefined):
+    description = "the deployable pipeline: palm-diffusion from the cloud, the no-tactile critic's best 8 verified"
+    verify = 8
