@@ -78,7 +78,8 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset 
     `GraspVerification` closes the hand at each through the closer and the station's ports, the
     `GraspRefiner` (``actor`` on or off) refines them on the signatures read, and the sequencer
     executes entry ``rank`` of ``grasp.refined`` with the same closer. Whoever moves the palm
-    answers ``palm.request`` with ``palm.reached`` (`diagrams.pipeline.palm_placement`).
+    answers ``palm.request`` with ``palm.reached`` and restarts the closer
+    (`diagrams.pipeline.palm_placement.RunVerifiedGrasp`).
 
     Subsystems: ``station``, ``anchor_field``, ``sampler``, ``ranker``, ``selector`` (without
     ``verify``) or ``chooser``, ``verification`` and ``refiner`` (with it), ``closer`` and, in
@@ -125,7 +126,6 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset 
         builder.Connect(verification.GetOutputPort("hand.preshape"), protocol.closer.GetInputPort("hand.preshape"))
         builder.Connect(protocol.closer.GetOutputPort("closer.status"), verification.GetInputPort("closer.status"))
         builder.ExportInput(verification.GetInputPort("palm.reached"), "palm.reached")
-        builder.ConnectInput("palm.reached", protocol.closer.GetInputPort("closer.trial"))
     builder.ExportOutput(protocol.closer.GetOutputPort("closer.status"), "closer.status")
     if not hardware:
         builder.ExportInput(protocol.load.GetInputPort("hold.direction_W"), "hold.direction_W")

@@ -4,9 +4,8 @@ is executed by the same closer (paper II-D, verification by closing the hand).
 
 `GraspVerification` sequences trials. A trial asks for the palm at a grasp (``palm.request``),
 waits until whoever moves the palm reports it there (``palm.reached``: in simulation
-`diagrams.pipeline.palm_placement`, on hardware the user's arm), and lets the `HandCloser`
-settle, close and squeeze; ``palm.reached`` also feeds the closer's ``closer.trial``, so the
-closer starts again at the same update at which the palm arrives. The first k trials verify
+`diagrams.pipeline.palm_placement`, on hardware the user's arm) and restarts the `HandCloser`
+(`HandCloser.restart`), and lets the closer settle, close and squeeze. The first k trials verify
 the candidates of ``grasp.to_verify``; the last executes entry ``rank`` of ``grasp.refined``,
 which the refiner computes from the signatures this system reports. Nothing here reads the
 object: only ``hand.state``, ``hand.tactile_pressure`` and ``closer.status``.

@@ -63,17 +63,14 @@ class HandCloser(LeafSystem):
         - hand.preshape
         - hand.state
         - hand.tactile_pressure (optional: without it, contact is tracking error alone)
-        - closer.trial (optional: a new value restarts the closer)
         output_ports:
         - hand.desired_state
         - closer.status
 
     ``hand.preshape`` is the 20 joint angles to settle at, latched when the context is
     initialised (``Simulator.Initialize``), which is also when the phases' clock starts.
-    ``closer.trial`` (1) is for a sequencer that closes the hand several times in one
-    simulation (`diagrams.pipeline.verification`): at the first update that reads a value other
-    than the one latched, the closer starts again from settle at the current ``hand.preshape``,
-    its clock restarting then; unconnected, the closer runs once.
+    `restart` starts it again, for a sequencer that closes the hand several times in one
+    simulation (`diagrams.pipeline.verification`).
     ``hand.state`` is [theta, theta_dot] in the hand model's joint order and
     ``hand.tactile_pressure`` the taxel pressures (N/cm^2), read only until the first contact.
     ``hand.desired_state`` is [theta_desired, 0] for the hand's position control.
@@ -94,11 +91,9 @@ class HandCloser(LeafSystem):
         self._groups = (slice(0, 2 * n), slice(2 * n, 2 * n + 2), slice(2 * n + 2, 3 * n + 2 + len(_SCALARS) - 1))
         initial = self._initial(hand.open_pose, 0.0)
         self._group_index = [self.DeclareDiscreteState(initial[group]) for group in self._groups]
-        self._trial = self.DeclareDiscreteState(np.zeros(1))  # the closer.trial value latched
         self.DeclareVectorInputPort("hand.preshape", n)
         self.DeclareVectorInputPort("hand.state", 2 * n)
         self.DeclareVectorInputPort("hand.tactile_pressure", num_taxels)
-        self.DeclareVectorInputPort("closer.trial", 1)
         self.DeclareStateOutputPort("hand.desired_state", self._group_index[0])
         self.DeclareStateOutputPort("closer.status", self._group_index[1])
         # Unrestricted updates run before the plant's discrete step at the same time, so the
@@ -134,28 +129,19 @@ class HandCloser(LeafSystem):
     def _initialize(self, context, state):
         preshape = np.array(self.GetInputPort("hand.preshape").Eval(context), dtype=float)
         self._write(state, self._initial(preshape, context.get_time()))
-        state.get_mutable_discrete_state(self._trial).SetFromVector(self._trial_input(context))
 
     def restart(self, context) -> None:
-        """Starts again from settle at the current ``hand.preshape`` and ``closer.trial``, now,
-        in the closer's ``context`` (as initialisation does): for a driver that has just moved
-        the palm between two simulation steps."""
+        """Starts again from settle at the current ``hand.preshape``, now, in the closer's
+        ``context``, as initialisation does: for a driver that moves the palm while the
+        simulation is paused between two steps, so the plant's next step tracks the new preshape."""
         self._initialize(context, context.get_mutable_state())
 
-    def _trial_input(self, context) -> np.ndarray:
-        port = self.GetInputPort("closer.trial")
-        return np.array(port.Eval(context)) if port.HasValue(context) else np.zeros(1)
-
     def _update(self, context, state):
-        trial = self._trial_input(context)
-        if trial[0] != context.get_discrete_state(self._trial).get_value()[0]:
-            self._initialize(context, state)
-            return
         if self.phase(context) == _CLOSED:
             return
         x, k = self._read(context), self._scalar
         phase = x[k["phase"]]
-        # Time since the start as whole control periods: a restarted closer (``closer.trial``)
+        # Time since the start as whole control periods: a restarted closer (`restart`)
         # then decides exactly as one started at t = 0 (where this is the clock itself).
         period = self._protocol.control_period
         t = round((context.get_time() - x[k["start"]]) / period) * period

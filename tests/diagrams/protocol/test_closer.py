@@ -10,7 +10,7 @@ from diagrams.station.config import load_station_config
 def test_closer_reads_only_what_a_real_hand_reports(hand):
     closer = HandCloser(hand, load_station_config().protocol, num_taxels=424)
     inputs = [closer.get_input_port(i).get_name() for i in range(closer.num_input_ports())]
-    assert inputs == ["hand.preshape", "hand.state", "hand.tactile_pressure", "closer.trial"]
+    assert inputs == ["hand.preshape", "hand.state", "hand.tactile_pressure"]
     outputs = [closer.get_output_port(i).get_name() for i in range(closer.num_output_ports())]
     assert outputs == ["hand.desired_state", "closer.status"]
 
