@@ -110,23 +110,43 @@ def estimate_normals(points: np.ndarray, toward: np.ndarray | None = None) -> np
     return normals
 
 
+def crop_cloud(cloud_W: PointCloud, p_WC: np.ndarray, center_W: np.ndarray,
+               crop_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The finite points of a camera's cloud in W within a box of half-width ``crop_radius``
+    around ``center_W``, with normals estimated and turned toward the camera at ``p_WC``; points
+    whose normal could not be estimated are dropped. Each (N, 3), in W."""
+    center_W = np.asarray(center_W, float)
+    cropped = cloud_W.Crop(center_W - crop_radius, center_W + crop_radius)
+    points_W = cropped.xyzs()[:, np.all(np.isfinite(cropped.xyzs()), axis=0)].T
+    if len(points_W) < NORMAL_NEIGHBOURS:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    normals_W = estimate_normals(points_W, toward=p_WC)
+    keep = np.linalg.norm(normals_W, axis=1) > 0.5
+    return points_W[keep], normals_W[keep]
+
+
+def sample_cloud(points: np.ndarray, normals: np.ndarray, num_points: int = CLOUD_POINTS):
+    """``num_points`` of a cloud by farthest-point sampling (drawn with replacement, seeded,
+    from a smaller one): (points, normals), each (num_points, 3)."""
+    if len(points) > num_points:
+        keep = farthest_point_sample(torch.from_numpy(np.asarray(points, float))[None], num_points)[0].numpy()
+    else:
+        keep = np.random.default_rng(0).choice(len(points), num_points, replace=True)
+    return points[keep], normals[keep]
+
+
 def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float):
     start = time.perf_counter()
     plant = station.GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("object"), X_WO)
     cloud_W = station.GetOutputPort(f"{camera.name}.point_cloud").Eval(context)
-    p_WO = X_WO.translation()
-    cropped = cloud_W.Crop(p_WO - crop_radius, p_WO + crop_radius)
-    points_W = cropped.xyzs()[:, np.all(np.isfinite(cropped.xyzs()), axis=0)].T
-    if len(points_W) < NORMAL_NEIGHBOURS:
-        return np.zeros((0, 3)), np.zeros((0, 3)), time.perf_counter() - start
-    normals_W = estimate_normals(points_W, toward=camera.X_PB.GetDeterministicValue().translation())
+    points_W, normals_W = crop_cloud(cloud_W, camera.X_PB.GetDeterministicValue().translation(), X_WO.translation(),
+                                     crop_radius)
     X_OW = X_WO.inverse()
     points_O = points_W @ X_OW.rotation().matrix().T + X_OW.translation()
     normals_O = normals_W @ X_OW.rotation().matrix().T
-    keep = np.linalg.norm(normals_O, axis=1) > 0.5
-    return points_O[keep], normals_O[keep], time.perf_counter() - start
+    return points_O, normals_O, time.perf_counter() - start
 
 
 def capture_views(station, context, cameras: list[CameraConfig], directions_O: np.ndarray, distance: float,
@@ -146,11 +166,8 @@ def capture_views(station, context, cameras: list[CameraConfig], directions_O: n
         normals.append(n)
         seconds += t
     points, normals = np.concatenate(points), np.concatenate(normals)
-    if len(points) > num_points:
-        keep = farthest_point_sample(torch.from_numpy(points)[None], num_points)[0].numpy()
-    else:
-        keep = np.random.default_rng(0).choice(len(points), num_points, replace=True)
-    return PartialCloud(points[keep], normals[keep], len(points), seconds)
+    sampled_points, sampled_normals = sample_cloud(points, normals, num_points)
+    return PartialCloud(sampled_points, sampled_normals, len(points), seconds)
 
 
 def cloud_frame(points: np.ndarray) -> RigidTransform:

@@ -11,13 +11,14 @@ from pydrake.systems.analysis import Simulator
 from diagrams.methods.budgeted import split_for_verification
 from diagrams.methods.registry import make_method
 from diagrams.pipeline.diagram import MakeGraspPipeline
-from diagrams.pipeline.palm_placement import RunVerifiedGrasp, SimulatedPalm, verification_end_time
+from diagrams.pipeline.palm_placement import RunVerifiedGrasp, verification_end_time
 from diagrams.pipeline.verification import Stage
 from diagrams.protocol.outcome import PENDING
 from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.objects import object_rng
 from diagrams.runs.propose import grasp_request
 from diagrams.station.config import load_station_config
+from diagrams.station.palm_mover import SimulatedPalm
 from diagrams.systems.point_cloud import make_point_cloud
 
 CANDIDATES, GRASPS, K = 16, 4, 2

@@ -5,3 +5,4 @@ lcm-gen 1.5.3
 """
 
 from .lcmt_palmhand_tactile import lcmt_palmhand_tactile as lcmt_palmhand_tactile
+from .lcmt_palmhand_palm import lcmt_palmhand_palm as lcmt_palmhand_palm

@@ -1,0 +1,177 @@
+"""What a verification budget k buys: the deployable pipeline (``tactile-refined-k*``) for
+k = 1, 2, 4, 8, with the actor on and off, beside palm-diffusion from the same cloud and the
+proxy's ranking alone (k = 0), on the same objects, candidates and verifications.
+
+    python benchmarks/verify_budget_sr.py [--split unseen] [--objects 100] [--grasps 8]
+        [--candidates 64] [--budgets 1 2 4 8] [--seed 0] [--workers N] [--out runs/verify_budget_sr]
+        [--compare results/tables/unseen/tactile-refined ...]
+
+Per object: palm-diffusion proposes the candidate budget from the cloud alone (the object's
+whole surface cloud, as ``palmgrasp eval`` gives), the no-tactile critic orders those that pass
+the cloud's pre-check (`diagrams.methods.budgeted.split_for_verification`), the hand settles and
+closes at the best max(k) once (`GraspVerifier`, protocol phases 1-3), and for each k the first k
+signatures are refined (`refine_split`; actor off: the tactile critic re-ranks them unmoved).
+So the conditions differ only in what they read, paired by construction. Each condition's G
+grasps are executed under protocol v1 (no disturbance test); a grasp shared by conditions is
+rolled out once.
+
+Printed per condition: SR (95% CI) overall and per source, the actor's paired effect at each k,
+paired differences to palm-diffusion (cloud) and to each ``--compare`` run (committed per-grasp
+records of the same objects and seed, e.g. ``tactile-refined``, which verifies all 64 with the
+model's pre-check), and the cost per object: compute core-s (proposal: anchors and sampling;
+proxy; refinement at k) and the hand's simulated seconds of closing at k (what a real hand would
+spend). Objects: the seeded choice ``palmgrasp eval`` makes (the first ``--objects`` of the
+report holdout for ``--split seen``). Resumable: an object's records are written once all its
+conditions are done.
+"""
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diagrams.methods.budgeted import VerificationSplit, refine_split, split_for_verification
+from diagrams.methods.refined import settle_close
+from diagrams.methods.registry import make_method
+from diagrams.protocol.rollout import RolloutRunner
+from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
+from diagrams.runs.objects import select_objects, worker_context
+from diagrams.runs.parallel import run_tasks
+from diagrams.runs.propose import grasp_request
+from diagrams.station.config import load_station_config
+from learned.shipped import shipped_holdout
+from learned.threads import torch_threads
+from object_models import ObjectLibrary
+
+BASE, PROXY = "palm-diffusion (cloud)", "proxy only (k=0)"
+
+
+def condition_name(k: int, actor: bool) -> str:
+    return f"k={k}" + ("" if actor else " actor off")
+
+
+def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
+    """(id, records of every condition, error) of one object, in a worker."""
+    object_id, grasps, candidates, budgets, seed = task
+    try:
+        library, hand = worker_context()
+        asset = library.load(object_id)
+        config = load_station_config()
+        method = make_method("palm-diffusion")
+        request = grasp_request(method, asset, hand, config, candidates, grasps, seed)
+        runner = RolloutRunner(hand, asset, config)
+        with torch_threads(1):
+            cpu0 = time.process_time()
+            base = method.propose(dataclasses.replace(request, verifier=None, num_grasps=candidates)).q
+            cpu1 = time.process_time()
+            split = split_for_verification(base, asset.points_O, asset.normals_O, hand, max(budgets))
+            cpu2 = time.process_time()
+            verified = [settle_close(request.verifier, q) for q in split.to_verify]
+            ranked = {BASE: (base[:grasps], 0.0), PROXY: (_proxy_order(split)[:grasps], 0.0)}
+            for k in budgets:
+                for actor in (True, False):
+                    cpu3 = time.process_time()
+                    refined, _ = refine_split(_first(split, k), verified[:k], asset.points_O, asset.normals_O, hand,
+                                              grasps, actor)
+                    ranked[condition_name(k, actor)] = (refined.q, time.process_time() - cpu3)
+    except Exception as error:  # one bad object is recorded and the benchmark goes on
+        return object_id, [], f"{type(error).__name__}: {error}"
+    closing = [np.nan if v is None or v.precheck_failure else v.closed_at for v in verified]
+    rollouts: dict[bytes, dict] = {}
+    records = []
+    for condition, (q_all, refine_cpu) in ranked.items():
+        k = int(condition.split()[0][2:]) if condition.startswith("k=") else 0
+        cost = {"base_cpu_s": cpu1 - cpu0, "proxy_cpu_s": cpu2 - cpu1 if condition != BASE else 0.0,
+                "refine_cpu_s": refine_cpu, "closing_sim_s": float(np.nansum(closing[:k])), "verified": k}
+        for i, q in enumerate(q_all):
+            key = np.asarray(q, dtype=float).tobytes()
+            if key not in rollouts:
+                rollouts[key] = runner.run(q, disturbance=False).to_record()
+            records.append({"object_id": object_id, "source": asset.source, "category": asset.category,
+                            "condition": condition, "grasp_index": i, **cost, **rollouts[key]})
+    return object_id, records, None
+
+
+def _proxy_order(split: VerificationSplit) -> np.ndarray:
+    return np.concatenate([split.to_verify, split.unverified, split.failed])
+
+
+def _first(split: VerificationSplit, k: int) -> VerificationSplit:
+    """The split a budget of k makes: the first k to verify, the rest unverified in the proxy's order."""
+    return VerificationSplit(split.to_verify[:k], np.concatenate([split.to_verify[k:], split.unverified]),
+                             split.failed, split.proxy)
+
+
+def _objects(split: str, count: int, seed: int) -> list[str]:
+    if split == "seen":
+        return list(shipped_holdout("report", count))
+    return select_objects(ObjectLibrary.default(), "unseen", count, seed)
+
+
+def _cost_line(records: list[dict]) -> str:
+    first = [r for r in records if r["grasp_index"] == 0]
+    mean = {key: float(np.mean([r[key] for r in first])) for key in
+            ("base_cpu_s", "proxy_cpu_s", "refine_cpu_s", "closing_sim_s")}
+    compute = mean["base_cpu_s"] + mean["proxy_cpu_s"] + mean["refine_cpu_s"]
+    return (f"compute {compute:.2f} core-s (proposal {mean['base_cpu_s']:.2f}, proxy {mean['proxy_cpu_s']:.2f}, "
+            f"refine {mean['refine_cpu_s']:.3f}); closing {mean['closing_sim_s']:.2f} simulated s")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--split", choices=("unseen", "seen"), default="unseen")
+    parser.add_argument("--objects", type=int, default=100)
+    parser.add_argument("--grasps", type=int, default=8)
+    parser.add_argument("--candidates", type=int, default=64)
+    parser.add_argument("--budgets", type=int, nargs="+", default=[1, 2, 4, 8])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path("runs/verify_budget_sr"))
+    parser.add_argument("--compare", type=Path, nargs="*", default=[],
+                        help="run folders with grasps.jsonl of the same objects and seed")
+    args = parser.parse_args()
+    if min(args.budgets) < 1 or max(args.budgets) > args.candidates:
+        parser.error(f"--budgets {args.budgets}: each k must be 1 to --candidates {args.candidates}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")}
+    manifest = args.out / "settings.json"
+    if manifest.exists() and json.loads(manifest.read_text()) != settings:
+        raise SystemExit(f"{manifest}: another run's settings ({manifest.read_text().strip()}); use another --out")
+    manifest.write_text(json.dumps(settings))
+    records_path, errors_path = args.out / "grasps.jsonl", args.out / "errors.jsonl"
+    ids = _objects(args.split, args.objects, args.seed)
+    done = {r["object_id"] for r in read_jsonl(records_path)} | {e["object_id"] for e in read_jsonl(errors_path)}
+    tasks = [(i, args.grasps, args.candidates, sorted(args.budgets), args.seed) for i in ids if i not in done]
+    start = time.perf_counter()
+    for object_id, records, error in run_tasks(_object_records, tasks, args.workers):
+        if error is not None:
+            append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
+            print(f"object '{object_id}' skipped: {error}")
+            continue
+        append_jsonl(records_path, records)
+    records = [r for r in read_jsonl(records_path) if r["object_id"] in set(ids)]
+    print(f"{args.split}: {len({r['object_id'] for r in records})} objects, G = {args.grasps} of {args.candidates}, "
+          f"from the whole surface cloud ({time.perf_counter() - start:.0f} s this run; "
+          f"{len(read_jsonl(errors_path))} object errors)")
+    groups = {c: [r for r in records if r["condition"] == c] for c in dict.fromkeys(r["condition"] for r in records)}
+    for condition, group in groups.items():
+        summary = summarize(group, disturbance=False, seed=args.seed)
+        print(f"{condition:<24} {format_rates(summary)}; {_cost_line(group)}; reasons {summary['reasons']}")
+        for source, rates in summary["by_source"].items():
+            print(f"{'':<26}{source:<14} {format_rates(rates)}")
+    for k in sorted(args.budgets):
+        on, off = groups.get(condition_name(k, True), []), groups.get(condition_name(k, False), [])
+        print(f"actor at k={k}: on - off {format_difference(paired_difference(on, off, args.seed))}")
+    others = {BASE: groups.get(BASE, [])}
+    others.update({str(path): read_jsonl(path / "grasps.jsonl") for path in args.compare})
+    for condition, group in groups.items():
+        lines = [f"{name}: {format_difference(paired_difference(group, other, args.seed))}"
+                 for name, other in others.items() if name != condition and other]
+        print(f"{condition} minus " + "; ".join(lines))
+
+if __name__ == "__main__":
+    main()
