@@ -1,4 +1,4 @@
-"""The ``palmgrasp`` command: ``demo``, ``grasp``, ``eval``, ``dataset``, ``train``, ``hand-sim`` and
+"""The ``palmgrasp`` command: ``demo``, ``grasp``, ``eval``, ``dataset``, ``train``, ``hand-sim``, ``pick`` and
 ``list`` (the registered methods, or the library's object ids with their categories and splits)."""
 
 from __future__ import annotations
@@ -93,6 +93,23 @@ def _parser() -> argparse.ArgumentParser:
     hand_sim.add_argument("--lcm", default=None, help="LCM URL (default: the config's hand_driver bus)")
     hand_sim.add_argument("--duration", type=float, default=None, help="simulated s (default: until Ctrl-C)")
     hand_sim.add_argument("--config", default=None, help="station YAML (default: protocol v1, LcmHandDriver)")
+    hand_sim.add_argument("--object-at", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
+                          help="the object's bounding-box centre in W, m (default: in front of the palm); "
+                               "for pick: 0 0.5 0")
+    picking = commands.add_parser("pick", help="plan from the camera, verify k candidates by closing the hand, "
+                                               "execute: against the hand and camera on LCM (diagrams/runs/pick.py)")
+    picking.add_argument("--lcm", default=None, help="LCM URL (default: the config's hand_driver bus)")
+    picking.add_argument("--config", default=None, help="station YAML with an LcmHandDriver and a camera "
+                                                        "(default: diagrams/station/pick_station.yaml)")
+    picking.add_argument("--verify", type=int, default=4, help="k: candidates to close the hand at (1 to --candidates)")
+    picking.add_argument("--candidates", type=int, default=64)
+    picking.add_argument("--grasps", type=int, default=8, help="ranked grasps recorded (the first is executed)")
+    picking.add_argument("--seed", type=int, default=0)
+    picking.add_argument("--camera", default=None, help="the camera to plan from (default: the config's first)")
+    picking.add_argument("--crop-center", type=float, nargs=3, default=(0.0, 0.5, 0.0), metavar=("X", "Y", "Z"),
+                         help="the workspace's centre in W, m")
+    picking.add_argument("--crop-half-width", type=float, default=0.15, help="the workspace box's half-width, m")
+    picking.add_argument("--out", type=Path, default=Path("pick_out"))
     listing = commands.add_parser("list", help="the grasp methods, or the object ids (with category and split)")
     listing.add_argument("what", choices=["methods", "objects"])
     listing.add_argument("--split", choices=["seen", "unseen"], default=None, help="objects of one split only")
@@ -183,7 +200,12 @@ def _run(args) -> int:
                          candidates=args.candidates, seed=args.seed, out=args.out, sim=not args.no_sim)
     elif args.command == "hand-sim":
         from diagrams.station.hand_sim import run_hand_sim
-        run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config)
+        run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config,
+                     object_at=args.object_at)
+    elif args.command == "pick":
+        from diagrams.runs.pick import PickSettings, run_pick
+        run_pick(args.lcm, args.config, PickSettings(args.verify, args.candidates, args.grasps, args.seed, args.camera,
+                                                     tuple(args.crop_center), args.crop_half_width), args.out)
     elif args.command == "dataset":
         _dataset(args)
     elif args.command == "list":

@@ -145,7 +145,8 @@ def _add_verification(builder, station, ranker, hand: HandSpec, config: StationC
     chooser = builder.AddNamedSystem("chooser", VerificationChooser(hand, budget, config.protocol))
     refiner = builder.AddNamedSystem("refiner", GraspRefiner(hand, num_grasps, config.protocol, actor))
     verification = builder.AddNamedSystem("verification", GraspVerification(
-        len(hand.joint_names), TactileLayout.from_hand(hand).num_taxels, config.plant.time_step, budget, rank))
+        len(hand.joint_names), TactileLayout.from_hand(hand).num_taxels, config.plant.time_step, budget,
+        hand.open_pose, rank))
     builder.Connect(ranker.GetOutputPort("grasp.ranked"), chooser.GetInputPort("grasp.ranked"))
     builder.ConnectInput("object.cloud", chooser.GetInputPort("object.cloud"))
     builder.ConnectInput("object.cloud", refiner.GetInputPort("object.cloud"))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.framework import EventStatus
@@ -36,13 +37,15 @@ class VerifiedRun:
     outcome: object
 
 
-def RunVerifiedGrasp(simulator, pipeline, palm, end_time: float, control_period: float) -> VerifiedRun:
+def RunVerifiedGrasp(simulator, pipeline, palm, end_time: float, control_period: float,
+                     abort: Callable[[], str | None] | None = None) -> VerifiedRun:
     """Runs ``pipeline`` (built with ``verify``, a subsystem of the simulated diagram or that
     diagram itself) in ``simulator`` from its current context until the executed grasp is
     judged (simulation) or closed (hardware), or ``end_time`` s. ``palm`` has ``place(root_context,
     trial, q)``, returning the hold direction in W for the trial (or None on hardware); requests
     are answered at the first tick of ``control_period`` after they appear, so the closer
-    starts at the update at which the palm arrives."""
+    starts at the update at which the palm arrives. ``abort()``, asked after every step, names
+    a reason to stop (e.g. the hand's watchdog tripped): a RuntimeError with it."""
     root = simulator.get_mutable_context()
     context = pipeline.GetMyMutableContextFromRoot(root)
     verification, closer = pipeline.GetSubsystemByName("verification"), pipeline.GetSubsystemByName("closer")
@@ -62,7 +65,12 @@ def RunVerifiedGrasp(simulator, pipeline, palm, end_time: float, control_period:
             return False
         return not judged or pipeline.GetOutputPort("grasp.outcome").Eval(context).reason != PENDING
 
+    stopped = {"reason": None}
+
     def monitor(root_context):
+        stopped["reason"] = abort() if abort is not None else None
+        if stopped["reason"] is not None:
+            return EventStatus.ReachedTermination(verification, stopped["reason"])
         request = pipeline.GetOutputPort("palm.request").Eval(context)
         ticks = root_context.get_time() / control_period
         if int(request[0]) > placed["trial"] and abs(ticks - round(ticks)) < 1e-6:
@@ -76,6 +84,10 @@ def RunVerifiedGrasp(simulator, pipeline, palm, end_time: float, control_period:
     simulator.Initialize()
     while not finished() and root.get_time() < end_time - 1e-9:
         simulator.AdvanceTo(end_time)
+        if stopped["reason"] is not None:
+            simulator.clear_monitor()
+            raise RuntimeError(f"verification stopped at trial {placed['trial']}, t = {root.get_time():.3f} s: "
+                               f"{stopped['reason']}")
         request = pipeline.GetOutputPort("palm.request").Eval(context)
         if int(request[0]) > placed["trial"]:
             answer(int(request[0]), np.array(request[1:]))

@@ -81,14 +81,18 @@ class GraspVerification(LeafSystem):
     trial, number of signatures]. ``execution.closer_status`` is ``closer.status`` during the
     execution trial and [settle, NaN] before, for the hold load and the judge.
 
-    `start` asks for the first trial. The sequencer updates every ``period`` s (the plant's
+    Until `start` asks for the first trial, ``hand.preshape`` is ``rest_preshape`` (the hand
+    held safely while a camera is read). The sequencer updates every ``period`` s (the plant's
     time step, so a signature is read at the state the closer's own monitor would read). A
     ``grasp.to_verify`` of none or more than ``max_verify`` grasps is a ValueError naming the port.
     """
 
-    def __init__(self, num_joints: int, num_taxels: int, period: float, max_verify: int, rank: int = 0):
+    def __init__(self, num_joints: int, num_taxels: int, period: float, max_verify: int, rest_preshape,
+                 rank: int = 0):
         super().__init__()
         self._n, self._rank, self._max_verify = int(num_joints), int(rank), int(max_verify)
+        if np.shape(rest_preshape) != (num_joints,):
+            raise ValueError(f"GraspVerification: rest_preshape must have shape ({num_joints},)")
         empty = RankedGrasps(np.zeros((0, GRASP_DIM)), np.zeros(0))
         self.DeclareAbstractInputPort("grasp.to_verify", AbstractValue.Make(empty))
         self.DeclareAbstractInputPort("grasp.refined", AbstractValue.Make(empty))
@@ -96,7 +100,7 @@ class GraspVerification(LeafSystem):
         self.DeclareVectorInputPort("closer.status", 2)
         self.DeclareVectorInputPort("hand.state", 2 * num_joints)
         self.DeclareVectorInputPort("hand.tactile_pressure", num_taxels)
-        initial = Trials(Stage.VERIFYING, 1, np.full(GRASP_DIM, np.nan), np.nan, ())
+        initial = Trials(Stage.VERIFYING, 1, np.concatenate([np.full(9, np.nan), rest_preshape]), np.nan, ())
         self._state = self.DeclareAbstractState(AbstractValue.Make(initial))
         state_ticket = {self.abstract_state_ticket(self._state)}
         self.DeclareVectorOutputPort("palm.request", 1 + GRASP_DIM, self._calc_request, state_ticket)

@@ -88,6 +88,11 @@ class HandCommandReceiver(LeafSystem):
         theta = self.GetInputPort("hand.state").Eval(context)[: self._n]
         state.get_mutable_vector(self._theta).SetFromVector(theta)
 
+    def hold(self, context, theta) -> None:
+        """Holds ``theta`` until the next command, in the receiver's ``context`` (whoever moved
+        the hand's joints there between two steps: `diagrams.station.palm_lcm.HandSimPalm`)."""
+        context.get_mutable_discrete_state(self._theta).SetFromVector(np.asarray(theta, dtype=float))
+
     def _update(self, context, state):
         command = self.GetInputPort("lcmt_allegro_command").Eval(context)
         if command.num_joints == 0:
@@ -201,6 +206,16 @@ def default_object_pose(hand: HandSpec, asset: ObjectAsset) -> RigidTransform:
     return RigidTransform(centre - (lo + hi) / 2)
 
 
+def object_pose_at(asset: ObjectAsset, p_W) -> RigidTransform:
+    """X_WO of the object unrotated (R_WO = I) with its bounding box (of ``asset.points_O``)
+    centred at ``p_W`` (3, m); a ValueError unless three finite numbers."""
+    p_W = np.asarray(p_W, dtype=float)
+    if p_W.shape != (3,) or not np.isfinite(p_W).all():
+        raise ValueError(f"--object-at {p_W.tolist()}: must be three finite numbers (m, in W)")
+    points = np.asarray(asset.points_O)
+    return RigidTransform(p_W - (points.min(axis=0) + points.max(axis=0)) / 2)
+
+
 def MakeHandSim(config: StationConfig, hand: HandSpec, asset: ObjectAsset, lcm=None, X_WO=None, theta=None):
     """The simulated hand on LCM, named ``HandSim``.
 
@@ -284,22 +299,28 @@ def MakeHandSim(config: StationConfig, hand: HandSpec, asset: ObjectAsset, lcm=N
 
 
 def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, duration: float | None = None,
-                 config: StationConfig | str | None = None, out=print) -> dict:
+                 config: StationConfig | str | None = None, object_at=None, out=print) -> dict:
     """``palmgrasp hand-sim``: ``MakeHandSim`` for object ``object_id`` (default: the bundled
-    can) placed by `default_object_pose`, under a Simulator at real-time rate 1.0, until Ctrl-C
+    can) placed by `default_object_pose` or, with ``object_at`` (3, m in W), unrotated with its
+    bounding box centred there (`object_pose_at`: e.g. in a camera's view, away from the hand,
+    for ``palmgrasp pick``), under a Simulator at real-time rate 1.0, until Ctrl-C
     (SIGINT or SIGTERM) or ``duration`` s of simulated time. ``config`` (a StationConfig or a
     YAML path; default: the packaged one) gets an ``LcmHandDriver`` with its defaults where it
     has a simulated one; ``lcm_url`` replaces the driver's bus URL. Returns (and prints) the
     status messages published, the wall and simulated time, the status rate per wall second
-    and the real-time rate reached.
+    and the real-time rate reached. Between steps of 0.02 s it answers palm requests
+    (`diagrams.station.palm_lcm.HandSimPalm`: the simulated world moves the object for the
+    welded palm, the object staying where the last close left it).
 
     A ValueError (one line, naming the option) before anything is built where ``duration`` is
     not a positive number of seconds (NaN, 0 or negative; inf runs until Ctrl-C) or where
     liblcm cannot open the bus's URL (``lcm_url`` or the config's)."""
-    from pydrake.lcm import DrakeLcmParams
+    from pydrake.lcm import DrakeLcm, DrakeLcmParams
     from pydrake.systems.analysis import Simulator
+    from pydrake.systems.lcm import LcmInterfaceSystem
 
     from diagrams.station.config import LcmHandDriver, load_station_config
+    from diagrams.station.palm_lcm import HandSimPalm
     from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 
     if duration is not None and not (isinstance(duration, (int, float)) and duration > 0):
@@ -323,12 +344,18 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
         check_lcm_url(config.lcm_buses[driver.lcm_bus].lcm_url, f"lcm_buses.{driver.lcm_bus}.lcm_url")
     hand = HandSpec.load()
     asset = ObjectLibrary.default().load(object_id)
-    diagram = MakeHandSim(config, hand, asset)
-    status = diagram.GetSubsystemByName("status_sender")
+    X_WO = default_object_pose(hand, asset) if object_at is None else object_pose_at(asset, object_at)
+    url = config.lcm_buses[driver.lcm_bus].lcm_url
+    lcm = DrakeLcm(url)
+    builder = DiagramBuilder()
+    hand_sim = builder.AddNamedSystem("hand_sim", MakeHandSim(config, hand, asset, builder.AddSystem(
+        LcmInterfaceSystem(lcm)), X_WO=X_WO))
+    diagram = builder.Build()
+    status = hand_sim.GetSubsystemByName("status_sender")
+    palm = HandSimPalm(hand_sim, lcm, X_WO, hand.num_joints)
     simulator = Simulator(diagram)
     simulator.set_target_realtime_rate(1.0)
     simulator.Initialize()
-    url = config.lcm_buses[driver.lcm_bus].lcm_url
     out(f"hand-sim: object {object_id} on {url}: command {driver.command_channel}, status "
         f"{driver.status_channel}, tactile {driver.tactile_channel} every {driver.status_period:g} s", flush=True)
     stop = {"now": False}
@@ -341,7 +368,10 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
     try:
         end = math.inf if duration is None else float(duration)
         while not stop["now"] and simulator.get_context().get_time() < end - 1e-9:
-            simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.1))
+            simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.02))
+            if palm.answer(simulator.get_mutable_context()):
+                out(f"hand-sim: palm at trial {palm.palm.drift[-1].trial} (the object had moved "
+                    f"{1e3 * palm.palm.drift[-1].distance:.1f} mm)", flush=True)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
