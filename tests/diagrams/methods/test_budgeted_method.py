@@ -1,0 +1,51 @@
+"""diagrams/methods/budgeted.py: the deployable pipeline as a method: k verifications, the cloud's
+pre-check only (never the object model's), G grasps, the verified ones first."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from diagrams.methods.registry import make_method, method_info
+from diagrams.runs.propose import checked_proposal, grasp_request
+from diagrams.station.config import load_station_config
+
+CANDIDATES, GRASPS = 16, 4
+
+
+@pytest.mark.parametrize("name, k", [("tactile-refined-k1", 1), ("tactile-refined-k2", 2)])
+def test_k_candidates_are_settle_closed_and_the_model_is_never_pre_checked(hand, can, name, k):
+    method = make_method(name)
+    request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
+    ranked = checked_proposal(method, request)
+    counts = request.verifier.counts
+    assert counts["settle_close"] == k and counts["precheck"] == 0  # no model pre-check in this path
+    assert ranked.q.shape == (GRASPS, 29)
+    verified = np.isfinite(ranked.scores)
+    assert verified.sum() == method.stats.verified <= k and np.all(verified[: verified.sum()])
+    assert np.all(np.isnan(ranked.details["critic_mean"][~verified]))
+    assert method_info(name).tactile and not method_info(name).from_cloud
+
+
+def test_the_actor_off_keeps_every_verified_candidate(hand, can):
+    method = make_method("tactile-refined-k2")
+    method.actor = False
+    request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
+    ranked = checked_proposal(method, request)
+    assert method.stats.moved == 0 and np.all(ranked.details["refined"][np.isfinite(ranked.scores)] == 0)
+
+
+@pytest.mark.parametrize("k, words", [(0, "k = 0"), (CANDIDATES + 1, f"budget {CANDIDATES}")])
+def test_a_budget_outside_the_candidates_is_named(hand, can, k, words):
+    method = make_method("tactile-refined-k1")
+    method.verify = k
+    request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
+    with pytest.raises(ValueError, match=words):
+        method.propose(request)
+
+
+def test_a_cloud_alone_cannot_verify(hand, can):
+    method = make_method("tactile-refined-k1")
+    request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
+    with pytest.raises(ValueError, match="palmgrasp pick"):
+        method.propose(dataclasses.replace(request, verifier=None))
