@@ -10,30 +10,34 @@ Per object: palm-diffusion proposes the candidate budget from the cloud alone (t
 whole surface cloud, as ``palmgrasp eval`` gives), the no-tactile critic orders those that pass
 the cloud's pre-check (`diagrams.methods.budgeted.split_for_verification`), the hand settles and
 closes at the best max(k) once (`GraspVerifier`, protocol phases 1-3), and for each k the first k
-signatures are refined (`refine_split`; actor off: the tactile critic re-ranks them unmoved).
+signatures are refined (`refine_split`; actor off: the tactile critic re-ranks them unmoved),
+ranked either before the unverified ones or merged with them by the critics' bounds.
 So the conditions differ only in what they read, paired by construction. Each condition's G
 grasps are executed under protocol v1 (no disturbance test); a grasp shared by conditions is
 rolled out once.
 
-Printed per condition: SR (95% CI) overall and per source, the actor's paired effect at each k,
+Printed per condition: SR (95% CI) overall and per source, the SR of the executed grasp (rank
+0, what ``palmgrasp pick`` executes), the actor's paired effect at each k,
 paired differences to palm-diffusion (cloud) and to each ``--compare`` run (committed per-grasp
 records of the same objects and seed, e.g. ``tactile-refined``, which verifies all 64 with the
 model's pre-check), and the cost per object: compute core-s (proposal: anchors and sampling;
 proxy; refinement at k) and the hand's simulated seconds of closing at k (what a real hand would
 spend). Objects: the seeded choice ``palmgrasp eval`` makes (the first ``--objects`` of the
-report holdout for ``--split seen``). Resumable: an object's records are written once all its
-conditions are done.
+seen split's report or selection holdout for ``--split report`` or ``selection``: choose a
+variant on the selection holdout, never on unseen or report objects). Resumable: an object's
+records are written once all its conditions are done; one command per ``--out`` at a time.
 """
 
 import argparse
 import dataclasses
+import itertools
 import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from diagrams.methods.budgeted import VerificationSplit, refine_split, split_for_verification
+from diagrams.methods.budgeted import RANKING, RANKINGS, VerificationSplit, refine_split, split_for_verification
 from diagrams.methods.refined import settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
@@ -42,6 +46,7 @@ from diagrams.runs.metrics import format_difference, format_rates, paired_differ
 from diagrams.runs.objects import select_objects, worker_context
 from diagrams.runs.parallel import run_tasks
 from diagrams.runs.propose import grasp_request
+from diagrams.runs.run_lock import directory_lock
 from diagrams.station.config import load_station_config
 from learned.shipped import shipped_holdout
 from learned.threads import torch_threads
@@ -50,8 +55,8 @@ from object_models import ObjectLibrary
 BASE, PROXY = "palm-diffusion (cloud)", "proxy only (k=0)"
 
 
-def condition_name(k: int, actor: bool) -> str:
-    return f"k={k}" + ("" if actor else " actor off")
+def condition_name(k: int, actor: bool, ranking: str = RANKING) -> str:
+    return f"k={k}" + ("" if ranking == "verified-first" else f" {ranking}") + ("" if actor else " actor off")
 
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
@@ -72,12 +77,11 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             cpu2 = time.process_time()
             verified = [settle_close(request.verifier, q) for q in split.to_verify]
             ranked = {BASE: (base[:grasps], 0.0), PROXY: (_proxy_order(split)[:grasps], 0.0)}
-            for k in budgets:
-                for actor in (True, False):
-                    cpu3 = time.process_time()
-                    refined, _ = refine_split(_first(split, k), verified[:k], asset.points_O, asset.normals_O, hand,
-                                              grasps, actor)
-                    ranked[condition_name(k, actor)] = (refined.q, time.process_time() - cpu3)
+            for k, actor, ranking in itertools.product(budgets, (True, False), RANKINGS):
+                cpu3 = time.process_time()
+                refined, _ = refine_split(_first(split, k), verified[:k], asset.points_O, asset.normals_O, hand,
+                                          grasps, actor, ranking=ranking)
+                ranked[condition_name(k, actor, ranking)] = (refined.q, time.process_time() - cpu3)
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
     closing = [np.nan if v is None or v.precheck_failure else v.closed_at for v in verified]
@@ -107,8 +111,8 @@ def _first(split: VerificationSplit, k: int) -> VerificationSplit:
 
 
 def _objects(split: str, count: int, seed: int) -> list[str]:
-    if split == "seen":
-        return list(shipped_holdout("report", count))
+    if split in ("report", "selection"):
+        return list(shipped_holdout(split, count))
     return select_objects(ObjectLibrary.default(), "unseen", count, seed)
 
 
@@ -123,7 +127,8 @@ def _cost_line(records: list[dict]) -> str:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--split", choices=("unseen", "seen"), default="unseen")
+    parser.add_argument("--split", choices=("unseen", "report", "selection"), default="unseen",
+                        help="unseen objects, or the seen split's report or selection holdout")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
@@ -144,15 +149,16 @@ def main():
     manifest.write_text(json.dumps(settings))
     records_path, errors_path = args.out / "grasps.jsonl", args.out / "errors.jsonl"
     ids = _objects(args.split, args.objects, args.seed)
-    done = {r["object_id"] for r in read_jsonl(records_path)} | {e["object_id"] for e in read_jsonl(errors_path)}
-    tasks = [(i, args.grasps, args.candidates, sorted(args.budgets), args.seed) for i in ids if i not in done]
     start = time.perf_counter()
-    for object_id, records, error in run_tasks(_object_records, tasks, args.workers):
-        if error is not None:
-            append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
-            print(f"object '{object_id}' skipped: {error}")
-            continue
-        append_jsonl(records_path, records)
+    with directory_lock(args.out):  # one writer: a second command on the same --out is refused
+        done = {r["object_id"] for r in read_jsonl(records_path)} | {e["object_id"] for e in read_jsonl(errors_path)}
+        tasks = [(i, args.grasps, args.candidates, sorted(args.budgets), args.seed) for i in ids if i not in done]
+        for object_id, records, error in run_tasks(_object_records, tasks, args.workers):
+            if error is not None:
+                append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
+                print(f"object '{object_id}' skipped: {error}")
+                continue
+            append_jsonl(records_path, records)
     records = [r for r in read_jsonl(records_path) if r["object_id"] in set(ids)]
     print(f"{args.split}: {len({r['object_id'] for r in records})} objects, G = {args.grasps} of {args.candidates}, "
           f"from the whole surface cloud ({time.perf_counter() - start:.0f} s this run; "
@@ -160,12 +166,17 @@ def main():
     groups = {c: [r for r in records if r["condition"] == c] for c in dict.fromkeys(r["condition"] for r in records)}
     for condition, group in groups.items():
         summary = summarize(group, disturbance=False, seed=args.seed)
-        print(f"{condition:<24} {format_rates(summary)}; {_cost_line(group)}; reasons {summary['reasons']}")
+        first = summarize([r for r in group if r["grasp_index"] == 0], disturbance=False, seed=args.seed)
+        print(f"{condition:<28} {format_rates(summary)}; the executed grasp (rank 0) {format_rates(first)}; "
+              f"{_cost_line(group)}; reasons {summary['reasons']}")
         for source, rates in summary["by_source"].items():
             print(f"{'':<26}{source:<14} {format_rates(rates)}")
-    for k in sorted(args.budgets):
-        on, off = groups.get(condition_name(k, True), []), groups.get(condition_name(k, False), [])
-        print(f"actor at k={k}: on - off {format_difference(paired_difference(on, off, args.seed))}")
+    for k, ranking in itertools.product(sorted(args.budgets), RANKINGS):
+        on, off = groups.get(condition_name(k, True, ranking), []), groups.get(condition_name(k, False, ranking), [])
+        rank0 = [[r for r in group if r["grasp_index"] == 0] for group in (on, off)]
+        print(f"actor at {condition_name(k, True, ranking)}: on - off "
+              f"{format_difference(paired_difference(on, off, args.seed))}; the executed grasp "
+              f"{format_difference(paired_difference(*rank0, args.seed))}")
     others = {BASE: groups.get(BASE, [])}
     others.update({str(path): read_jsonl(path / "grasps.jsonl") for path in args.compare})
     for condition, group in groups.items():

@@ -42,6 +42,8 @@ from hand_models import HandSpec
 from learned.refiner.model import REFINER_WEIGHTS
 
 PROXY_WEIGHTS = REFINER_WEIGHTS[1]  # the critic without tactile input
+RANKINGS = ("verified-first", "merged")
+RANKING = "verified-first"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,16 +106,34 @@ class BudgetedTactileRefined(TactileRefinedMethod):
 
 
 def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
-                 actor: bool = True, protocol: ProtocolConfig | None = None) -> tuple[RankedGrasps, RefinementStats]:
+                 actor: bool = True, protocol: ProtocolConfig | None = None,
+                 ranking: str = RANKING) -> tuple[RankedGrasps, RefinementStats]:
     """Step 3 of the module doc: ``verified`` holds the signature read at each of
-    ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read)."""
+    ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read). ``ranking``
+    "verified-first" puts every verified candidate before the unverified ones; "merged" ranks
+    both by their critic's lower confidence bound, the tactile critic's for a verified one and
+    the proxy's for the rest, so a verified candidate the hand found wanting gives way."""
+    if ranking not in RANKINGS:
+        raise ValueError(f"refine_split: ranking '{ranking}': one of {RANKINGS}")
     protocol = protocol if protocol is not None else ProtocolConfig()
     refiner, encoder = load_refiner(REFINER_WEIGHTS[0])
     good = np.array([v is not None and v.precheck_failure is None for v in verified], dtype=bool)
-    rest = np.concatenate([split.unverified, split.to_verify[~good], split.failed])
     precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol)
-    return refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand, num_grasps,
-                           precheck.passes, actor=actor, rest=rest)
+    unverified, failed = split.unverified, np.concatenate([split.to_verify[~good], split.failed])
+    if ranking == "verified-first":
+        return refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand, num_grasps,
+                               precheck.passes, actor=actor, rest=np.concatenate([unverified, failed]))
+    ranked, stats = refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand,
+                                    int(good.sum()), precheck.passes, actor=actor, rest=np.zeros((0, 29)))
+    proxy = split.proxy[len(split.to_verify):]
+    score = np.concatenate([ranked.scores, proxy, np.full(len(failed), -np.inf)])
+    order = np.argsort(-score[: len(score) - len(failed)], kind="stable")
+    order = np.concatenate([order, np.arange(len(order), len(score))])[:num_grasps]  # the failed ones last
+    q_all = np.concatenate([ranked.q, unverified, failed])[order]
+    scores = score[order]
+    unscored = np.full(len(unverified) + len(failed), np.nan)
+    details = {name: np.concatenate([values, unscored])[order] for name, values in ranked.details.items()}
+    return RankedGrasps(q_all, scores, details), stats
 
 
 class TactileRefinedK1(BudgetedTactileRefined):
