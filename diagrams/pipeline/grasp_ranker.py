@@ -76,8 +76,7 @@ class GraspSelector(LeafSystem):
         - grasp.q
         - hand.preshape
 
-    ``grasp.ranked`` is a `RankedGrasps` (from `GraspRanker`, or from a refiner in the
-    pipeline's refiner slot); ``grasp.q`` the selected q (29) = (p_OH, 6-D rotation, theta)
+    ``grasp.ranked`` is a `RankedGrasps` (from `GraspRanker`); ``grasp.q`` the selected q (29) = (p_OH, 6-D rotation, theta)
     and ``hand.preshape`` its joint angles theta (20), for the `HandCloser`. Fewer ranked
     grasps than ``rank + 1`` is a ValueError naming the port.
     """

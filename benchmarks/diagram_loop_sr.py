@@ -1,0 +1,121 @@
+"""The pipeline diagram's own verification loop on the simulated station: SR of its executed
+grasp with the object restored between closes (the labelled simulation idealisation, under which
+each close reads what `GraspVerifier` reads) and without (the object stays where the last close
+left it, floating with gravity off), on the same objects and candidates.
+
+    python benchmarks/diagram_loop_sr.py [--objects 30] [--verify 4] [--candidates 64] [--seed 0]
+        [--workers N] [--out runs/diagram_loop_sr]
+
+Per object: ``MakeGraspPipeline(..., verify=k)`` from the object's whole surface cloud, run by
+`RunVerifiedGrasp` with `SimulatedPalm` once per mode; the executed grasp (rank 0 of the refined
+ranking, as ``palmgrasp pick`` executes) is judged under protocol v1. Printed: SR (95% CI) per
+mode, the paired difference (the idealisation's cost), the object's drift from where the cloud
+showed it at each trial (median, 90th percentile), and the core-s and simulated s per object.
+Objects: the seeded choice of the unseen split ``palmgrasp eval`` makes. Resumable: an object's
+records are written once both modes are done; one command per ``--out`` at a time.
+"""
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from diagrams.pipeline.diagram import MakeGraspPipeline
+from diagrams.pipeline.palm_placement import RunVerifiedGrasp, verification_end_time
+from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
+from diagrams.runs.objects import object_rng, select_objects, worker_context
+from diagrams.runs.parallel import run_tasks
+from diagrams.runs.run_lock import directory_lock
+from diagrams.station.config import load_station_config
+from diagrams.station.palm_mover import SimulatedPalm
+from diagrams.systems.point_cloud import make_point_cloud
+from learned.threads import torch_threads
+from object_models import ObjectLibrary
+
+MODES = {"restored (idealisation)": True, "left where it is": False}
+
+
+def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
+    """(id, one record per mode, error) of one object, in a worker."""
+    object_id, verify, candidates, seed = task
+    try:
+        library, hand = worker_context()
+        asset = library.load(object_id)
+        config = load_station_config()
+        torch_seed = int(object_rng(seed, object_id).integers(2**63 - 1))  # the seed palm-diffusion draws first
+        pipeline = MakeGraspPipeline(config, hand, asset, num_candidates=candidates, num_grasps=8, seed=torch_seed,
+                                     verify=verify)
+        records = []
+        for mode, restore in MODES.items():
+            cpu0 = time.process_time()
+            simulator = Simulator(pipeline)
+            context = simulator.get_mutable_context()
+            pipeline.GetInputPort("object.cloud").FixValue(context, make_point_cloud(asset.points_O, asset.normals_O))
+            palm = SimulatedPalm(pipeline.GetSubsystemByName("station"), restore=restore)
+            with torch_threads(1):
+                run = RunVerifiedGrasp(simulator, pipeline, palm, verification_end_time(config, verify),
+                                       config.protocol.control_period)
+            executed = pipeline.GetOutputPort("palm.request").Eval(context)[1:]
+            records.append({"object_id": object_id, "source": asset.source, "category": asset.category,
+                            "condition": mode, "grasp_index": 0, "q": executed.tolist(), "penetration": None,
+                            "success": run.outcome.success,
+                            "reason": run.outcome.reason, "displacement": run.outcome.displacement,
+                            "trials": run.trials, "sim_s": run.sim_s, "cpu_s": time.process_time() - cpu0,
+                            "drift_m": [d.distance for d in palm.drift], "drift_rad": [d.angle for d in palm.drift]})
+    except Exception as error:  # one bad object is recorded and the benchmark goes on
+        return object_id, [], f"{type(error).__name__}: {error}"
+    return object_id, records, None
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--objects", type=int, default=30)
+    parser.add_argument("--verify", type=int, default=4)
+    parser.add_argument("--candidates", type=int, default=64)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path("runs/diagram_loop_sr"))
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    records_path, errors_path = args.out / "grasps.jsonl", args.out / "errors.jsonl"
+    ids = select_objects(ObjectLibrary.default(), "unseen", args.objects, args.seed)
+    start = time.perf_counter()
+    with directory_lock(args.out):
+        settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "objects")}
+        manifest = args.out / "settings.json"
+        if manifest.exists() and json.loads(manifest.read_text()) != settings:
+            raise SystemExit(f"{manifest}: another run's settings ({manifest.read_text().strip()}); use another --out")
+        manifest.write_text(json.dumps(settings))
+        done = {r["object_id"] for r in read_jsonl(records_path)} | {e["object_id"] for e in read_jsonl(errors_path)}
+        tasks = [(i, args.verify, args.candidates, args.seed) for i in ids if i not in done]
+        for object_id, records, error in run_tasks(_object_records, tasks, args.workers):
+            if error is not None:
+                append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
+                print(f"object '{object_id}' skipped: {error}")
+                continue
+            append_jsonl(records_path, records)
+    records = [r for r in read_jsonl(records_path) if r["object_id"] in set(ids)]
+    objects = len({r["object_id"] for r in records})
+    print(f"the diagram's loop, k = {args.verify} of {args.candidates}, on {objects} unseen objects "
+          f"({time.perf_counter() - start:.0f} s this run; {len(read_jsonl(errors_path))} object errors)")
+    groups = {mode: [r for r in records if r["condition"] == mode] for mode in MODES}
+    for mode, group in groups.items():
+        if not group:
+            continue
+        drift = np.array([r["drift_m"] for r in group])
+        summary = summarize(group, disturbance=False, seed=args.seed)
+        print(f"{mode:<24} executed grasp {format_rates(summary)}; reasons {summary['reasons']}; core-s per object "
+              f"{np.mean([r['cpu_s'] for r in group]):.1f}, simulated s {np.mean([r['sim_s'] for r in group]):.1f}")
+        print(f"{'':<24} the object's drift at trials 2..{drift.shape[1]} (mm): median "
+              f"{np.round(1e3 * np.median(drift[:, 1:], axis=0), 1).tolist()}, p90 "
+              f"{np.round(1e3 * np.percentile(drift[:, 1:], 90, axis=0), 1).tolist()}")
+    names = list(MODES)
+    print(f"{names[1]} minus {names[0]}: {format_difference(paired_difference(groups[names[1]], groups[names[0]]))}")
+
+
+if __name__ == "__main__":
+    main()
