@@ -10,9 +10,12 @@ For one object, `BudgetedTactileRefined`
    at each through the request's verifier, which returns the joint angles and taxel pressures
    (in a diagram, `diagrams.pipeline.verification.GraspVerification` reads them from the
    hand's ports instead);
-3. refines the verified candidates on their signatures and ranks them by the tactile critic
-   (`refine_verified`: the ``tactile-refined`` refiner, ``actor`` on or off), then the
-   unverified ones in the proxy's order, then those that failed.
+3. refines the verified candidates on their signatures (`refine_verified`: the
+   ``tactile-refined`` refiner, ``actor`` on or off) and ranks them with the unverified ones
+   (`RANKING`, chosen on the selection holdout: "merged", every candidate by its critic's lower
+   confidence bound, the tactile critic's where the hand closed and the proxy's elsewhere, so a
+   candidate the hand found wanting gives way; "verified-first" puts the verified ones first),
+   then those that failed.
 
 So with k = 64 it verifies what ``tactile-refined`` verifies, from the cloud's pre-check; with
 k < G, the executed grasps beyond the k verified ones are the proxy's best.
@@ -43,7 +46,7 @@ from learned.refiner.model import REFINER_WEIGHTS
 
 PROXY_WEIGHTS = REFINER_WEIGHTS[1]  # the critic without tactile input
 RANKINGS = ("verified-first", "merged")
-RANKING = "verified-first"
+RANKING = "merged"  # chosen on the selection holdout (benchmarks/verify_budget_sr.py --split selection)
 
 
 @dataclasses.dataclass(frozen=True)

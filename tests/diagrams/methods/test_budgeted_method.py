@@ -20,10 +20,9 @@ def test_k_candidates_are_settle_closed_and_the_model_is_never_pre_checked(hand,
     ranked = checked_proposal(method, request)
     counts = request.verifier.counts
     assert counts["settle_close"] == k and counts["precheck"] == 0  # no model pre-check in this path
-    assert ranked.q.shape == (GRASPS, 29)
-    verified = np.isfinite(ranked.scores)
-    assert verified.sum() == method.stats.verified <= k and np.all(verified[: verified.sum()])
-    assert np.all(np.isnan(ranked.details["critic_mean"][~verified]))
+    assert ranked.q.shape == (GRASPS, 29) and np.all(np.diff(ranked.scores) <= 0)
+    verified = np.isfinite(ranked.details["critic_mean"])  # the tactile critic scored it; the proxy the others
+    assert verified.sum() <= method.stats.verified <= k and np.all(np.isfinite(ranked.scores))
     assert method_info(name).tactile and not method_info(name).from_cloud
 
 
@@ -32,7 +31,8 @@ def test_the_actor_off_keeps_every_verified_candidate(hand, can):
     method.actor = False
     request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
     ranked = checked_proposal(method, request)
-    assert method.stats.moved == 0 and np.all(ranked.details["refined"][np.isfinite(ranked.scores)] == 0)
+    refined = ranked.details["refined"]
+    assert method.stats.moved == 0 and np.all(refined[np.isfinite(refined)] == 0)
 
 
 @pytest.mark.parametrize("k, words", [(0, "k = 0"), (CANDIDATES + 1, f"budget {CANDIDATES}")])
