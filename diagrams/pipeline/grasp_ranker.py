@@ -76,9 +76,9 @@ class GraspSelector(LeafSystem):
         - grasp.q
         - hand.preshape
 
-    ``grasp.ranked`` is a `RankedGrasps` (from `GraspRanker`); ``grasp.q`` the selected q (29) = (p_OH, 6-D rotation, theta)
-    and ``hand.preshape`` its joint angles theta (20), for the `HandCloser`. Fewer ranked
-    grasps than ``rank + 1`` is a ValueError naming the port.
+    ``grasp.ranked`` is a `RankedGrasps` (from `GraspRanker`); ``grasp.q`` the selected q (29)
+    = (p_OH, 6-D rotation, theta) and ``hand.preshape`` its joint angles theta (20), for the
+    `HandCloser`. Fewer ranked grasps than ``rank + 1`` is a ValueError naming the port.
     """
 
     def __init__(self, rank: int = 0, num_joints: int = GRASP_DIM - 9):
