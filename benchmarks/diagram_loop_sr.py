@@ -16,7 +16,6 @@ records are written once both modes are done; one command per ``--out`` at a tim
 """
 
 import argparse
-import json
 import time
 from pathlib import Path
 
@@ -25,11 +24,10 @@ from pydrake.systems.analysis import Simulator
 
 from diagrams.pipeline.diagram import MakeGraspPipeline
 from diagrams.pipeline.palm_placement import RunVerifiedGrasp, verification_end_time
-from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import object_rng, select_objects, worker_context
-from diagrams.runs.parallel import run_tasks
-from diagrams.runs.run_lock import directory_lock
+from diagrams.runs.resumable import resume_object_records
 from diagrams.station.config import load_station_config
 from diagrams.station.palm_mover import SimulatedPalm
 from diagrams.systems.point_cloud import make_point_cloud
@@ -80,28 +78,14 @@ def main():
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/diagram_loop_sr"))
     args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
-    records_path, errors_path = args.out / "grasps.jsonl", args.out / "errors.jsonl"
     ids = select_objects(ObjectLibrary.default(), "unseen", args.objects, args.seed)
+    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "objects")}
     start = time.perf_counter()
-    with directory_lock(args.out):
-        settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "objects")}
-        manifest = args.out / "settings.json"
-        if manifest.exists() and json.loads(manifest.read_text()) != settings:
-            raise SystemExit(f"{manifest}: another run's settings ({manifest.read_text().strip()}); use another --out")
-        manifest.write_text(json.dumps(settings))
-        done = {r["object_id"] for r in read_jsonl(records_path)} | {e["object_id"] for e in read_jsonl(errors_path)}
-        tasks = [(i, args.verify, args.candidates, args.seed) for i in ids if i not in done]
-        for object_id, records, error in run_tasks(_object_records, tasks, args.workers):
-            if error is not None:
-                append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
-                print(f"object '{object_id}' skipped: {error}")
-                continue
-            append_jsonl(records_path, records)
-    records = [r for r in read_jsonl(records_path) if r["object_id"] in set(ids)]
+    records = resume_object_records(_object_records, ids, (args.verify, args.candidates, args.seed), args.out,
+                                    settings, args.workers)
     objects = len({r["object_id"] for r in records})
     print(f"the diagram's loop, k = {args.verify} of {args.candidates}, on {objects} unseen objects "
-          f"({time.perf_counter() - start:.0f} s this run; {len(read_jsonl(errors_path))} object errors)")
+          f"({time.perf_counter() - start:.0f} s this run; {len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
     groups = {mode: [r for r in records if r["condition"] == mode] for mode in MODES}
     for mode, group in groups.items():
         if not group:

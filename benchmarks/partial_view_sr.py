@@ -17,7 +17,6 @@ object's records are written once all its conditions are done.
 """
 
 import argparse
-import json
 import time
 from pathlib import Path
 
@@ -26,10 +25,10 @@ import numpy as np
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.cloud_grasps import grasps_from_cloud
 from diagrams.runs.evaluation import method_error_record
-from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_rates, summarize
 from diagrams.runs.objects import object_rng, select_objects, worker_context
-from diagrams.runs.parallel import run_tasks
+from diagrams.runs.resumable import resume_object_records
 from diagrams.station.cameras import capture_views
 from diagrams.station.config import load_station_config
 from diagrams.station.station import MakeGraspStation
@@ -42,8 +41,8 @@ CONDITIONS = ("full", "one view", "two views")
 DISTANCE, CROP_RADIUS = 0.5, 0.25  # m
 
 
-def _object_records(task: tuple) -> tuple[str, list[dict], list[float], str | None]:
-    """(id, records of every condition, seconds per view, error) of one object, in a worker."""
+def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
+    """(id, records of every condition with the seconds per view, error) of one object, in a worker."""
     object_id, method, grasps, candidates, seed = task
     try:
         library, hand = worker_context()
@@ -58,7 +57,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], list[float], str | No
                      for k in (1, 2)]
         runner = RolloutRunner(hand, asset, load_station_config())
     except Exception as error:  # one bad object is recorded and the benchmark goes on
-        return object_id, [], [], f"{type(error).__name__}: {error}"
+        return object_id, [], f"{type(error).__name__}: {error}"
     clouds = {"full": (asset.points_O, asset.normals_O), "one view": (views[0].points_O, views[0].normals_O),
               "two views": (views[1].points_O, views[1].normals_O)}
     records = []
@@ -75,7 +74,8 @@ def _object_records(task: tuple) -> tuple[str, list[dict], list[float], str | No
             continue
         records += [{**common, "grasp_index": i, **runner.run(q, disturbance=False).to_record()}
                     for i, q in enumerate(ranked.q)]
-    return object_id, records, [views[0].seconds, views[1].seconds / 2], None
+    seconds = [views[0].seconds, views[1].seconds / 2]
+    return object_id, [{**r, "view_seconds": seconds} for r in records], None
 
 
 def main():
@@ -88,27 +88,14 @@ def main():
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/partial_view_sr"))
     args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
     settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out")}
-    manifest = args.out / "settings.json"
-    if manifest.exists() and json.loads(manifest.read_text()) != settings:
-        raise SystemExit(f"{manifest}: another run's settings ({manifest.read_text().strip()}); use another --out")
-    manifest.write_text(json.dumps(settings))
-    records_path, errors_path = args.out / "grasps.jsonl", args.out / "errors.jsonl"
     ids = select_objects(ObjectLibrary.default(), "unseen", args.objects, args.seed)
-    done = {r["object_id"] for r in read_jsonl(records_path)} | {e["object_id"] for e in read_jsonl(errors_path)}
-    tasks = [(i, args.method, args.grasps, args.candidates, args.seed) for i in ids if i not in done]
     start = time.perf_counter()
-    for object_id, records, seconds, error in run_tasks(_object_records, tasks, args.workers):
-        if error is not None:
-            append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
-            print(f"object '{object_id}' skipped: {error}")
-            continue
-        append_jsonl(records_path, [{**r, "view_seconds": seconds} for r in records])
-    records = read_jsonl(records_path)
+    records = resume_object_records(_object_records, ids, (args.method, args.grasps, args.candidates, args.seed),
+                                    args.out, settings, args.workers)
     print(f"{args.method} on {len({r['object_id'] for r in records})} unseen objects, G = {args.grasps} of "
           f"{args.candidates}, from a cloud alone ({time.perf_counter() - start:.0f} s this run; "
-          f"{len(read_jsonl(errors_path))} object errors)")
+          f"{len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
     for condition in CONDITIONS:
         group = [r for r in records if r["condition"] == condition]
         summary = summarize(group, disturbance=False, seed=args.seed)

@@ -31,7 +31,6 @@ records are written once all its conditions are done; one command per ``--out`` 
 import argparse
 import dataclasses
 import itertools
-import json
 import time
 from pathlib import Path
 
@@ -41,12 +40,11 @@ from diagrams.methods.budgeted import RANKING, RANKINGS, VerificationSplit, refi
 from diagrams.methods.refined import settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
-from diagrams.runs.jsonl import append_jsonl, read_jsonl
+from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import select_objects, worker_context
-from diagrams.runs.parallel import run_tasks
 from diagrams.runs.propose import grasp_request
-from diagrams.runs.run_lock import directory_lock
+from diagrams.runs.resumable import resume_object_records
 from diagrams.station.config import load_station_config
 from learned.shipped import shipped_holdout
 from learned.threads import torch_threads
@@ -141,28 +139,14 @@ def main():
     args = parser.parse_args()
     if min(args.budgets) < 1 or max(args.budgets) > args.candidates:
         parser.error(f"--budgets {args.budgets}: each k must be 1 to --candidates {args.candidates}")
-    args.out.mkdir(parents=True, exist_ok=True)
     settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")}
-    manifest = args.out / "settings.json"
-    if manifest.exists() and json.loads(manifest.read_text()) != settings:
-        raise SystemExit(f"{manifest}: another run's settings ({manifest.read_text().strip()}); use another --out")
-    manifest.write_text(json.dumps(settings))
-    records_path, errors_path = args.out / "grasps.jsonl", args.out / "errors.jsonl"
     ids = _objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
-    with directory_lock(args.out):  # one writer: a second command on the same --out is refused
-        done = {r["object_id"] for r in read_jsonl(records_path)} | {e["object_id"] for e in read_jsonl(errors_path)}
-        tasks = [(i, args.grasps, args.candidates, sorted(args.budgets), args.seed) for i in ids if i not in done]
-        for object_id, records, error in run_tasks(_object_records, tasks, args.workers):
-            if error is not None:
-                append_jsonl(errors_path, [{"object_id": object_id, "reason": error}])
-                print(f"object '{object_id}' skipped: {error}")
-                continue
-            append_jsonl(records_path, records)
-    records = [r for r in read_jsonl(records_path) if r["object_id"] in set(ids)]
+    records = resume_object_records(_object_records, ids, (args.grasps, args.candidates, sorted(args.budgets),
+                                                            args.seed), args.out, settings, args.workers)
     print(f"{args.split}: {len({r['object_id'] for r in records})} objects, G = {args.grasps} of {args.candidates}, "
           f"from the whole surface cloud ({time.perf_counter() - start:.0f} s this run; "
-          f"{len(read_jsonl(errors_path))} object errors)")
+          f"{len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
     groups = {c: [r for r in records if r["condition"] == c] for c in dict.fromkeys(r["condition"] for r in records)}
     for condition, group in groups.items():
         summary = summarize(group, disturbance=False, seed=args.seed)
