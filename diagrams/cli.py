@@ -96,6 +96,9 @@ def _parser() -> argparse.ArgumentParser:
     hand_sim.add_argument("--object-at", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
                           help="the object's bounding-box centre in W, m (default: in front of the palm); "
                                "for pick: 0 0.5 0")
+    hand_sim.add_argument("--restore-object", action="store_true",
+                          help="before each palm request, put the object back where it started (a simulation "
+                               "idealisation: the floating object otherwise stays where the last close pushed it)")
     picking = commands.add_parser("pick", help="plan from the camera, verify k candidates by closing the hand, "
                                                "execute: against the hand and camera on LCM (diagrams/runs/pick.py)")
     picking.add_argument("--lcm", default=None, help="LCM URL (default: the config's hand_driver bus)")
@@ -201,7 +204,7 @@ def _run(args) -> int:
     elif args.command == "hand-sim":
         from diagrams.station.hand_sim import run_hand_sim
         run_hand_sim(args.object, lcm_url=args.lcm, duration=args.duration, config=args.config,
-                     object_at=args.object_at)
+                     object_at=args.object_at, restore=args.restore_object)
     elif args.command == "pick":
         from diagrams.runs.pick import PickSettings, run_pick
         run_pick(args.lcm, args.config, PickSettings(args.verify, args.candidates, args.grasps, args.seed, args.camera,

@@ -299,7 +299,8 @@ def MakeHandSim(config: StationConfig, hand: HandSpec, asset: ObjectAsset, lcm=N
 
 
 def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, duration: float | None = None,
-                 config: StationConfig | str | None = None, object_at=None, out=print) -> dict:
+                 config: StationConfig | str | None = None, object_at=None, restore: bool = False,
+                 out=print) -> dict:
     """``palmgrasp hand-sim``: ``MakeHandSim`` for object ``object_id`` (default: the bundled
     can) placed by `default_object_pose` or, with ``object_at`` (3, m in W), unrotated with its
     bounding box centred there (`object_pose_at`: e.g. in a camera's view, away from the hand,
@@ -310,7 +311,8 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
     status messages published, the wall and simulated time, the status rate per wall second
     and the real-time rate reached. Between steps of 0.02 s it answers palm requests
     (`diagrams.station.palm_lcm.HandSimPalm`: the simulated world moves the object for the
-    welded palm, the object staying where the last close left it).
+    welded palm, the object staying where the last close left it, floating; ``restore`` puts it
+    back where it started before each trial, a labelled simulation idealisation).
 
     A ValueError (one line, naming the option) before anything is built where ``duration`` is
     not a positive number of seconds (NaN, 0 or negative; inf runs until Ctrl-C) or where
@@ -352,7 +354,7 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
         LcmInterfaceSystem(lcm)), X_WO=X_WO))
     diagram = builder.Build()
     status = hand_sim.GetSubsystemByName("status_sender")
-    palm = HandSimPalm(hand_sim, lcm, X_WO, hand.num_joints)
+    palm = HandSimPalm(hand_sim, lcm, X_WO, hand.num_joints, restore=restore)
     simulator = Simulator(diagram)
     simulator.set_target_realtime_rate(1.0)
     simulator.Initialize()
