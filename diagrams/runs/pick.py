@@ -78,11 +78,7 @@ def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, s
     out_dir.mkdir(parents=True, exist_ok=True)
     root = simulator.get_mutable_context()
     context = pipeline.GetMyMutableContextFromRoot(root)
-    camera = next((c for c in config.cameras if c.name == settings.camera), None) if settings.camera else \
-        config.cameras[0]
-    if camera is None:
-        raise ValueError(f"pick --camera {settings.camera}: not one of the config's cameras "
-                         f"{[c.name for c in config.cameras]}")
+    camera = _camera(config, settings.camera)
     pipeline.GetInputPort("palm.reached").FixValue(context, [0.0])
     stages = {}
 
@@ -137,6 +133,14 @@ def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, s
     write_json(out_dir / "pick.json", report)
     out(f"pick: executed the refined grasp 0 (critic {_finite(refined.scores)[0]}); wrote {out_dir / 'pick.json'}")
     return report
+
+
+def _camera(config: StationConfig, name: str | None):
+    """The config's camera ``name`` (None: its first); a ValueError naming the option otherwise."""
+    cameras = {camera.name: camera for camera in config.cameras}
+    if name is not None and name not in cameras:
+        raise ValueError(f"pick --camera {name}: not one of the config's cameras {sorted(cameras)}")
+    return cameras[name] if name is not None else config.cameras[0]
 
 
 def _stage(out, name: str, start: float, what: str) -> float:

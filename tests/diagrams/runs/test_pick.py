@@ -115,3 +115,9 @@ def test_pick_drives_a_hand_sim_in_another_process_over_udpm(tmp_path):
         log = hand_sim.communicate(timeout=30)[0]
     assert report["executed"]["trial"] == 2, log
     assert "palm at trial 2" in log
+
+
+def test_an_unknown_camera_is_named(hand, can, tmp_path):
+    config, lcm, simulator, pipeline, _ = _rig(hand, can)
+    with pytest.raises(ValueError, match="--camera nope"):
+        pick(simulator, pipeline, lcm, config, dataclasses.replace(SETTINGS, camera="nope"), tmp_path)
