@@ -65,7 +65,7 @@ class VerificationSplit:
 def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals_O: np.ndarray, hand: HandSpec,
                            budget: int, protocol: ProtocolConfig | None = None) -> VerificationSplit:
     """Step 2 of the module doc for candidates (n, 29) in the base order; ``budget`` is k."""
-    if not 1 <= budget:
+    if budget < 1:
         raise ValueError(f"verification budget k = {budget}: verify at least one candidate")
     protocol = protocol if protocol is not None else ProtocolConfig()
     passed = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol).passes(candidates)

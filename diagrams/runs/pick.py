@@ -59,15 +59,19 @@ class PickSettings:
 def AddPickPipeline(builder: DiagramBuilder, config: StationConfig, hand: HandSpec, lcm,
                     settings: PickSettings):
     """The hardware pipeline with verification (``pipeline``) on the bus ``lcm`` (an
-    LcmInterfaceSystem in ``builder``); a ValueError naming the config where it has no camera
-    or no LCM hand."""
-    if not isinstance(config.hand_driver, LcmHandDriver):
-        raise ValueError("pick: the station config's hand_driver must be an !LcmHandDriver (a hand over LCM)")
-    if not config.cameras:
-        raise ValueError(f"pick: the station config has no camera (e.g. {PICK_STATION})")
+    LcmInterfaceSystem in ``builder``), for a config `check_pick_config` accepts."""
+    check_pick_config(config, "pick: the station config")
     return builder.AddNamedSystem("pipeline", MakeGraspPipeline(
         config, hand, None, hardware=True, lcm=lcm, num_candidates=settings.candidates, num_grasps=settings.grasps,
         seed=settings.seed, verify=settings.verify))
+
+
+def check_pick_config(config: StationConfig, source: str) -> None:
+    """A ValueError naming ``source`` unless ``config`` has an LCM hand and a camera."""
+    if not isinstance(config.hand_driver, LcmHandDriver):
+        raise ValueError(f"{source}: its hand_driver must be an !LcmHandDriver (a hand over LCM)")
+    if not config.cameras:
+        raise ValueError(f"{source}: it has no camera (e.g. {PICK_STATION})")
 
 
 def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, settings: PickSettings,
@@ -163,8 +167,7 @@ def run_pick(lcm_url: str | None = None, config: str | None = None, settings: Pi
         raise ValueError(f"--verify {settings.verify}: the verification budget k must be 1 to --candidates "
                          f"{settings.candidates}")
     config = load_station_config(PICK_STATION if config is None else config)
-    if not isinstance(config.hand_driver, LcmHandDriver):
-        raise ValueError("--config: its hand_driver must be an !LcmHandDriver (a hand over LCM)")
+    check_pick_config(config, "--config")
     url = lcm_url if lcm_url is not None else config.lcm_buses[config.hand_driver.lcm_bus].lcm_url
     check_lcm_url(url, "--lcm" if lcm_url is not None else f"lcm_buses.{config.hand_driver.lcm_bus}.lcm_url")
     hand = HandSpec.load()

@@ -121,3 +121,12 @@ def test_an_unknown_camera_is_named(hand, can, tmp_path):
     config, lcm, simulator, pipeline, _ = _rig(hand, can)
     with pytest.raises(ValueError, match="--camera nope"):
         pick(simulator, pipeline, lcm, config, dataclasses.replace(SETTINGS, camera="nope"), tmp_path)
+
+
+def test_a_config_without_an_lcm_hand_or_a_camera_is_named(tmp_path):
+    config = tmp_path / "no_camera.yaml"
+    config.write_text("hand_driver: !LcmHandDriver {}\n")
+    with pytest.raises(ValueError, match="--config: it has no camera"):
+        run_pick("memq://", str(config), out_dir=tmp_path)
+    with pytest.raises(ValueError, match="--config: its hand_driver must be an !LcmHandDriver"):
+        run_pick("memq://", str(PICK_STATION.parent / "camera_station.yaml"), out_dir=tmp_path)
