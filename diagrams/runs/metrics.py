@@ -77,7 +77,7 @@ def _mean_and_interval(values, seed: int) -> tuple[float | None, tuple[float, fl
     return (float(values.mean()), bootstrap_interval(values, seed)) if len(values) else (None, None)
 
 
-def _rates(records: list[dict], disturbance: bool, seed: int) -> dict:
+def success_rates(records: list[dict], disturbance: bool = False, seed: int = 0) -> dict:
     """Objects, grasps, SR and (with the disturbance test) robust SR of ``records``, each SR
     the mean over objects of the per-object rate with its 95% bootstrap interval over objects;
     a grasp that failed or was not simulated is not robust."""
@@ -98,8 +98,9 @@ def summarize(records: list[dict], disturbance: bool, seed: int = 0) -> dict:
     """The summary of one evaluation run from its per-grasp records: objects, grasps, SR (and
     robust SR when the run had the disturbance test) overall and per source in ``by_source``,
     reasons, penetration at q, diversity and core seconds per simulated rollout."""
-    summary = _rates(records, disturbance, seed)
-    summary["by_source"] = {source: _rates(group, disturbance, seed) for source, group in by_source(records).items()}
+    summary = success_rates(records, disturbance, seed)
+    summary["by_source"] = {source: success_rates(group, disturbance, seed)
+                            for source, group in by_source(records).items()}
     summary["reasons"] = dict(sorted(collections.Counter(r["reason"] for r in records).items()))
     depths = np.array([r["penetration"] for r in records if r["penetration"] is not None])
     summary["penetration_m"] = ({"mean": float(depths.mean()), "median": float(np.median(depths)),
@@ -163,18 +164,18 @@ def cost_per_object(records: list[dict]) -> dict[str, float | None]:
             "executing": float(np.mean([executing[k] for k in proposals]))}
 
 
+def format_share(value: float | None, ci95) -> str:
+    """A rate and its 95% interval as printed: "97.5% (95% CI 95.0-99.4)"; "n/a" for None."""
+    text = "n/a" if value is None else f"{100 * value:.1f}%"
+    return f"{text} (95% CI {'n/a' if ci95 is None else f'{100 * ci95[0]:.1f}-{100 * ci95[1]:.1f}'})"
+
+
 def format_rates(rates: dict) -> str:
     """One printed line for a block of `summarize` (the run or one of its sources): SR and
     robust SR with their intervals, objects and grasps; "n/a" for a None value."""
-    def percent(value):
-        return "n/a" if value is None else f"{100 * value:.1f}%"
-
-    def interval(ci95):
-        return "n/a" if ci95 is None else f"{100 * ci95[0]:.1f}-{100 * ci95[1]:.1f}"
-
-    text = f"SR {percent(rates['sr'])} (95% CI {interval(rates['sr_ci95'])})"
+    text = f"SR {format_share(rates['sr'], rates['sr_ci95'])}"
     if "robust_sr" in rates:
-        text += f", robust SR {percent(rates['robust_sr'])} (95% CI {interval(rates['robust_sr_ci95'])})"
+        text += f", robust SR {format_share(rates['robust_sr'], rates['robust_sr_ci95'])}"
     return f"{text} on {rates['objects']} objects, {rates['grasps']} grasps"
 
 

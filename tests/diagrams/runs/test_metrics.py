@@ -10,7 +10,9 @@ from diagrams.runs.metrics import (
     diversity,
     format_difference,
     format_rates,
+    format_share,
     paired_difference,
+    success_rates,
     summarize,
 )
 
@@ -155,3 +157,13 @@ def test_cost_per_object_splits_proposing_verifying_and_executing():
     cost = cost_per_object(records)
     assert cost == pytest.approx({"proposing": (2.0 + 4.0) / 2, "verifying": 4.0, "executing": (3.0 + 0.5) / 2})
     assert cost_per_object([record("ycb/old", True)]) == {"proposing": None, "verifying": None, "executing": None}
+
+
+def test_success_rates_need_only_objects_and_outcomes_and_print_as_a_share():
+    records = [{"object_id": f"procedural/{i}", "success": i % 4 != 0} for i in range(8)]
+    rates = success_rates(records, seed=0)
+    assert (rates["objects"], rates["grasps"], rates["sr"]) == (8, 8, 0.75)
+    low, high = rates["sr_ci95"]
+    assert low < 0.75 < high
+    assert format_share(rates["sr"], rates["sr_ci95"]) == f"75.0% (95% CI {100 * low:.1f}-{100 * high:.1f})"
+    assert format_share(None, None) == "n/a (95% CI n/a)"
