@@ -22,6 +22,7 @@ class ObjectAsset:
     split: str
     mesh_path: Path  # watertight OBJ in O
     convex_piece_paths: list[Path]  # convex OBJs in O, for Drake `Convex` point contact
+    volume: float  # m^3, of the watertight mesh
     mass: float  # kg
     I_OOo_O: np.ndarray  # (3,3) rotational inertia about the COM Oo, expressed in O, kg m^2
     sdf: SdfGrid
@@ -41,6 +42,7 @@ class ObjectAsset:
             split=split,
             mesh_path=entry / processing.MESH_FILE,
             convex_piece_paths=sorted((entry / processing.PIECES_DIR).glob("piece_*.obj")),
+            volume=properties["volume"],
             mass=properties["mass"],
             I_OOo_O=np.array(properties["I_OOo_O"]),
             sdf=SdfGrid.load(entry / processing.SDF_FILE),

@@ -31,7 +31,7 @@ from diagrams.pipeline.verification import GraspVerification
 from diagrams.protocol.diagram import AddProtocol
 from diagrams.protocol.precheck import PreCheck
 from diagrams.station.config import StationConfig
-from diagrams.station.station import MakeGraspStation, SetGraspInitialState
+from diagrams.station.station import MakeGraspStation, SetGraspInitialState, object_mass
 from hand_models import HandSpec, grasp_to_rigid_transform
 from hand_models.tactile_layout import TactileLayout
 from object_models import ObjectAsset
@@ -112,7 +112,7 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset 
     builder.Connect(sampler.GetOutputPort("grasp.candidates"), ranker.GetInputPort("grasp.candidates"))
     builder.ExportOutput(sampler.GetOutputPort("grasp.candidates"), "grasp.candidates")
     builder.ExportOutput(ranker.GetOutputPort("grasp.ranked"), "grasp.ranked")
-    mass = None if hardware else asset.mass
+    mass = None if hardware else object_mass(station)
     if verify is None:
         selector = builder.AddNamedSystem("selector", GraspSelector(rank, len(hand.joint_names)))
         builder.Connect(ranker.GetOutputPort("grasp.ranked"), selector.GetInputPort("grasp.ranked"))

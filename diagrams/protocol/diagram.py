@@ -16,7 +16,7 @@ from diagrams.protocol.closer import HandCloser
 from diagrams.protocol.hold_load import HoldLoad
 from diagrams.protocol.judge import GraspJudge
 from diagrams.station.config import StationConfig
-from diagrams.station.station import OBJECT_INSTANCE, MakeGraspStation
+from diagrams.station.station import OBJECT_INSTANCE, MakeGraspStation, object_mass
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
 from object_models import ObjectAsset
@@ -88,7 +88,7 @@ def MakeProtocolDiagram(config: StationConfig, hand: HandSpec, asset: ObjectAsse
     builder = DiagramBuilder()
     station = builder.AddNamedSystem("station", MakeGraspStation(config, hand, asset, meshcat=meshcat,
                                                                  tactile=tactile))
-    systems = AddProtocol(builder, station, hand, config, asset.mass, verification)
+    systems = AddProtocol(builder, station, hand, config, object_mass(station), verification)
     builder.ExportInput(systems.closer.GetInputPort("hand.preshape"), "hand.preshape")
     for i in range(station.num_output_ports()):
         port = station.get_output_port(i)

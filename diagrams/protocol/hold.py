@@ -69,7 +69,7 @@ class StationHold:
         self.prove_drops = prove_drops
         self._plant = station.GetSubsystemByName("plant")
         self._object_body = self._plant.GetBodyByName(OBJECT_INSTANCE)
-        self._mass = float(asset.mass)
+        self._mass = self._object_body.default_mass()
         self._simulator = Simulator(station)
         self._context = self._simulator.get_mutable_context()
         self._plant_context = station.GetMutableSubsystemContext(self._plant, self._context)

@@ -16,6 +16,7 @@ import math
 import typing
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.lcm import DrakeLcmParams
@@ -25,6 +26,7 @@ from pydrake.systems.sensors import CameraConfig
 
 from diagrams.station.cameras import check_camera
 from diagrams.systems.skin_field import TactileConfig
+from object_models.processing import DENSITY, MASS_MAX, MASS_MIN
 
 PROTOCOL_VERSION = "v1"
 MODIFIED_SUFFIX = "-modified"
@@ -52,6 +54,31 @@ class ContactMaterial:
     def check(self, source: str = "station config") -> None:
         """ValueError naming ``source`` and the field for a value outside its range (`RANGES`)."""
         _check_ranges(self, "contact", source)
+
+
+@dataclasses.dataclass
+class ObjectMassModel:
+    """An object mass other than protocol v1's, for stress configurations (never v1): density
+    (kg/m^3) times the mesh volume, clamped to [``mass_min``, ``mass_max``] kg, with the inertia
+    of that uniform body. Protocol v1 takes the asset's own mass (`V1_OBJECT_MASS`: 500 kg/m^3,
+    clamped to [0.02, 0.5] kg when the object was processed)."""
+
+    density: float = 500.0
+    mass_min: float = 0.02
+    mass_max: float = 0.5
+
+    def check(self, source: str = "station config") -> None:
+        """ValueError naming ``source`` and the field for a value outside its range."""
+        _check_ranges(self, "object_mass", source)
+        if self.mass_min > self.mass_max:
+            raise ValueError(f"{source}: object_mass.mass_min {self.mass_min} exceeds mass_max {self.mass_max}")
+
+    def mass(self, volume: float) -> float:
+        """The mass (kg) of an object of ``volume`` (m^3)."""
+        return float(np.clip(self.density * volume, self.mass_min, self.mass_max))
+
+
+V1_OBJECT_MASS = ObjectMassModel(DENSITY, MASS_MIN, MASS_MAX)
 
 
 @dataclasses.dataclass
@@ -119,6 +146,7 @@ RANGES = {
               "sap_near_rigid_threshold": NON_NEGATIVE},
     "contact": {"friction": NON_NEGATIVE, "point_contact_stiffness": POSITIVE,
                 "hunt_crossley_dissipation": NON_NEGATIVE},
+    "object_mass": {"density": POSITIVE, "mass_min": POSITIVE, "mass_max": POSITIVE},
     "protocol": {"max_penetration": NON_NEGATIVE, "joint_limit_tolerance": NON_NEGATIVE,
                  "settle_duration": NON_NEGATIVE, "close_max_duration": POSITIVE, "closing_speed": POSITIVE,
                  "stall_speed": POSITIVE, "stall_duration": NON_NEGATIVE, "squeeze_offset": NON_NEGATIVE,
@@ -145,10 +173,13 @@ class StationConfig:
     contact); ``lcm_buses`` maps bus names to ``DrakeLcmParams`` (``lcm_url``, e.g.
     ``memq://`` or ``udpm://239.255.76.67:7667?ttl=0``); ``cameras`` holds Drake
     ``CameraConfig``s for depth cameras posed in the world frame (`diagrams.station.cameras`;
-    none in protocol v1's file, ``camera_station.yaml`` has one)."""
+    none in protocol v1's file, ``camera_station.yaml`` has one); ``object_mass`` is None in
+    protocol v1 (the asset's own mass), a `ObjectMassModel` in a stress configuration
+    (``stress/``)."""
 
     plant: MultibodyPlantConfig = dataclasses.field(default_factory=_protocol_v1_plant)
     contact: ContactMaterial = dataclasses.field(default_factory=ContactMaterial)
+    object_mass: typing.Optional[ObjectMassModel] = None
     hand_driver: typing.Union[SimHandDriver, LcmHandDriver] = dataclasses.field(default_factory=SimHandDriver)
     lcm_buses: dict[str, DrakeLcmParams] = dataclasses.field(default_factory=lambda: {"default": DrakeLcmParams()})
     cameras: list[CameraConfig] = dataclasses.field(default_factory=list)
@@ -229,6 +260,8 @@ def check_station_config(config: StationConfig, source: str = "station config") 
     sample the plant at step boundaries whatever the step; the contact model is point contact."""
     config.protocol.check(source)
     config.contact.check(source)
+    if config.object_mass is not None:
+        config.object_mass.check(source)
     step, period = config.plant.time_step, config.protocol.control_period
     steps = period / step if step > 0 else 0.0
     if not math.isfinite(steps) or step <= 0 or steps < 1 or abs(steps - round(steps)) > 1e-9:
@@ -264,10 +297,13 @@ def station_config_digest(text: str) -> str:
 
 def protocol_parameters(config: StationConfig) -> dict[str, object]:
     """Every parameter that decides a protocol outcome, by dotted name: the plant config, the
-    contact material, the protocol and the skin model (not the drivers, buses or cameras)."""
+    contact material, the object's mass model, the protocol and the skin model (not the
+    drivers, buses or cameras)."""
     flat = {f"plant.{field.name}": getattr(config.plant, field.name) for field in MultibodyPlantConfig.__fields__}
-    for section in ("contact", "protocol", "tactile"):
-        for key, value in dataclasses.asdict(getattr(config, section)).items():
+    sections = {"contact": config.contact, "object_mass": config.object_mass or V1_OBJECT_MASS,
+                "protocol": config.protocol, "tactile": config.tactile}
+    for section, values in sections.items():
+        for key, value in dataclasses.asdict(values).items():
             flat[f"{section}.{key}"] = value
     return {key: value for key, value in flat.items() if key not in NOT_PROTOCOL_PARAMETERS}
 

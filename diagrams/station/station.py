@@ -100,7 +100,7 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(config.plant, builder)
     hand_instance = _add_hand(plant, hand)
-    object_body = _add_object(plant, asset, config.contact, rendered=bool(config.cameras))
+    object_body = _add_object(plant, asset, config, rendered=bool(config.cameras))
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
     if config.cameras:
@@ -141,6 +141,12 @@ def MakeGraspStation(config: StationConfig, hand: HandSpec, asset: ObjectAsset |
     return diagram
 
 
+def object_mass(station) -> float:
+    """The mass (kg) of the object in a simulated station (the asset's, or the stress
+    configuration's ``object_mass``)."""
+    return station.GetSubsystemByName("plant").GetBodyByName(OBJECT_INSTANCE).default_mass()
+
+
 def _add_hand(plant, hand: HandSpec):
     (instance,) = Parser(plant).AddModels(str(hand.model_path))
     plant.RenameModelInstance(instance, HAND_INSTANCE)
@@ -157,14 +163,17 @@ def _contact_properties(config: ContactMaterial, properties: ProximityProperties
     return properties
 
 
-def _add_object(plant, asset: ObjectAsset, config: ContactMaterial, rendered: bool):
+def _add_object(plant, asset: ObjectAsset, config: StationConfig, rendered: bool):
     """The free object: its convex pieces for contact, its mesh to see (with normals when
-    ``rendered`` by cameras)."""
+    ``rendered`` by cameras); the asset's mass and inertia, or those of ``config.object_mass``
+    (the asset's inertia scaled to that mass)."""
     instance = plant.AddModelInstance(OBJECT_INSTANCE)
-    inertia = RotationalInertia(*np.asarray(asset.I_OOo_O)[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
+    mass = asset.mass if config.object_mass is None else config.object_mass.mass(asset.volume)
+    I_OOo_O = np.asarray(asset.I_OOo_O) * (mass / asset.mass)
+    inertia = RotationalInertia(*I_OOo_O[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
     body = plant.AddRigidBody(OBJECT_INSTANCE, instance,
-                              SpatialInertia.MakeFromCentralInertia(asset.mass, np.zeros(3), inertia))
-    properties = _contact_properties(config)
+                              SpatialInertia.MakeFromCentralInertia(mass, np.zeros(3), inertia))
+    properties = _contact_properties(config.contact)
     for k, piece in enumerate(asset.convex_piece_paths):
         plant.RegisterCollisionGeometry(body, RigidTransform(), Convex(str(piece)), f"piece_{k:03d}", properties)
     mesh = asset.mesh_with_normals_path() if rendered else asset.mesh_path

@@ -5,8 +5,10 @@ import pytest
 from diagrams.station.config import (
     DEFAULT_STATION_YAML,
     PROTOCOL_VERSION,
+    V1_OBJECT_MASS,
     check_station_config,
     load_station_config,
+    protocol_label,
     station_config_from_yaml,
     station_config_yaml,
 )
@@ -77,7 +79,9 @@ def test_the_written_out_config_reads_back_the_same():
     ("contact:\n  point_contact_stiffness: 0\n", "contact.point_contact_stiffness 0.0: must be a finite number > 0"),
     ("plant:\n  stiction_tolerance: -1\n", "plant.stiction_tolerance -1.0: must be a finite number > 0"),
     ("plant:\n  discrete_contact_approximation: bogus\n", "plant: Unknown discrete_contact_approximation: 'bogus'"),
-], ids=["hold", "gravity", "settle", "friction", "stiffness", "stiction", "approximation"])
+    ("object_mass:\n  density: 0\n", "object_mass.density 0.0: must be a finite number > 0"),
+    ("object_mass:\n  mass_min: 2\n  mass_max: 1\n", "object_mass.mass_min 2.0 exceeds mass_max 1.0"),
+], ids=["hold", "gravity", "settle", "friction", "stiffness", "stiction", "approximation", "density", "clamp"])
 def test_values_outside_their_range_are_named(text, message):
     with pytest.raises(ValueError, match=f"^station.yaml: {re.escape(message)}$"):
         station_config_from_yaml(text, "station.yaml")
@@ -106,3 +110,22 @@ def test_a_value_of_the_wrong_type_names_the_file_and_the_key(tmp_path, text, ke
     path.write_text(text)
     with pytest.raises(ValueError, match=f"station.yaml: key {key}"):
         load_station_config(path)
+
+
+@pytest.mark.parametrize("name, differences", [
+    ("low_friction", {"contact.friction": (0.8, 0.5)}),
+    ("heavy", {"object_mass.density": (500.0, 1000.0), "object_mass.mass_max": (0.5, 1.0)}),
+    ("low_friction_heavy", {"contact.friction": (0.8, 0.5), "object_mass.density": (500.0, 1000.0),
+                            "object_mass.mass_max": (0.5, 1.0)}),
+])
+def test_stress_configurations_are_labelled_never_v1(name, differences):
+    label, found = protocol_label(load_station_config(DEFAULT_STATION_YAML.with_name(f"stress_{name}.yaml")))
+    assert label == "v1-modified"
+    assert {key: (value["v1"], value["run"]) for key, value in found.items()} == differences
+
+
+def test_protocol_v1_takes_the_asset_mass_and_writes_no_mass_model(can):
+    config = load_station_config()
+    assert config.object_mass is None and "object_mass" not in station_config_yaml(config)
+    assert protocol_label(config) == ("v1", {})
+    assert V1_OBJECT_MASS.mass(can.volume) == can.mass

@@ -5,8 +5,8 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from diagrams.station.config import load_station_config, station_config_from_yaml
-from diagrams.station.station import MakeGraspStation
+from diagrams.station.config import DEFAULT_STATION_YAML, load_station_config, station_config_from_yaml
+from diagrams.station.station import MakeGraspStation, object_mass
 
 SIMULATION_ONLY = ("object.applied_force", "object.pose", "object.state", "contact_results", "body_poses",
                    "query_object")
@@ -56,3 +56,14 @@ def test_a_hand_over_lcm_needs_the_hardware_station(hand, can):
         MakeGraspStation(config, hand, can)
     with pytest.raises(ValueError, match="needs the object's asset"):
         MakeGraspStation(load_station_config(), hand, None)
+
+
+def test_a_stress_mass_model_sets_the_object_mass_and_scales_its_inertia(hand, can, station):
+    heavy = MakeGraspStation(load_station_config(DEFAULT_STATION_YAML.with_name("stress_heavy.yaml")), hand, can)
+    expected = float(np.clip(1000.0 * can.volume, 0.02, 1.0))
+    assert object_mass(station) == can.mass and object_mass(heavy) == pytest.approx(expected, rel=1e-12)
+    assert expected != can.mass
+    inertias = [s.GetSubsystemByName("plant").GetBodyByName("object").default_rotational_inertia().CopyToFullMatrix3()
+                for s in (station, heavy)]
+    np.testing.assert_allclose(inertias[0], can.I_OOo_O, rtol=1e-12)
+    np.testing.assert_allclose(inertias[1], np.asarray(can.I_OOo_O) * expected / can.mass, rtol=1e-12)
