@@ -22,34 +22,17 @@ one command per ``--out`` at a time.
 
 import argparse
 import platform
-import time
 from pathlib import Path
 
 import numpy as np
 
 from diagrams.protocol.outcome import SUCCESS
-from diagrams.protocol.rollout import RolloutRunner
-from diagrams.protocol.stability import StabilityConfig, outcome_stability
-from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_share, success_rates
-from diagrams.runs.objects import worker_context
+from diagrams.runs.reexecution import by_object, reexecute_object, sample_records
 from diagrams.runs.resumable import resume_object_records
-from diagrams.station.config import load_station_config
+from diagrams.station.config import resolve_station_yaml
 
 UNSEEN_TABLES = Path("results/tables/unseen")
-
-
-def sample_records(runs: list[Path], count: int, seed: int) -> list[dict]:
-    """A seeded sample of ``count`` records of each run (all where it holds fewer), each with
-    its ``run`` (the folder) added; a run without records is a ValueError naming it."""
-    sample = []
-    for run in runs:
-        records = read_jsonl(run / "grasps.jsonl")
-        if not records:
-            raise ValueError(f"--runs {run}: no per-grasp records in {run / 'grasps.jsonl'}")
-        chosen = np.random.default_rng(seed).permutation(len(records))[:count]
-        sample += [{**records[i], "run": str(run)} for i in sorted(chosen)]
-    return sample
 
 
 def cpu_name() -> str:
@@ -61,32 +44,6 @@ def cpu_name() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
-
-
-def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
-    """(id, one record per sampled grasp of this object, error), in a worker; the task holds
-    the sampled records of every object by id."""
-    object_id, by_object, perturbations, seed = task
-    grasps = by_object[object_id]
-    try:
-        library, hand = worker_context()
-        runner = RolloutRunner(hand, library.load(object_id), load_station_config())
-        config = StabilityConfig(count=perturbations, seed=seed)
-        records = []
-        for grasp in grasps:
-            cpu0 = time.process_time()
-            here = outcome_stability(runner, np.asarray(grasp["q"]), config)
-            records.append({
-                "object_id": object_id, "source": grasp["source"], "category": grasp["category"],
-                "run": grasp["run"], "grasp_index": grasp["grasp_index"],
-                "recorded_reason": grasp["reason"], "recorded_displacement": grasp["displacement"],
-                "reason": here.reason, "displacement": here.displacement, "success": here.reason == SUCCESS,
-                "stable": here.stable, "perturbed_reasons": list(here.perturbed_reasons),
-                "perturbed_displacements": list(here.perturbed_displacements),
-                "cpu_s_per_rollout": (time.process_time() - cpu0) / (1 + perturbations)})
-    except Exception as error:  # one bad object is recorded and the benchmark goes on
-        return object_id, [], f"{type(error).__name__}: {error}"
-    return object_id, records, None
 
 
 def _millimetres(value) -> str:
@@ -127,14 +84,12 @@ def main():
         parser.error("--runs: no run folders given (and no results/tables/unseen here)")
     if args.grasps < 1 or args.perturbations < 1:
         parser.error(f"--grasps {args.grasps}, --perturbations {args.perturbations}: each must be at least 1")
-    sample = sample_records(args.runs, args.grasps, args.seed)
-    by_object: dict[str, list[dict]] = {}
-    for record in sample:
-        by_object.setdefault(record["object_id"], []).append(record)
+    grouped = by_object(sample_records(args.runs, args.grasps, args.seed))
     settings = {"runs": [str(r) for r in args.runs], "grasps": args.grasps, "perturbations": args.perturbations,
                 "seed": args.seed}
     print(f"this machine: {cpu_name()}")
-    records = resume_object_records(_object_records, list(by_object), (by_object, args.perturbations, args.seed),
+    records = resume_object_records(reexecute_object, list(grouped),
+                                    (grouped, resolve_station_yaml(), args.perturbations, args.seed),
                                     args.out, settings, args.workers)
     report(records, args.seed)
 
