@@ -189,12 +189,16 @@ class Refined:
 
 @torch.no_grad()
 def refine(refiner: TactileRefiner, q, z_t, cloud, joint_lower, joint_upper, joint_steps: int = 3,
-           pose_steps: int = 3) -> Refined:
+           pose_steps: int = 3, step_scale: float = 1.0, min_gain: float = 0.0) -> Refined:
     """Test-time refinement: up to ``joint_steps`` actor steps that move the joints only, then
-    up to ``pose_steps`` that move everything, each kept only where it strictly raises the
-    ensemble mean critic above the best so far (the unrefined q, the no-op, included), joints
-    clipped to their limits. A candidate stops at its first rejected step (the actor is
-    deterministic: it would propose the same step again). z_t stays that of the verified q."""
+    up to ``pose_steps`` that move everything, each kept only where it raises the ensemble
+    mean critic by more than ``min_gain`` above the best so far (the unrefined q, the no-op,
+    included; 0: strictly), joints clipped to their limits. ``step_scale`` multiplies the
+    actor's step Δq (1: as trained; below 1 the bound τ shrinks). A candidate stops at its
+    first rejected step (the actor is deterministic: it would propose the same step again).
+    z_t stays that of the verified q."""
+    if not (0 < step_scale <= 1 and min_gain >= 0):
+        raise ValueError(f"refine: step_scale must be in (0, 1] and min_gain >= 0, got {step_scale}, {min_gain}")
     current = torch.as_tensor(q, dtype=torch.float32).clone()
     lower = torch.tensor(np.asarray(joint_lower), dtype=torch.float32)
     upper = torch.tensor(np.asarray(joint_upper), dtype=torch.float32)
@@ -205,10 +209,10 @@ def refine(refiner: TactileRefiner, q, z_t, cloud, joint_lower, joint_upper, joi
         active = torch.ones(len(current), dtype=torch.bool)
         count = torch.zeros(len(current), dtype=torch.long)
         for _ in range(steps):
-            proposal = refiner.propose(current, z_t, cloud, phase)
+            proposal = current + step_scale * (refiner.propose(current, z_t, cloud, phase) - current)
             proposal[:, 9:] = torch.maximum(torch.minimum(proposal[:, 9:], upper), lower)
             value = refiner.q_value(proposal, z_t, cloud)
-            better = active & (value > best)
+            better = active & (value > best + min_gain)
             current[better], best[better] = proposal[better], value[better]
             count += better.long()
             active &= better

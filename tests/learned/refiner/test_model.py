@@ -49,6 +49,19 @@ def test_refinement_moves_a_grasp_when_the_critic_prefers_the_move_and_never_whe
     assert torch.equal(behind.value, behind.initial_value)
 
 
+def test_a_step_scale_shortens_each_step_and_a_margin_refuses_small_gains():
+    q = candidates()
+    start = float(q[0, 9])
+    half = refine(TowardTarget(start + 0.25), q, None, torch.zeros(4), LOWER, UPPER, joint_steps=3, pose_steps=0,
+                  step_scale=0.5)
+    assert torch.allclose(half.q[:, 9], torch.full((3,), start + 0.15)) and half.joint_steps.tolist() == [3, 3, 3]
+    # Each +0.1 step gains 0.1 of the critic: a margin of 0.11 refuses the first one already.
+    strict = refine(TowardTarget(start + 0.25), q, None, torch.zeros(4), LOWER, UPPER, min_gain=0.11)
+    assert bool(strict.refused.all()) and torch.equal(strict.q, q)
+    with pytest.raises(ValueError, match="step_scale"):
+        refine(TowardTarget(0.0), q, None, torch.zeros(4), LOWER, UPPER, step_scale=1.5)
+
+
 def test_refined_joints_stay_within_their_limits():
     q = candidates()
     q[:, 9] = UPPER[0] - 0.05
