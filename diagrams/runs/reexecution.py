@@ -57,6 +57,11 @@ def by_object(records: list[dict]) -> dict[str, list[dict]]:
     return groups
 
 
+def _finite(value: float) -> float | None:
+    """A displacement as records hold it: None where the grasp was not simulated (NaN)."""
+    return float(value) if np.isfinite(value) else None
+
+
 def reexecute_object(task: tuple) -> tuple[str, list[dict], str | None]:
     """(object_id, one result per stored record of the object, error) for task
     (object_id, records by object id, station config YAML, perturbations, seed). With
@@ -82,8 +87,9 @@ def reexecute_object(task: tuple) -> tuple[str, list[dict], str | None]:
                 "object_id": object_id, "source": stored["source"], "category": stored["category"],
                 "run": stored["run"], "grasp_index": stored["grasp_index"],
                 "recorded_reason": stored["reason"], "recorded_displacement": stored["displacement"],
-                "reason": reason, "displacement": displacement, "success": reason == SUCCESS, "stable": stable,
-                "perturbed_reasons": perturbed[0], "perturbed_displacements": perturbed[1],
+                "reason": reason, "displacement": _finite(displacement), "success": reason == SUCCESS,
+                "stable": stable, "perturbed_reasons": perturbed[0],
+                "perturbed_displacements": [_finite(d) for d in perturbed[1]],
                 "cpu_s_per_rollout": (time.process_time() - cpu0) / (1 + perturbations)})
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"

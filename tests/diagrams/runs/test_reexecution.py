@@ -66,3 +66,13 @@ def test_a_bad_object_is_returned_as_an_error(tmp_path):
     grouped = by_object(sample_records([run], 1, seed=0))
     object_id, results, error = reexecute_object(("procedural/no_such_object", grouped, resolve_station_yaml(), 0, 0))
     assert results == [] and "no_such_object" in error
+
+
+def test_a_grasp_that_fails_the_precheck_is_recorded_without_a_displacement(tmp_path, grasp_at):
+    inside = grasp_at([0.0, 0.0, 0.0])  # the can's centre at the palm's: deep penetration
+    run = write_run(tmp_path / "run", [stored(DEFAULT_OBJECT_ID, 0, inside, "penetration", None)])
+    grouped = by_object(sample_records([run], 1, seed=0))
+    _, (result,), _ = reexecute_object((DEFAULT_OBJECT_ID, grouped, resolve_station_yaml(), 1, 0))
+    assert (result["reason"], result["displacement"], result["perturbed_displacements"]) == ("penetration", None,
+                                                                                               [None])
+    json.dumps(result, allow_nan=False)
