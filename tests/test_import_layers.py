@@ -9,7 +9,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).parents[1]
-PACKAGES = ("hand_models", "object_models", "learned", "diagrams")
+PACKAGES = ("hand_models", "object_models", "learned", "diagrams", "mujoco_judge")
+# What the MuJoCo judge may take from Drake's side: protocol numbers and reason names only.
+MUJOCO_JUDGE_FROM_DIAGRAMS = ("diagrams.station.config", "diagrams.protocol.outcome")
 # Floors inside a package, lowest first; a module not listed lies in the floor of its subpackage.
 FLOORS = {
     "learned": [("config_io", "tensor_files", "threads", "classifier_metrics", "provenance"), ("pretrained",),
@@ -65,6 +67,13 @@ def test_imports_never_run_up_a_floor(path):
         where = f"{path.relative_to(ROOT)}:{line} imports {name}"
         assert there[:2] <= here[:2], f"{where}: a higher floor"
         assert there[:2] != here[:2] or there[2] == here[2], f"{where}: another part of the same floor"
+
+
+def test_the_mujoco_judge_takes_only_protocol_numbers_and_reason_names_from_diagrams():
+    for path in sorted((ROOT / "mujoco_judge").rglob("*.py")):
+        for line, name in imported(path):
+            if name.split(".")[0] == "diagrams":
+                assert name in MUJOCO_JUDGE_FROM_DIAGRAMS, f"{path.relative_to(ROOT)}:{line} imports {name}"
 
 
 def test_no_type_checking_imports():
