@@ -32,7 +32,7 @@ DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 COMMAND = re.compile(r"^\s*(?:\$\s+)?(?:\.venv/bin/)?palmgrasp\s")
 PROMPTED = re.compile(r"^\s*\$\s+(?:\.venv/bin/)?palmgrasp\s")
 SHELL_OPERATORS = {"|", "||", "&", "&&", ";", ">", ">>", "<", ">&"}
-PACKAGES = ("hand_models", "object_models", "learned", "diagrams")
+PACKAGES = ("hand_models", "object_models", "learned", "diagrams", "mujoco_judge")
 TOP_FOLDERS = (*PACKAGES, "benchmarks", "notebooks", "tests", "docs", "results")
 
 
