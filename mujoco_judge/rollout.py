@@ -29,15 +29,21 @@ import time
 import mujoco
 import numpy as np
 
-from diagrams.protocol.outcome import DROPPED, INVALID, PENETRATION, SIM_ERROR, SLIPPED, SUCCESS
+from diagrams.protocol.outcome import (
+    DISTURBANCE_DIRECTIONS_O,
+    DROPPED,
+    INVALID,
+    PENETRATION,
+    SIM_ERROR,
+    SLIPPED,
+    SUCCESS,
+)
 from diagrams.station.config import ProtocolConfig, load_station_config
 from hand_models import HandSpec, grasp_to_rigid_transform
 from mujoco_judge.model import OBJECT_BODY, compile_scene
 from mujoco_judge.settings import JudgeSettings, load_settings
 from object_models import ObjectAsset
 
-DIRECTIONS_O = {"-z": (0.0, 0.0, -1.0), "+z": (0.0, 0.0, 1.0), "+x": (1.0, 0.0, 0.0),
-                "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0)}
 _UNSTABLE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL)
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -108,11 +114,11 @@ class MujocoRollout:
         try:
             closed_at, targets = self._settle_and_close(theta)
             mujoco.mj_getState(self.model, self.data, self._closed_state, _STATE)
-            reason, displacement = self._hold_along(DIRECTIONS_O["-z"], targets)
+            reason, displacement = self._hold_along(DISTURBANCE_DIRECTIONS_O["-z"], targets)
             by_direction = None
             if disturbance:
                 by_direction = {"-z": reason}
-                for name, d_O in DIRECTIONS_O.items():
+                for name, d_O in DISTURBANCE_DIRECTIONS_O.items():
                     if name != "-z" and reason == SUCCESS:
                         by_direction[name] = self._hold_along(d_O, targets)[0]
         except SimulationError as error:

@@ -13,6 +13,11 @@ SIM_ERROR = "sim_error"
 METHOD_ERROR = "method_error"  # the method raised on the object, or returned another number than G
 REASONS = (SUCCESS, PENETRATION, INVALID, DROPPED, SLIPPED, SIM_ERROR, METHOD_ERROR)
 PENDING = "pending"  # not a verdict: the hold has not been judged yet
+# The hold's load directions in O: -z is the hold (gravity); all six are the disturbance test.
+DISTURBANCE_DIRECTIONS_O = {
+    "-z": (0.0, 0.0, -1.0), "+z": (0.0, 0.0, 1.0), "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
+}
 
 
 @dataclasses.dataclass(frozen=True)

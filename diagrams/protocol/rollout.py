@@ -26,7 +26,7 @@ from pydrake.systems.framework import EventStatus
 from diagrams.protocol.closer import Phase
 from diagrams.protocol.diagram import MakeProtocolDiagram
 from diagrams.protocol.hold import StationHold
-from diagrams.protocol.outcome import SIM_ERROR, SUCCESS, GraspOutcome
+from diagrams.protocol.outcome import DISTURBANCE_DIRECTIONS_O, SIM_ERROR, SUCCESS, GraspOutcome
 from diagrams.protocol.precheck import PreCheck
 from diagrams.station.config import StationConfig, load_station_config
 from diagrams.station.station import HAND_INSTANCE, OBJECT_INSTANCE, SetGraspInitialState
@@ -35,12 +35,6 @@ from learned.tactile.reading import TactileReading
 from object_models import ObjectAsset
 
 _CLOSED = int(Phase.CLOSED)
-
-# The disturbance test: hold directions in the object frame O (protocol v1).
-DISTURBANCE_DIRECTIONS_O = {
-    "-z": (0.0, 0.0, -1.0), "+z": (0.0, 0.0, 1.0), "+x": (1.0, 0.0, 0.0),
-    "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
-}
 
 
 @dataclasses.dataclass

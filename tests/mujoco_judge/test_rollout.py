@@ -2,9 +2,9 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from diagrams.protocol.outcome import DROPPED, INVALID, PENETRATION, SUCCESS  # noqa: E402
+from diagrams.protocol.outcome import DISTURBANCE_DIRECTIONS_O, DROPPED, INVALID, PENETRATION, SUCCESS  # noqa: E402
 from diagrams.protocol.stability import StabilityConfig, perturbed_grasps  # noqa: E402
-from mujoco_judge.rollout import DIRECTIONS_O, MujocoRollout  # noqa: E402
+from mujoco_judge.rollout import MujocoRollout  # noqa: E402
 from mujoco_judge.stored import judge_stored  # noqa: E402
 
 
@@ -43,7 +43,7 @@ def test_the_deep_power_grasp_holds_with_margin_on_every_perturbed_start(rollout
 
 def test_the_disturbance_test_holds_along_the_six_directions_of_o(rollout, deep_power_grasp):
     judged = rollout.run(deep_power_grasp, disturbance=True)
-    assert judged.disturbance == {name: SUCCESS for name in DIRECTIONS_O} and judged.robust
+    assert judged.disturbance == {name: SUCCESS for name in DISTURBANCE_DIRECTIONS_O} and judged.robust
     assert rollout.run(deep_power_grasp).displacement == judged.displacement  # the main hold is the same
 
 

@@ -11,8 +11,8 @@ from diagrams.protocol.diagram import MakeProtocolDiagram
 from diagrams.protocol.hold import hand_ball_W
 from diagrams.protocol.hold_load import hold_force
 from diagrams.protocol.judge import object_in_contact
-from diagrams.protocol.outcome import DROPPED, SUCCESS
-from diagrams.protocol.rollout import DISTURBANCE_DIRECTIONS_O, RolloutRunner
+from diagrams.protocol.outcome import DISTURBANCE_DIRECTIONS_O, DROPPED, SUCCESS
+from diagrams.protocol.rollout import RolloutRunner
 from diagrams.station.config import load_station_config
 from diagrams.station.station import SetGraspInitialState
 from hand_models import grasp_to_rigid_transform
