@@ -1,14 +1,18 @@
 """Session fixtures: a private asset cache; torch on one thread in every test; a loader of
-the benchmark scripts."""
+the benchmark scripts; the hand, the bundled can and grasps of it that every engine's tests use."""
 
 import functools
 import importlib.util
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
+from pydrake.math import RigidTransform, RotationMatrix
 
+from hand_models import HandSpec, rigid_transform_to_grasp
 from learned.threads import torch_threads
+from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -46,3 +50,41 @@ def load_benchmark():
         return module
 
     return load
+
+
+@pytest.fixture(scope="session")
+def hand():
+    return HandSpec.load()
+
+
+@pytest.fixture(scope="session")
+def can(asset_cache):
+    return ObjectLibrary.default().load(DEFAULT_OBJECT_ID)
+
+
+@pytest.fixture(scope="session")
+def grasp_at(hand):
+    """q(p_HO, R_HO) with the object at X_HO in the palm frame, the hand open
+    (default R_HO: the object's z axis along y_H, across the palm)."""
+    def make(p_HO, R_HO=RotationMatrix.MakeXRotation(-np.pi / 2)):
+        return rigid_transform_to_grasp(RigidTransform(R_HO, p_HO).inverse(), hand.open_pose)
+    return make
+
+
+@pytest.fixture(scope="session")
+def can_on_palm(hand, can) -> float:
+    """The height above the palm frame at which the can, lying across the palm, touches its
+    palmar face (m)."""
+    (_, _, palm_size), = hand.collision_primitives()[hand.palm_link]
+    return palm_size[2] / 2 + np.ptp(can.trimesh().bounds[:, 0]) / 2
+
+
+@pytest.fixture(scope="session")
+def power_grasp(grasp_at, can_on_palm):
+    """The can lying across the palm near the finger bases (4 cm toward them from the palm's
+    centre), 7 mm above the palmar face. In protocol v1 it holds with about 5 mm of
+    displacement, a quarter of the bound, under every perturbation of `StabilityConfig()`
+    (tests/diagrams/protocol/test_stability.py asserts it), so its outcome does not depend on
+    the machine. (At 3 cm and 1 cm above the palm it held with 7.8 mm on one CPU and dropped
+    with 22.3 mm on another.)"""
+    return grasp_at([0.04, 0.0, can_on_palm + 0.007])
