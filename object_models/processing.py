@@ -41,9 +41,11 @@ class RawObject:
     provenance: dict = field(default_factory=dict)  # JSON-ready notes: scale, repairs, params
 
 
-def clamped_mass(volume: float) -> float:
-    """The protocol's mass: DENSITY * volume clamped to [MASS_MIN, MASS_MAX] kg."""
-    return float(np.clip(DENSITY * volume, MASS_MIN, MASS_MAX))
+def clamped_mass(volume: float, density: float = DENSITY, mass_min: float = MASS_MIN,
+                 mass_max: float = MASS_MAX) -> float:
+    """The protocol's mass: ``density`` * volume clamped to [``mass_min``, ``mass_max``] kg
+    (protocol v1's: DENSITY, MASS_MIN, MASS_MAX)."""
+    return float(np.clip(density * volume, mass_min, mass_max))
 
 
 def validate_mesh(object_id: str, mesh: trimesh.Trimesh) -> None:

@@ -16,7 +16,6 @@ import math
 import typing
 from pathlib import Path
 
-import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.lcm import DrakeLcmParams
@@ -26,7 +25,7 @@ from pydrake.systems.sensors import CameraConfig
 
 from diagrams.station.cameras import check_camera
 from diagrams.systems.skin_field import TactileConfig
-from object_models.processing import DENSITY, MASS_MAX, MASS_MIN
+from object_models.processing import DENSITY, MASS_MAX, MASS_MIN, clamped_mass
 
 PROTOCOL_VERSION = "v1"
 MODIFIED_SUFFIX = "-modified"
@@ -63,9 +62,9 @@ class ObjectMassModel:
     of that uniform body. Protocol v1 takes the asset's own mass (`V1_OBJECT_MASS`: 500 kg/m^3,
     clamped to [0.02, 0.5] kg when the object was processed)."""
 
-    density: float = 500.0
-    mass_min: float = 0.02
-    mass_max: float = 0.5
+    density: float = DENSITY
+    mass_min: float = MASS_MIN
+    mass_max: float = MASS_MAX
 
     def check(self, source: str = "station config") -> None:
         """ValueError naming ``source`` and the field for a value outside its range."""
@@ -75,10 +74,10 @@ class ObjectMassModel:
 
     def mass(self, volume: float) -> float:
         """The mass (kg) of an object of ``volume`` (m^3)."""
-        return float(np.clip(self.density * volume, self.mass_min, self.mass_max))
+        return clamped_mass(volume, self.density, self.mass_min, self.mass_max)
 
 
-V1_OBJECT_MASS = ObjectMassModel(DENSITY, MASS_MIN, MASS_MAX)
+V1_OBJECT_MASS = ObjectMassModel()
 
 
 @dataclasses.dataclass
