@@ -2,18 +2,24 @@
 cloud, one simulated depth-camera view, and two fused views; overall and per object source,
 with the camera's render + cloud time per view.
 
-    python benchmarks/partial_view_sr.py [--method palm-diffusion] [--objects 100] [--grasps 8]
-        [--candidates 64] [--seed 0] [--workers N] [--out runs/partial_view_sr]
+    python benchmarks/partial_view_sr.py [--method palm-diffusion] [--split unseen] [--objects 100]
+        [--grasps 8] [--candidates 64] [--seed 0] [--workers N] [--out runs/partial_view_sr]
 
-Objects: the seeded choice of the unseen split that ``palmgrasp eval --split unseen`` and
-`benchmarks/method_sr.py` take for the same seed. Views: the camera of
-``diagrams/station/camera_station.yaml`` sees the object from a random direction on the sphere
-around it (seeded per object; the second view adds a second direction), 0.5 m away; the cloud
-is cropped, its normals estimated, 1024 points kept (`diagrams.station.cameras.capture_views`).
+Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgrasp eval
+--split unseen`` and `benchmarks/method_sr.py` take for the same seed, or ``report``, the first
+objects of the seen split's report holdout (`diagrams.runs.objects.benchmark_objects`). Views:
+the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
+directions of a camera above a table (`diagrams.station.cameras.tabletop_directions`: the upper
+hemisphere of O, seeded per object and recorded with each grasp as ``view_directions_O``), 0.5 m
+away; one view is the first direction, two views fuse both. Each view's cloud is cropped, its
+normals estimated, 1024 points kept (`diagrams.station.cameras.capture_views`).
 Every cloud goes through the cloud-only path (`diagrams.runs.cloud_grasps.grasps_from_cloud`:
 the cloud frame K, no verifier, the cloud-based penetration stand-in), and the grasps are
-executed on the true object under protocol v1 without the disturbance test. Resumable: an
-object's records are written once all its conditions are done.
+executed on the true object under protocol v1 without the disturbance test. Prints each cloud's
+SR per source, its reasons (pre-check failures and method errors among them), its paired
+difference to the full cloud and, with ``--compare``, to another run on the same objects (each
+cloud against the same cloud there). Resumable: an object's records are written once all its
+conditions are done.
 """
 
 import argparse
@@ -26,18 +32,17 @@ from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.cloud_grasps import grasps_from_cloud
 from diagrams.runs.evaluation import method_error_record
 from diagrams.runs.jsonl import read_jsonl
-from diagrams.runs.metrics import format_rates, summarize
-from diagrams.runs.objects import object_rng, select_objects, worker_context
+from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
+from diagrams.runs.objects import benchmark_objects, object_rng, worker_context
 from diagrams.runs.resumable import resume_object_records
-from diagrams.station.cameras import capture_views
+from diagrams.station.cameras import capture_views, tabletop_directions
 from diagrams.station.config import load_station_config
 from diagrams.station.station import MakeGraspStation
-from learned.points.augment import random_direction
 from learned.threads import torch_threads
-from object_models import ObjectLibrary
 
 CAMERA_STATION = Path(__file__).parents[1] / "diagrams" / "station" / "camera_station.yaml"
-CONDITIONS = ("full", "one view", "two views")
+VIEWS = {"full": 0, "one view": 1, "two views": 2}
+CONDITIONS = tuple(VIEWS)
 DISTANCE, CROP_RADIUS = 0.5, 0.25  # m
 
 
@@ -51,7 +56,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         station = MakeGraspStation(camera_config, hand, asset, tactile=False)
         context = station.CreateDefaultContext()
         rng = object_rng(seed, object_id)
-        directions = np.stack([random_direction(rng), random_direction(rng)])
+        directions = tabletop_directions(rng, 2)
         with torch_threads(1):
             views = [capture_views(station, context, camera_config.cameras, directions[:k], DISTANCE, CROP_RADIUS)
                      for k in (1, 2)]
@@ -63,7 +68,8 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     records = []
     for condition, (points, normals) in clouds.items():
         common = {"object_id": object_id, "source": asset.source, "category": asset.category,
-                  "condition": condition, "cloud_points": len(points)}
+                  "condition": condition, "cloud_points": len(points),
+                  "view_directions_O": directions[:VIEWS[condition]].tolist()}
         wall0, cpu0 = time.perf_counter(), time.process_time()
         try:
             ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, object_id)
@@ -81,27 +87,39 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--method", default="palm-diffusion")
+    parser.add_argument("--split", choices=("unseen", "report"), default="unseen",
+                        help="unseen objects, or the seen split's report holdout")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/partial_view_sr"))
+    parser.add_argument("--compare", type=Path, default=None,
+                        help="another run's --out (e.g. before a change): paired differences per cloud")
     args = parser.parse_args()
-    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out")}
-    ids = select_objects(ObjectLibrary.default(), "unseen", args.objects, args.seed)
+    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")}
+    ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     records = resume_object_records(_object_records, ids, (args.method, args.grasps, args.candidates, args.seed),
                                     args.out, settings, args.workers)
-    print(f"{args.method} on {len({r['object_id'] for r in records})} unseen objects, G = {args.grasps} of "
+    print(f"{args.method} on {len({r['object_id'] for r in records})} {args.split} objects, G = {args.grasps} of "
           f"{args.candidates}, from a cloud alone ({time.perf_counter() - start:.0f} s this run; "
           f"{len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
-    for condition in CONDITIONS:
-        group = [r for r in records if r["condition"] == condition]
+    groups = {condition: [r for r in records if r["condition"] == condition] for condition in CONDITIONS}
+    before = read_jsonl(args.compare / "grasps.jsonl") if args.compare else []
+    for condition, group in groups.items():
         summary = summarize(group, disturbance=False, seed=args.seed)
         print(f"{condition:<10} {format_rates(summary)}; reasons {summary['reasons']}")
         for source, rates in summary["by_source"].items():
             print(f"{'':<12}{source:<20} {format_rates(rates)}")
+        if condition != "full":
+            print(f"{'':<12}minus full: {format_difference(paired_difference(group, groups['full'], args.seed))}")
+        if before:
+            paired = paired_difference(group, [r for r in before if r["condition"] == condition], args.seed)
+            print(f"{'':<12}minus {args.compare}: {format_difference(paired)}")
+            for source, difference in paired["by_source"].items():
+                print(f"{'':<14}{source:<20} {format_difference(difference)}")
     per_view = np.array([r["view_seconds"] for r in records if r["grasp_index"] == 0 and r["condition"] == "full"])
     if len(per_view):
         print(f"camera render + cloud per view: median {np.median(per_view[:, 0]):.3f} s (one view), "

@@ -42,13 +42,11 @@ from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
-from diagrams.runs.objects import select_objects, worker_context
+from diagrams.runs.objects import benchmark_objects, worker_context
 from diagrams.runs.propose import grasp_request
 from diagrams.runs.resumable import resume_object_records
 from diagrams.station.config import load_station_config
-from learned.shipped import shipped_holdout
 from learned.threads import torch_threads
-from object_models import ObjectLibrary
 
 BASE, PROXY = "palm-diffusion (cloud)", "proxy only (k=0)"
 
@@ -108,12 +106,6 @@ def _first(split: VerificationSplit, k: int) -> VerificationSplit:
                              split.failed, split.proxy)
 
 
-def _objects(split: str, count: int, seed: int) -> list[str]:
-    if split in ("report", "selection"):
-        return list(shipped_holdout(split, count))
-    return select_objects(ObjectLibrary.default(), "unseen", count, seed)
-
-
 def _cost_line(records: list[dict]) -> str:
     first = [r for r in records if r["grasp_index"] == 0]
     mean = {key: float(np.mean([r[key] for r in first])) for key in
@@ -140,7 +132,7 @@ def main():
     if min(args.budgets) < 1 or max(args.budgets) > args.candidates:
         parser.error(f"--budgets {args.budgets}: each k must be 1 to --candidates {args.candidates}")
     settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")}
-    ids = _objects(args.split, args.objects, args.seed)
+    ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     records = resume_object_records(_object_records, ids, (args.grasps, args.candidates, sorted(args.budgets),
                                                             args.seed), args.out, settings, args.workers)

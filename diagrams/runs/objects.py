@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hand_models import HandSpec
+from learned.shipped import shipped_holdout
 from object_models import ObjectLibrary
 from object_models.library import seeded_pick
 from object_models.user_mesh import UserMeshes
@@ -19,6 +20,18 @@ def select_objects(library: ObjectLibrary, split: str, count: int, seed: int) ->
     if count > len(ids):
         raise ValueError(f"--objects {count}: the '{split}' split has only {len(ids)} objects")
     return seeded_pick(ids, count, seed)
+
+
+def benchmark_objects(split: str, count: int, seed: int) -> list[str]:
+    """The objects of a benchmark's ``--split``: ``unseen`` (the seeded choice `select_objects`
+    makes, as ``palmgrasp eval --split unseen`` does), or the first ``count`` of the seen split's
+    ``report`` or ``selection`` holdout (`learned.shipped.shipped_holdout`, which refuses a
+    holdout a shipped model trained or was selected on)."""
+    if split in ("report", "selection"):
+        return list(shipped_holdout(split, count))
+    if split != "unseen":
+        raise ValueError(f"--split '{split}': expected unseen, report or selection")
+    return select_objects(ObjectLibrary.default(), "unseen", count, seed)
 
 
 def object_seed(seed: int, object_id: str) -> list[int]:

@@ -29,6 +29,7 @@ from pydrake.systems.sensors import CameraConfig, PixelType, RgbdSensor
 from learned.points.ops import farthest_point_sample
 
 CLOUD_POINTS = 1024
+TABLETOP_ELEVATION = (np.radians(10.0), np.radians(80.0))  # a camera above a table, seen from the object
 NORMAL_RADIUS = 0.01  # m, the neighbourhood of Drake's normal estimate
 NORMAL_NEIGHBOURS = 30
 
@@ -70,6 +71,15 @@ def ExportCameraPorts(builder, camera: CameraConfig, depth_image_port, X_WC_port
     builder.Connect(X_WC_port, to_cloud.camera_pose_input_port())
     builder.ExportOutput(depth_image_port, f"{camera.name}.depth_image")
     builder.ExportOutput(to_cloud.point_cloud_output_port(), f"{camera.name}.point_cloud")
+
+
+def tabletop_directions(rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` view directions (count, 3) in O from which a camera above a table sees the
+    object: the upper hemisphere of O, elevation uniform in `TABLETOP_ELEVATION`, azimuth uniform."""
+    elevation = rng.uniform(*TABLETOP_ELEVATION, size=count)
+    azimuth = rng.uniform(0.0, 2.0 * np.pi, size=count)
+    return np.column_stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                            np.sin(elevation)])
 
 
 def object_pose_for_view(X_WC: RigidTransform, direction_O: np.ndarray, distance: float) -> RigidTransform:
