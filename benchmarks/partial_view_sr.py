@@ -14,7 +14,8 @@ hemisphere of O, seeded per object and recorded with each grasp as ``view_direct
 away; one view is the first direction, two views fuse both. Each view's cloud is cropped, its
 normals estimated, 1024 points kept (`diagrams.station.cameras.capture_views`).
 Every cloud goes through the cloud-only path (`diagrams.runs.cloud_grasps.grasps_from_cloud`:
-the cloud frame K, no verifier, the cloud-based penetration stand-in), and the grasps are
+the cloud frame K, no verifier, the cloud-based penetration stand-in; a view's cloud with its
+cameras' depth views, so the hand is kept out of the space they never saw), and the grasps are
 executed on the true object under protocol v1 without the disturbance test. Prints each cloud's
 SR per source, its reasons (pre-check failures and method errors among them), its paired
 difference to the full cloud and, with ``--compare``, to another run on the same objects (each
@@ -63,16 +64,18 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         runner = RolloutRunner(hand, asset, load_station_config())
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
-    clouds = {"full": (asset.points_O, asset.normals_O), "one view": (views[0].points_O, views[0].normals_O),
-              "two views": (views[1].points_O, views[1].normals_O)}
+    clouds = {"full": (asset.points_O, asset.normals_O, ()),
+              "one view": (views[0].points_O, views[0].normals_O, views[0].views),
+              "two views": (views[1].points_O, views[1].normals_O, views[1].views)}
     records = []
-    for condition, (points, normals) in clouds.items():
+    for condition, (points, normals, depth_views) in clouds.items():
         common = {"object_id": object_id, "source": asset.source, "category": asset.category,
                   "condition": condition, "cloud_points": len(points),
                   "view_directions_O": directions[:VIEWS[condition]].tolist()}
         wall0, cpu0 = time.perf_counter(), time.process_time()
         try:
-            ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, object_id)
+            ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, object_id,
+                                       views=depth_views)
         except ValueError as error:  # e.g. a degenerate cloud: G failed grasps
             failed = method_error_record(f"{type(error).__name__}: {error}", False, time.perf_counter() - wall0,
                                          time.process_time() - cpu0)

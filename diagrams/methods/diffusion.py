@@ -9,7 +9,8 @@
 Both project every sampled grasp out of the object before ranking it
 (`diagrams.methods.grasp_projection`, `PROJECTION`): a few gradient steps on the penetration of the
 hand into the object, whose signed distance they take from the cloud alone (`CloudDistance`),
-as a real camera's cloud allows.
+as a real camera's cloud allows, and, where the request carries its cameras' depth views, out of
+the space they never saw (`learned.points.free_space`).
 
 depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
 which a method may run), or from a cloud alone the projection's stand-in
@@ -102,7 +103,8 @@ class DiffusionMethod(GraspMethod):
         model = _model(self.weights)
         scores = _where2grasp().predict(request.points_O) if model.config.anchored else None
         generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
-        projection = cloud_projection(request.hand, request.points_O, request.normals_O, PROJECTION)
+        projection = cloud_projection(request.hand, request.points_O, request.normals_O, PROJECTION,
+                                      views=request.views)
         candidates = sample_candidates(model, request.points_O, request.normals_O, scores, request.num_candidates,
                                        generator, projection)
         if request.verifier is not None:

@@ -11,6 +11,15 @@ The object's signed distance comes from either
 - `CloudDistance`, a proxy from the cloud alone (points and outward normals, what a camera
   gives): the distance to the nearest cloud point, negative where the point lies behind that
   point's tangent plane.
+
+- `ViewAwareDistance`, where the cameras that gave the cloud are known (their depth images,
+  `learned.points.free_space`): inside the object where the free-space model says the space
+  they never saw is occupied (negative, its depth there), outside (the cloud distance, positive)
+  wherever they saw free space or the shadow behind the object ends. The cloud proxy alone
+  gets the unseen side wrong both ways: behind the visible surface every point is "inside",
+  however far behind, and near the silhouette the back of the object is "outside". With it, the
+  boxes' probe points (`HandGeometry.box_probe_points`) are queried too, since the unseen side
+  has no cloud points to find inside them.
 """
 
 from __future__ import annotations
@@ -25,6 +34,7 @@ from diagrams.methods.force_closure.hand_geometry import HandGeometry
 from diagrams.protocol.precheck import passes_penetration
 from diagrams.station.config import ProtocolConfig
 from hand_models import HandKinematics, HandSpec, grasp_to_transform, matrix_to_rotation_6d, rotation_6d_to_matrix
+from learned.points.free_space import DepthView, FreeSpace
 
 
 class CloudDistance:
@@ -44,6 +54,20 @@ class CloudDistance:
         return torch.where(side < 0, -1.0, 1.0) * offset.norm(dim=-1)
 
 
+class ViewAwareDistance:
+    """A signed distance proxy from a cloud and its cameras' free space: -depth where a point
+    is in the occupied shadow (`FreeSpace.occupied_depth`), |phi| of the `CloudDistance`
+    elsewhere. ``query`` has `TorchSdf.query`'s signature."""
+
+    def __init__(self, cloud: CloudDistance, free_space: FreeSpace):
+        self.cloud, self.free_space = cloud, free_space
+
+    def query(self, p_OQ: torch.Tensor) -> torch.Tensor:
+        """phi (B, N) at points p_OQ (B, N, 3)."""
+        occupied = self.free_space.occupied_depth(p_OQ)
+        return torch.where(occupied > 0, -occupied, self.cloud.query(p_OQ).abs())
+
+
 @dataclasses.dataclass(frozen=True)
 class ProjectionConfig:
     """``steps`` of Adam at ``lr`` on the unit-scale q (position / ``position_scale``, the 6-D
@@ -60,10 +84,12 @@ class ProjectionConfig:
 
 
 class GraspProjection:
-    """Projects grasps on one object, given as its cloud and a signed distance (`CloudDistance`
-    or a `TorchSdf`); tensors on the cloud's device and dtype."""
+    """Projects grasps on one object, given as its cloud and a signed distance (`CloudDistance`,
+    `ViewAwareDistance` or a `TorchSdf`); with ``probe_boxes`` the signed distance is also
+    queried at the boxes' probe points; tensors on the cloud's device and dtype."""
 
-    def __init__(self, hand: HandSpec, points_O: torch.Tensor, distance, config: ProjectionConfig | None = None):
+    def __init__(self, hand: HandSpec, points_O: torch.Tensor, distance, config: ProjectionConfig | None = None,
+                 probe_boxes: bool = False):
         self.config = c = config if config is not None else ProjectionConfig()
         dtype, device = points_O.dtype, points_O.device
         self.kinematics = HandKinematics(hand, dtype=dtype, device=device)
@@ -71,6 +97,7 @@ class GraspProjection:
         stride = max(1, len(points_O) // c.object_points)
         self.points_O = points_O[::stride][: c.object_points]
         self.distance = distance
+        self.probe_boxes = probe_boxes
         self.lower = torch.tensor(hand.lower, dtype=dtype, device=device)
         self.upper = torch.tensor(hand.upper, dtype=dtype, device=device)
         self.scale = torch.tensor([c.position_scale] * 3 + [c.rotation_scale] * 6 + [c.joint_scale] * len(hand.lower),
@@ -79,9 +106,10 @@ class GraspProjection:
     def penetration(self, q: torch.Tensor) -> torch.Tensor:
         """The penetration energy (B,) of grasps q (B, 29), in m."""
         X_OL, points = self._link_poses_and_points(q)
-        return penetration_energy(self.geometry.penetration(X_OL, points),
-                                  self.distance.query(self.geometry.sphere_centres(X_OL)),
-                                  self.geometry.sphere_radius.to(q))
+        energy = penetration_energy(self.geometry.penetration(X_OL, points),
+                                    self.distance.query(self.geometry.sphere_centres(X_OL)),
+                                    self.geometry.sphere_radius.to(q))
+        return energy + self._box_depths(X_OL).sum(-1) if self.probe_boxes else energy
 
     @torch.no_grad()
     def deepest(self, q: torch.Tensor) -> torch.Tensor:
@@ -89,7 +117,12 @@ class GraspProjection:
         cloud-based stand-in for the pre-check's penetration where no object model is known."""
         X_OL, points = self._link_poses_and_points(q)
         spheres = self.geometry.sphere_radius.to(q) - self.distance.query(self.geometry.sphere_centres(X_OL))
-        return torch.maximum(self.geometry.penetration(X_OL, points, deepest=True), spheres.amax(-1).clamp(min=0.0))
+        deepest = torch.maximum(self.geometry.penetration(X_OL, points, deepest=True), spheres.amax(-1).clamp(min=0.0))
+        return torch.maximum(deepest, self._box_depths(X_OL).amax(-1)) if self.probe_boxes else deepest
+
+    def _box_depths(self, X_OL: torch.Tensor) -> torch.Tensor:
+        """The depth (B, 27 per box) of the box probe points inside the object, by the signed distance."""
+        return (-self.distance.query(self.geometry.box_probe_points(X_OL))).clamp(min=0.0)
 
     def _link_poses_and_points(self, q: torch.Tensor):
         X_OH, theta = grasp_to_transform(q)
@@ -115,11 +148,16 @@ class GraspProjection:
 
 
 def cloud_projection(hand: HandSpec, points_O, normals_O, config: ProjectionConfig | None = None,
-                     dtype: torch.dtype = torch.float32, device=None) -> GraspProjection:
-    """A `GraspProjection` that knows only the cloud (`CloudDistance`)."""
+                     dtype: torch.dtype = torch.float32, device=None,
+                     views: tuple[DepthView, ...] = ()) -> GraspProjection:
+    """A `GraspProjection` that knows only the cloud (`CloudDistance`) or, given the ``views``
+    (in O) of the cameras that gave it, the cloud and their free space (`ViewAwareDistance`)."""
     points = torch.as_tensor(np.asarray(points_O), dtype=dtype, device=device)
     normals = torch.as_tensor(np.asarray(normals_O), dtype=dtype, device=device)
-    return GraspProjection(hand, points, CloudDistance(points, normals), config)
+    distance = CloudDistance(points, normals)
+    if views:
+        distance = ViewAwareDistance(distance, FreeSpace(tuple(views), dtype, device))
+    return GraspProjection(hand, points, distance, config, probe_boxes=bool(views))
 
 
 class CloudPreCheck:
@@ -132,8 +170,9 @@ class CloudPreCheck:
         self.projection, self.protocol = projection, protocol
 
     @classmethod
-    def of_cloud(cls, hand: HandSpec, points_O, normals_O, protocol: ProtocolConfig) -> CloudPreCheck:
-        return cls(cloud_projection(hand, points_O, normals_O), protocol)
+    def of_cloud(cls, hand: HandSpec, points_O, normals_O, protocol: ProtocolConfig,
+                 views: tuple[DepthView, ...] = ()) -> CloudPreCheck:
+        return cls(cloud_projection(hand, points_O, normals_O, views=views), protocol)
 
     def depths(self, q: np.ndarray) -> np.ndarray:
         """The stand-in penetration (m) at each grasp q (B, 29)."""

@@ -11,6 +11,9 @@ exactly G grasps and refuses another number; a method that raises fails all G.
 
 From a cloud alone (a camera's view, a file: `diagrams.runs.cloud_grasps`) there is no object
 model, so no verifier and no geometry: only methods that declare ``from_cloud = True`` run there.
+Where the cameras that gave the cloud are known, the request carries their depth views
+(`learned.points.free_space.DepthView`), so a method can keep the hand out of the space they
+never saw.
 
 Python cannot stop a method that digs into another object's private attributes; what the
 interface hands over is the rule, and the runner records how much verification each method ran.
@@ -27,6 +30,7 @@ import numpy as np
 from diagrams.protocol.verifier import GraspVerifier
 from hand_models import GRASP_DIM, HandSpec
 from learned.points.cloud_checks import check_cloud
+from learned.points.free_space import DepthView
 from object_models.sdf import SdfGrid
 
 
@@ -41,7 +45,8 @@ class ObjectGeometry:
 class GraspRequest:
     """What a method is given for one object: points and outward normals in O, shape (N, 3);
     the candidate budget and G; ``rng``, seeded by the run; the phase 1-3 ``verifier`` (None
-    when only a cloud is known); and ``geometry`` only when the method declares ``needs_geometry``."""
+    when only a cloud is known); ``geometry`` only when the method declares ``needs_geometry``;
+    ``views``, the depth views in O of the cameras that gave the cloud, where known."""
 
     points_O: np.ndarray
     normals_O: np.ndarray
@@ -51,6 +56,7 @@ class GraspRequest:
     rng: np.random.Generator
     verifier: GraspVerifier | None
     geometry: ObjectGeometry | None = None
+    views: tuple[DepthView, ...] = ()
 
     def __post_init__(self):
         check_cloud(self.points_O, self.normals_O, "grasp request")

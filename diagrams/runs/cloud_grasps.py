@@ -11,6 +11,9 @@ A cloud file is a PLY (points, with ``nx ny nz`` vertex normals if it has them) 
 position), in metres. Missing normals are estimated with Drake (`PointCloud.EstimateNormals`)
 and turned toward the viewpoint or, without one, away from the centroid, which is wrong on
 concave surfaces seen from outside them (the inside of a bowl): give normals or a viewpoint there.
+With a viewpoint the camera's view is rendered back from the cloud (`DepthView.from_cloud`) and
+the hand is kept out of the space it never saw; without one that space counts as free, and
+``grasp --cloud`` says so.
 
 A cloud is refused, in one line naming it, when it is not that of a hand-held object (largest
 extent 1 cm to 0.5 m, `object_models.user_mesh.check_extent`, with the meshes' hint at
@@ -45,6 +48,7 @@ from learned.points.cloud_checks import (
     farthest_point_index,
     thin_index,
 )
+from learned.points.free_space import DepthView
 from object_models.user_mesh import check_extent, convert_remedy
 
 CLOUD_SUFFIXES = (".ply", ".npz")
@@ -66,11 +70,14 @@ def _cloud_method(method: str | GraspMethod) -> GraspMethod:
 
 
 def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: HandSpec, candidates: int, grasps: int,
-                      seed: int, name: str = "cloud", max_points: int = MAX_POINTS) -> RankedGrasps:
+                      seed: int, name: str = "cloud", max_points: int = MAX_POINTS,
+                      views: tuple[DepthView, ...] = ()) -> RankedGrasps:
     """``grasps`` ranked grasps of ``method`` (of ``candidates``) for a cloud in a z-up frame
-    F, planned in the cloud frame K and returned in F. Bad input (also a cloud that is not
-    hand-sized in metres) is a ValueError naming ``name``. A cloud of more than ``max_points``
-    is downsampled to that many first (seeded by ``seed``; `read_cloud_file` does it and says so)."""
+    F, planned in the cloud frame K and returned in F; ``views`` are the depth views in F of the
+    cameras that gave the cloud, where known (the method keeps the hand out of what they never
+    saw). Bad input (also a cloud that is not hand-sized in metres) is a ValueError naming
+    ``name``. A cloud of more than ``max_points`` is downsampled to that many first (seeded by
+    ``seed``; `read_cloud_file` does it and says so)."""
     instance = _cloud_method(method)
     points_F, normals_F = check_cloud(points_F, normals_F, name)
     if normals_F is None:
@@ -80,7 +87,7 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     points_F, normals_F = points_F[keep], normals_F[keep]
     p_FK = cloud_frame(points_F).translation()
     request = GraspRequest(points_F - p_FK, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
-                           verifier=None)
+                           verifier=None, views=tuple(view.moved(p_FK) for view in views))
     ranked = checked_proposal(instance, request)
     q_F = ranked.q.copy()
     q_F[:, :3] += p_FK  # K and F share their axes
@@ -96,12 +103,19 @@ def check_cloud_extent(points: np.ndarray, name: str, remedy) -> None:
 @dataclasses.dataclass(frozen=True)
 class CloudFile:
     """A cloud file as read: points and normals (N, 3) in the file's frame, how many points the
-    file holds, and, when it held more than were kept, how they were downsampled."""
+    file holds, when it held more than were kept how they were downsampled, and the camera's
+    position (3,) where the file gives it."""
 
     points: np.ndarray
     normals: np.ndarray
     file_points: int
     downsampled: str | None = None
+    viewpoint: np.ndarray | None = None
+
+    def views(self) -> tuple[DepthView, ...]:
+        """The camera's view of the cloud, rendered back from the points and the viewpoint
+        (`DepthView.from_cloud`); none without a viewpoint (unseen space is then taken as free)."""
+        return () if self.viewpoint is None else (DepthView.from_cloud(self.points, self.viewpoint),)
 
 
 def read_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -142,7 +156,7 @@ def load_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> 
         points, normals = points[keep], normals[keep]
         downsampled = downsampling_note(file_points, max_points, seed)
     points, normals = check_cloud(points, normals, f"{name} (estimated normals)")
-    return CloudFile(points, normals, file_points, downsampled)
+    return CloudFile(points, normals, file_points, downsampled, viewpoint)
 
 
 def _not_npz(path: Path) -> str | None:
@@ -188,7 +202,11 @@ def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int =
     if cloud.downsampled:
         print(f"cloud file '{path}': {cloud.downsampled}")
     hand = HandSpec.load()
-    ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, f"cloud file '{path}'")
+    if cloud.viewpoint is None:
+        print(f"cloud file '{path}': no viewpoint, so the space behind the cloud counts as free (give the camera's "
+              f"position as 'viewpoint' in an NPZ to keep the hand out of what it never saw)")
+    ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, f"cloud file '{path}'",
+                               views=cloud.views())
     records = [grasp_record(index, q, score, hand, frame="F") for index, (q, score) in
                enumerate(zip(ranked.q, ranked.scores))]
     for index, score in enumerate(ranked.scores):
@@ -196,6 +214,7 @@ def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int =
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "grasps.json", {"cloud": str(path), "points": len(points), "file_points": cloud.file_points,
+                                     "viewpoint": None if cloud.viewpoint is None else cloud.viewpoint.tolist(),
                                      "downsampled": cloud.downsampled, "method": method, "seed": seed,
                                      "candidates": candidates, "frame": "F, the cloud file's frame",
                                      "p_FK": cloud_frame(points).translation().tolist(), "simulated": False,

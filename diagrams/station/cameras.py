@@ -10,7 +10,8 @@ evaluated, so cameras cost nothing during a rollout.
 camera's optical axis, the camera seeing it from ``direction_O``), renders, crops the cloud to
 a box around the object, estimates normals with Drake (`PointCloud.EstimateNormals`), flips
 them toward the camera and keeps N points by farthest-point sampling: the partial cloud a real
-camera gives, in O. `cloud_frame` then expresses it in the cloud frame K (see its doc), the
+camera gives, in O, with each view's depth image and camera pose in O for the free-space
+test. `cloud_frame` then expresses it in the cloud frame K (see its doc), the
 frame grasps are planned in when only a cloud is known.
 """
 
@@ -26,6 +27,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.perception import BaseField, DepthImageToPointCloud, Fields, PointCloud
 from pydrake.systems.sensors import CameraConfig, PixelType, RgbdSensor
 
+from learned.points.free_space import DepthView, shadow_depth_of
 from learned.points.ops import farthest_point_sample
 
 CLOUD_POINTS = 1024
@@ -98,12 +100,15 @@ def object_pose_for_view(X_WC: RigidTransform, direction_O: np.ndarray, distance
 @dataclasses.dataclass(frozen=True)
 class PartialCloud:
     """A cloud of the object seen by cameras, in O: points and normals (N, 3), the number of
-    points the views gave before sampling, and the render + cloud time (s)."""
+    points the views gave before sampling, the render + cloud time (s), and each view's depth
+    image, intrinsics and camera pose in O (`learned.points.free_space.DepthView`), what the
+    free-space test needs."""
 
     points_O: np.ndarray
     normals_O: np.ndarray
     raw_points: int
     seconds: float
+    views: tuple[DepthView, ...] = ()
 
 
 def estimate_normals(points: np.ndarray, toward: np.ndarray | None = None) -> np.ndarray:
@@ -146,17 +151,24 @@ def sample_cloud(points: np.ndarray, normals: np.ndarray, num_points: int = CLOU
 
 
 def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float):
+    """(points (N, 3), normals (N, 3), the view (`DepthView`), all in O; seconds) of one view."""
     start = time.perf_counter()
     plant = station.GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("object"), X_WO)
     cloud_W = station.GetOutputPort(f"{camera.name}.point_cloud").Eval(context)
-    points_W, normals_W = crop_cloud(cloud_W, camera.X_PB.GetDeterministicValue().translation(), X_WO.translation(),
-                                     crop_radius)
+    X_WC = camera.X_PB.GetDeterministicValue()
+    points_W, normals_W = crop_cloud(cloud_W, X_WC.translation(), X_WO.translation(), crop_radius)
     X_OW = X_WO.inverse()
     points_O = points_W @ X_OW.rotation().matrix().T + X_OW.translation()
     normals_O = normals_W @ X_OW.rotation().matrix().T
-    return points_O, normals_O, time.perf_counter() - start
+    depth = np.array(station.GetOutputPort(f"{camera.name}.depth_image").Eval(context).data[..., 0], float)
+    intrinsics = camera.MakeCameras()[1].core().intrinsics()
+    X_OC = X_OW @ X_WC
+    points_C = X_WC.inverse().multiply(points_W.T).T if len(points_W) else np.zeros((1, 3))
+    view = DepthView(depth, (intrinsics.focal_x(), intrinsics.focal_y(), intrinsics.center_x(),
+                             intrinsics.center_y()), X_OC.GetAsMatrix4(), shadow_depth_of(points_C))
+    return points_O, normals_O, view, time.perf_counter() - start
 
 
 def capture_views(station, context, cameras: list[CameraConfig], directions_O: np.ndarray, distance: float,
@@ -164,20 +176,21 @@ def capture_views(station, context, cameras: list[CameraConfig], directions_O: n
     """The fused cloud of the object seen from each direction of ``directions_O`` (V, 3) in O,
     by the cameras in turn (camera ``i % len(cameras)`` takes view i), ``num_points`` kept by
     farthest-point sampling. A view that sees too little of the object is a ValueError."""
-    points, normals, seconds = [], [], 0.0
+    points, normals, views, seconds = [], [], [], 0.0
     for index, direction in enumerate(np.atleast_2d(directions_O)):
         camera = cameras[index % len(cameras)]
         X_WO = object_pose_for_view(camera.X_PB.GetDeterministicValue(), direction, distance)
-        p, n, t = _cloud_in_O(station, context, camera, X_WO, crop_radius)
+        p, n, view, t = _cloud_in_O(station, context, camera, X_WO, crop_radius)
         if len(p) < num_points // 4:
             raise ValueError(f"camera '{camera.name}': the view from {np.round(direction, 3)} sees {len(p)} points "
                              f"of the object, too few for a cloud of {num_points}")
         points.append(p)
         normals.append(n)
+        views.append(view)
         seconds += t
     points, normals = np.concatenate(points), np.concatenate(normals)
     sampled_points, sampled_normals = sample_cloud(points, normals, num_points)
-    return PartialCloud(sampled_points, sampled_normals, len(points), seconds)
+    return PartialCloud(sampled_points, sampled_normals, len(points), seconds, tuple(views))
 
 
 def cloud_frame(points: np.ndarray) -> RigidTransform:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 MIN_POINTS = 16
-FLAT_RMS = 1e-4  # m: a cloud thinner than this along a principal axis is a line or a plane
+LINE_RMS = 1e-4  # m: a cloud thinner than this along its second principal axis is a line
 # A larger cloud is downsampled to this many points: palm-diffusion's time and memory grow with
 # N (2,048 points: 1.5 s to propose 64 candidates here; 8,192: 8 s; 1,000,000: 108 s and 4 GB for
 # `grasp --cloud`), and the models saw clouds of 1,024 (library and camera clouds).
@@ -18,7 +18,8 @@ def check_cloud(points, normals=None, name: str = "cloud", min_points: int = MIN
     """(points, normals) as float arrays (N, 3), after checking them; a ValueError names
     ``name`` and the problem: another shape, fewer than ``min_points`` points, NaN or
     infinite values, normals that do not match the points or have (near) zero length, and
-    all points on a line or on a plane (RMS spread below 0.1 mm along a principal axis)."""
+    all points on a line (RMS spread below 0.1 mm along the second principal axis). A flat
+    cloud (a box seen face-on) carries geometry and passes: the methods plan from it."""
     points = _array(points, f"{name}: points")
     if len(points) < min_points:
         raise ValueError(f"{name}: {len(points)} points, fewer than the {min_points} a grasp needs")
@@ -30,10 +31,8 @@ def check_cloud(points, normals=None, name: str = "cloud", min_points: int = MIN
         if short:
             raise ValueError(f"{name}: {short} of {len(normals)} normals have zero length (estimate them first)")
     spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False) / np.sqrt(len(points))
-    if spread[1] < FLAT_RMS:
+    if spread[1] < LINE_RMS:
         raise ValueError(f"{name}: all points lie on a line (spread {spread * 1e3} mm along the principal axes)")
-    if spread[2] < FLAT_RMS:
-        raise ValueError(f"{name}: all points lie on a plane (spread {spread * 1e3} mm along the principal axes)")
     return points, normals
 
 

@@ -36,7 +36,8 @@ class HandGeometry:
     box half extents (P, 3) and capsule radius and half length (P,) (zero where they do not apply).
 
     Every capsule also carries `spheres_per_capsule` spheres of its radius with centres evenly
-    along its segment (ends included when there are two or more), for self-penetration.
+    along its segment (ends included when there are two or more), for self-penetration, and
+    every box 27 probe points (`box_probe_points`).
     """
 
     def __init__(self, spec: HandSpec, spheres_per_capsule: int = 3, dtype: torch.dtype = torch.float32,
@@ -72,6 +73,13 @@ class HandGeometry:
                                         dtype=torch.long, device=device)
         self.sphere_radius = tensor([c[3][0] for c in capsules for _ in range(spheres_per_capsule)])
 
+        # Probe points on each box: a 3 x 3 x 3 grid over it (corners, edges, faces, centre), in G.
+        grid = np.stack(np.meshgrid(*[np.array([-1.0, 0.0, 1.0])] * 3, indexing="ij"), -1).reshape(-1, 3)
+        box_indices = [g for g, p in enumerate(primitives) if p[1] == "box"]
+        self.box_probe_primitive = torch.tensor(np.repeat(box_indices, len(grid)), dtype=torch.long, device=device)
+        self.p_GB = tensor(np.concatenate([grid * np.asarray(primitives[g][3]) / 2 for g in box_indices])
+                           if box_indices else np.zeros((0, 3)))
+
         # Self-penetration pairs: spheres on different links that are not parent and child
         # (skipping links without geometry), and spheres against boxes on such links.
         geometric = {p[0] for p in primitives}
@@ -100,6 +108,12 @@ class HandGeometry:
         """Centres p_OS (B, S, 3) of the capsule spheres for link poses X_OL (B, L, 4, 4)."""
         X_OS = X_OL[:, self.sphere_link]
         return (X_OS[..., :3, :3] @ self.p_LS.to(X_OL)[..., None])[..., 0] + X_OS[..., :3, 3]
+
+    def box_probe_points(self, X_OL: torch.Tensor) -> torch.Tensor:
+        """Probe points p_OB (B, 27 per box, 3) on the boxes (a 3 x 3 x 3 grid over each) for link
+        poses X_OL (B, L, 4, 4): where no object point is, they tell where a box lies."""
+        X_OG = self.primitive_poses(X_OL)[:, self.box_probe_primitive]
+        return (X_OG[..., :3, :3] @ self.p_GB.to(X_OL)[..., None])[..., 0] + X_OG[..., :3, 3]
 
     def primitive_distance(self, X_OG: torch.Tensor, primitive: torch.Tensor, p_OQ: torch.Tensor) -> torch.Tensor:
         """Signed distance (...,) of points p_OQ (..., 3) to primitives number `primitive` (...,)

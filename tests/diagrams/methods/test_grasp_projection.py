@@ -3,8 +3,17 @@ import pytest
 import torch
 from pydrake.math import RigidTransform, RotationMatrix
 
-from diagrams.methods.grasp_projection import CloudDistance, GraspProjection, ProjectionConfig, cloud_projection
+from diagrams.methods.grasp_projection import (
+    CloudDistance,
+    CloudPreCheck,
+    GraspProjection,
+    ProjectionConfig,
+    cloud_projection,
+)
 from diagrams.protocol.precheck import PreCheck
+from diagrams.station.cameras import capture_views
+from diagrams.station.config import ProtocolConfig, load_station_config
+from diagrams.station.station import MakeGraspStation
 from hand_models import rigid_transform_to_grasp
 from object_models.sdf_torch import TorchSdf
 
@@ -23,18 +32,22 @@ def test_cloud_distance_is_signed_by_the_nearest_normal_and_near_the_sdf_at_the_
         assert error.median() < 1e-3 and error.quantile(0.9) < 1e-3
 
 
+def _palms_at_the_side(hand, can, angles, depths):
+    """Palms facing the can's axis from its side at ``angles`` (about z of O), pushed ``depths``
+    (m) into it (0: the palm box touching it), fingers open."""
+    radius = np.abs(can.points_O[:, 0]).max()
+    grasps = []
+    for angle, depth in zip(angles, depths):
+        direction = np.array([np.cos(angle), np.sin(angle), 0.0])
+        R = RotationMatrix.MakeFromOneVector(-direction, 2)  # palm normal (z of H) towards the axis
+        grasps.append(rigid_transform_to_grasp(RigidTransform(R, direction * (radius + 0.02 - depth)), hand.open_pose))
+    return np.stack(grasps)
+
+
 def _penetrating_grasps(hand, can, count=6):
     """Palms pushed 1-2 cm into the can from its side, fingers open."""
     rng = np.random.default_rng(1)
-    grasps = []
-    radius = np.abs(can.points_O[:, 0]).max()
-    for _ in range(count):
-        angle = rng.uniform(-np.pi, np.pi)
-        direction = np.array([np.cos(angle), np.sin(angle), 0.0])
-        R = RotationMatrix.MakeFromOneVector(-direction, 2)  # palm normal (z of H) towards the axis
-        p = direction * (radius + 0.02 - rng.uniform(0.01, 0.02))
-        grasps.append(rigid_transform_to_grasp(RigidTransform(R, p), hand.open_pose))
-    return np.stack(grasps)
+    return _palms_at_the_side(hand, can, rng.uniform(-np.pi, np.pi, count), rng.uniform(0.01, 0.02, count))
 
 
 @pytest.mark.parametrize("distance", ["cloud", "sdf"])
@@ -60,3 +73,33 @@ def test_a_grasp_clear_of_the_object_stays_where_it_is(hand, can):
     assert np.allclose(projected.numpy(), far, atol=1e-9)
     unchanged = cloud_projection(hand, can.points_O, can.normals_O, ProjectionConfig(steps=0))(torch.as_tensor(far))
     assert torch.equal(unchanged, torch.as_tensor(far))
+
+
+@pytest.fixture(scope="module")
+def can_seen_from_one_side(hand, can):
+    """The can's cloud from one camera view along +x (and a little above), with the view."""
+    config = load_station_config("diagrams/station/camera_station.yaml")
+    station = MakeGraspStation(config, hand, can, tactile=False)
+    direction = np.array([1.0, 0.0, 0.3]) / np.linalg.norm([1.0, 0.0, 0.3])
+    return capture_views(station, station.CreateDefaultContext(), config.cameras, direction[None], 0.5, 0.25)
+
+
+def test_the_cameras_free_space_corrects_the_unseen_side_of_one_view(hand, can, can_seen_from_one_side):
+    """Palms touching the can all round it (the pre-check's true depth 0), seen from +x: the cloud
+    alone calls palms on the unseen side (-x) over 10 cm deep, since every point behind the seen
+    surface is "inside"; with the view's free space the stand-in is within 2 cm of the truth
+    everywhere. Projecting palms pushed 1.5 cm in leaves them more than 1 cm deep in the true can
+    with the cloud alone, and within the protocol's 5 mm with the free space."""
+    view = can_seen_from_one_side
+    angles = np.linspace(-np.pi, np.pi, 9)[:-1]
+    touching, pushed = (_palms_at_the_side(hand, can, angles, np.full(8, depth)) for depth in (0.0, 0.015))
+    truth = PreCheck.of_object(hand, can)
+    assert truth.depths(touching).max() < 1e-3 and truth.depths(pushed).min() > 0.0075
+    alone = CloudPreCheck.of_cloud(hand, view.points_O, view.normals_O, ProtocolConfig()).depths(touching)
+    seeing = CloudPreCheck.of_cloud(hand, view.points_O, view.normals_O, ProtocolConfig(), view.views).depths(touching)
+    assert alone[np.cos(angles) < -0.9].min() > 0.1
+    assert seeing.max() < 0.02
+    for views in ((), view.views):
+        projection = cloud_projection(hand, view.points_O, view.normals_O, dtype=torch.float64, views=views)
+        projected = truth.depths(projection(torch.as_tensor(pushed)).numpy())
+        assert projected.max() > 0.01 if not views else projected.max() < 0.005

@@ -51,19 +51,13 @@ def _line(n):
     return np.outer(np.linspace(0, 0.1, n), [1.0, 0.0, 0.0])
 
 
-def _plane(n):
-    xy = np.random.default_rng(0).uniform(-0.05, 0.05, size=(n, 2))
-    return np.column_stack([xy, np.zeros(n)])
-
-
 @pytest.mark.parametrize("points, message", [
     (np.full((20, 3), np.nan), "points hold 60 NaN"),
     (np.zeros((10, 2)), r"points must have shape \(N, 3\)"),
     (np.zeros((0, 3)), r"points must have shape \(N, 3\) with N > 0"),
     (np.ones((5, 3)), "5 points, fewer than the 16"),
     (_line(64), "all points lie on a line"),
-    (_plane(64), "all points lie on a plane"),
-], ids=["nan", "shape", "empty", "too-few", "line", "plane"])
+], ids=["nan", "shape", "empty", "too-few", "line"])
 def test_bad_point_clouds_are_named(hand, can, points, message):
     with pytest.raises(ValueError, match=f"grasp request: {message}"):
         request(hand, can, points=points, normals=np.ones_like(points))

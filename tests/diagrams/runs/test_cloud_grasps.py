@@ -8,6 +8,7 @@ from diagrams.cli import main
 from diagrams.runs.cloud_grasps import cloud_methods, grasps_from_cloud, load_cloud_file, read_cloud_file
 from diagrams.station.cameras import estimate_normals
 from learned.points.cloud_checks import MAX_POINTS, downsample_index
+from learned.points.free_space import DepthView
 
 
 def write_ply(path, points, normals=None):
@@ -64,7 +65,7 @@ def bad_file(folder, kind, points, normals):
     with_nan = np.where(np.arange(len(points))[:, None] == 3, np.nan, points)
     arrays = {"other": {"xyz": points}, "nan": {"points": with_nan},
               "zero": {"points": points, "normals": 0 * normals}, "few": {"points": points[:5]},
-              "flat": {"points": points * [1, 1, 0]},
+              "line": {"points": points * [1, 0, 0]},
               "nan-viewpoint": {"points": points, "viewpoint": [np.nan, 0.0, 1.0]},
               "viewpoint-shape": {"points": points, "viewpoint": [0.0, 1.0]},
               "millimetres": {"points": points * 1000, "normals": normals},
@@ -76,7 +77,7 @@ def bad_file(folder, kind, points, normals):
 
 @pytest.mark.parametrize("kind, message", [
     ("missing", "no such file"), ("suffix", "expected one of"), ("junk", "unreadable"), ("other", "no 'points'"),
-    ("nan", "NaN or infinite"), ("zero", "zero length"), ("few", "5 points"), ("flat", "on a plane"),
+    ("nan", "NaN or infinite"), ("zero", "zero length"), ("few", "5 points"), ("line", "on a line"),
     ("npy", r"not an NPZ archive \(a single .npy array, as numpy.save writes\); write one with numpy.savez"),
     ("nan-viewpoint", r"viewpoint \[nan, 0.0, 1.0\] is not finite"),
     ("viewpoint-shape", r"viewpoint must be 3 numbers \(x, y, z\), got shape \(2,\)"),
@@ -129,14 +130,27 @@ def test_a_large_cloud_is_downsampled_and_the_command_says_so(tmp_path, capsys):
     assert f"200000 points downsampled to {MAX_POINTS}" in capsys.readouterr().out
     written = json.loads((tmp_path / "out" / "grasps.json").read_text())
     assert (written["points"], written["file_points"]) == (MAX_POINTS, 200_000) and "seed 0" in written["downsampled"]
+    assert written["viewpoint"] == viewpoint.tolist() and len(cloud.views()) == 1
+
+
+def test_a_flat_view_is_planned_from_with_the_hand_on_the_cameras_side(hand):
+    """A box's face seen face-on from 0.5 m above: a plane, planned from, not refused; the free
+    space behind the face keeps every hand's palm in front of it."""
+    xy = np.random.default_rng(0).uniform([-0.04, -0.025], [0.04, 0.025], size=(1024, 2))
+    points, normals = np.column_stack([xy, np.zeros(1024)]), np.tile([0.0, 0.0, 1.0], (1024, 1))
+    views = (DepthView.from_cloud(points, np.array([0.0, 0.0, 0.5])),)
+    ranked = grasps_from_cloud("palm-diffusion", points, normals, hand, 32, 4, seed=0, name="box face", views=views)
+    assert ranked.q.shape == (4, 29) and np.all(np.isfinite(ranked.q))
+    assert np.all(ranked.q[:, 2] > 0.0)
 
 
 def test_cli_grasp_cloud_writes_grasps_in_the_files_frame(tmp_path, can, capsys):
     cloud = write_ply(tmp_path / "can.ply", can.points_O + [0.0, 0.0, 0.5], can.normals_O)
     assert main(["grasp", "--cloud", str(cloud), "--grasps", "3", "--candidates", "16", "--out",
                  str(tmp_path / "out")]) == 0
+    assert "no viewpoint, so the space behind the cloud counts as free" in capsys.readouterr().out
     written = json.loads((tmp_path / "out" / "grasps.json").read_text())
-    assert written["simulated"] is False and len(written["grasps"]) == 3
+    assert written["simulated"] is False and len(written["grasps"]) == 3 and written["viewpoint"] is None
     assert np.allclose(written["p_FK"], can.points_O.mean(axis=0) + [0.0, 0.0, 0.5], atol=1e-6)
     assert (written["file_points"], written["downsampled"]) == (len(can.points_O), None)
     X_FH = np.array(written["grasps"][0]["X_FH"])

@@ -9,6 +9,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from diagrams.station.cameras import capture_views, cloud_frame, object_pose_for_view
 from diagrams.station.config import LcmHandDriver, load_station_config, protocol_label, station_config_from_yaml
 from diagrams.station.station import MakeGraspStation
+from learned.points.free_space import SURFACE_TOLERANCE, DepthView, FreeSpace
 from object_models.sdf_torch import TorchSdf
 
 CAMERA_STATION = "diagrams/station/camera_station.yaml"
@@ -76,3 +77,28 @@ def test_cameras_are_checked(camera_config, hand):
     with pytest.raises(ValueError, match="camera 'camera0': lcm_bus 'default'; over LCM the cameras' images come "
                                          "on the hand driver's bus 'hand'"):
         MakeGraspStation(other_bus, hand, hardware=True)
+
+
+def test_a_views_depth_image_is_the_free_space_of_its_cloud(camera_config, camera_station, can):
+    """The rendered view's points lie on its observed surface; 1 cm behind them along the camera's
+    rays is occupied, 1 cm in front free; the view rendered back from the cloud and viewpoint
+    alone (`DepthView.from_cloud`) says the same of 95% of points around the can."""
+    station, context = camera_station
+    direction = np.array([0.3, -1.0, 0.5]) / np.linalg.norm([0.3, -1.0, 0.5])
+    cloud = capture_views(station, context, camera_config.cameras, direction[None], 0.5, 0.25)
+    (view,) = cloud.views
+    p_OC = view.X_FC[:3, 3]
+    assert np.allclose(p_OC, 0.5 * direction, atol=1e-9)
+    rays = (cloud.points_O - p_OC) / np.linalg.norm(cloud.points_O - p_OC, axis=1, keepdims=True)
+
+    def occupied(points, views=cloud.views):
+        return FreeSpace(views, torch.float64).occupied_depth(torch.as_tensor(points)[None])[0].numpy()
+
+    assert np.median(occupied(cloud.points_O)) == 0.0
+    behind, in_front = occupied(cloud.points_O + 0.01 * rays), occupied(cloud.points_O - 0.01 * rays)
+    assert np.mean(np.abs(behind - (0.01 - SURFACE_TOLERANCE) * np.abs(rays @ view.X_FC[:3, 2])) < 2e-3) > 0.8
+    assert np.mean(in_front == 0.0) > 0.95
+    around = np.random.default_rng(0).uniform(-0.08, 0.08, (2000, 3))
+    rendered_back = (DepthView.from_cloud(cloud.points_O, p_OC),)
+    assert np.mean((occupied(around) > 0) == (occupied(around, rendered_back) > 0)) > 0.95
+    assert view.shadow_depth == pytest.approx(0.065, abs=0.01)  # the can's diameter
