@@ -42,6 +42,7 @@ from diagrams.methods.refined import (
 from diagrams.methods.registry import make_method
 from diagrams.station.config import ProtocolConfig
 from hand_models import HandSpec
+from learned.points.free_space import DepthView
 from learned.refiner.model import REFINER_WEIGHTS
 
 PROXY_WEIGHTS = REFINER_WEIGHTS[1]  # the critic without tactile input
@@ -63,12 +64,14 @@ class VerificationSplit:
 
 
 def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals_O: np.ndarray, hand: HandSpec,
-                           budget: int, protocol: ProtocolConfig | None = None) -> VerificationSplit:
-    """Step 2 of the module doc for candidates (n, 29) in the base order; ``budget`` is k."""
+                           budget: int, protocol: ProtocolConfig | None = None,
+                           views: tuple[DepthView, ...] = ()) -> VerificationSplit:
+    """Step 2 of the module doc for candidates (n, 29) in the base order; ``budget`` is k;
+    ``views`` the cameras' depth views in O, where known (the pre-check stand-in reads them)."""
     if budget < 1:
         raise ValueError(f"verification budget k = {budget}: verify at least one candidate")
     protocol = protocol if protocol is not None else ProtocolConfig()
-    passed = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol).passes(candidates)
+    passed = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views).passes(candidates)
     proxy, _ = load_refiner(PROXY_WEIGHTS)
     cloud = shipped_model(anchored=False).object_feature(points_O)
     score = critic_score(proxy, candidates[passed], None, cloud)[0] if passed.any() else np.zeros(0)
@@ -98,21 +101,23 @@ class BudgetedTactileRefined(TactileRefinedMethod):
         start = time.perf_counter()
         from_cloud = dataclasses.replace(request, verifier=None, num_grasps=request.num_candidates)
         candidates = make_method(self.base).propose(from_cloud).q
-        split = split_for_verification(candidates, request.points_O, request.normals_O, request.hand, self.verify)
+        split = split_for_verification(candidates, request.points_O, request.normals_O, request.hand, self.verify,
+                                       views=request.views)
         base_s = time.perf_counter() - start
         verified = [settle_close(request.verifier, q) for q in split.to_verify]
         verify_s = time.perf_counter() - start - base_s
         ranked, self.stats = refine_split(split, verified, request.points_O, request.normals_O, request.hand,
-                                          request.num_grasps, self.actor)
+                                          request.num_grasps, self.actor, views=request.views)
         self.stats.base_s, self.stats.verify_s = base_s, verify_s
         return ranked
 
 
 def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
-                 actor: bool = True, protocol: ProtocolConfig | None = None,
-                 ranking: str = RANKING) -> tuple[RankedGrasps, RefinementStats]:
+                 actor: bool = True, protocol: ProtocolConfig | None = None, ranking: str = RANKING,
+                 views: tuple[DepthView, ...] = ()) -> tuple[RankedGrasps, RefinementStats]:
     """Step 3 of the module doc: ``verified`` holds the signature read at each of
-    ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read). ``ranking``
+    ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read); a refined grasp is
+    kept where it passes the cloud's pre-check stand-in (with the ``views``). ``ranking``
     "verified-first" puts every verified candidate before the unverified ones; "merged" ranks
     both by their critic's lower confidence bound, the tactile critic's for a verified one and
     the proxy's for the rest, so a verified candidate the hand found wanting gives way."""
@@ -121,7 +126,7 @@ def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, 
     protocol = protocol if protocol is not None else ProtocolConfig()
     refiner, encoder = load_refiner(REFINER_WEIGHTS[0])
     good = np.array([v is not None and v.precheck_failure is None for v in verified], dtype=bool)
-    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol)
+    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views)
     unverified, failed = split.unverified, np.concatenate([split.to_verify[~good], split.failed])
     if ranking == "verified-first":
         return refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand, num_grasps,

@@ -63,6 +63,10 @@ class GraspRequest:
         if not 0 < self.num_grasps <= self.num_candidates:
             raise ValueError(f"grasp request: need 0 < num_grasps <= num_candidates, got {self.num_grasps} "
                              f"and {self.num_candidates}")
+        self.views = tuple(self.views)
+        if not all(isinstance(view, DepthView) for view in self.views):
+            raise ValueError(f"grasp request: views must be DepthViews, got "
+                             f"{sorted({type(view).__name__ for view in self.views})}")
 
 
 @dataclasses.dataclass

@@ -50,6 +50,7 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset 
         name: GraspPipeline
         input_ports:
         - object.cloud
+        - object.views (optional)
         - palm.reached (with ``verify``)
         - hold.direction_W (simulation only)
         output_ports:
@@ -64,7 +65,11 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset 
         - every output of the station, under its name
 
     ``object.cloud`` is a Drake ``PointCloud`` with normals in the object frame O (e.g.
-    ``make_point_cloud(asset.points_O, asset.normals_O)``, or a camera's). ``asset`` is the
+    ``make_point_cloud(asset.points_O, asset.normals_O)``, or a camera's); ``object.views`` the
+    depth views in O of the cameras that gave it (a tuple of `learned.points.free_space.DepthView`,
+    e.g. `diagrams.station.cameras.depth_view`), which keep the sampler's projection and the
+    cloud's pre-check out of the space they never saw; left unfixed, unseen space counts as
+    free. ``asset`` is the
     simulated station's object (its model: simulation only, a hardware pipeline takes none).
     ``num_candidates`` is the sampling budget, ``num_grasps`` how many ranked grasps come out,
     ``seed`` seeds the sampler's torch generator and ``rank`` picks the executed grasp.
@@ -103,6 +108,8 @@ def MakeGraspPipeline(config: StationConfig, hand: HandSpec, asset: ObjectAsset 
                                                           config.protocol))
     builder.ExportInput(sampler.GetInputPort("object.cloud"), "object.cloud")
     builder.ConnectInput("object.cloud", ranker.GetInputPort("object.cloud"))
+    builder.ExportInput(sampler.GetInputPort("object.views"), "object.views")
+    builder.ConnectInput("object.views", ranker.GetInputPort("object.views"))
     if anchored:
         field = builder.AddNamedSystem("anchor_field", AnchorField())
         builder.ConnectInput("object.cloud", field.GetInputPort("object.cloud"))
@@ -148,8 +155,9 @@ def _add_verification(builder, station, ranker, hand: HandSpec, config: StationC
         len(hand.joint_names), TactileLayout.from_hand(hand).num_taxels, config.plant.time_step, budget,
         hand.open_pose, rank))
     builder.Connect(ranker.GetOutputPort("grasp.ranked"), chooser.GetInputPort("grasp.ranked"))
-    builder.ConnectInput("object.cloud", chooser.GetInputPort("object.cloud"))
-    builder.ConnectInput("object.cloud", refiner.GetInputPort("object.cloud"))
+    for system in (chooser, refiner):
+        builder.ConnectInput("object.cloud", system.GetInputPort("object.cloud"))
+        builder.ConnectInput("object.views", system.GetInputPort("object.views"))
     builder.Connect(chooser.GetOutputPort("verification.split"), refiner.GetInputPort("verification.split"))
     builder.Connect(chooser.GetOutputPort("grasp.to_verify"), verification.GetInputPort("grasp.to_verify"))
     builder.Connect(verification.GetOutputPort("verification.signatures"),

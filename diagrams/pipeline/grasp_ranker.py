@@ -12,7 +12,7 @@ from diagrams.methods.grasp_projection import CloudPreCheck
 from diagrams.methods.interface import RankedGrasps
 from diagrams.protocol.precheck import PreCheck, passes_penetration
 from diagrams.station.config import ProtocolConfig
-from diagrams.systems.point_cloud import cloud_arrays
+from diagrams.systems.point_cloud import cloud_arrays, declare_views_input, views_input
 from hand_models import GRASP_DIM, HandSpec
 
 
@@ -27,14 +27,16 @@ class GraspRanker(LeafSystem):
         - grasp.candidates
         - object.anchor_scores (optional: unconnected for the unanchored model)
         - object.cloud (read without a ``precheck``)
+        - object.views (optional, read without a ``precheck``)
         output_ports:
         - grasp.ranked
 
     ``grasp.candidates`` is a `GraspCandidates`; ``grasp.ranked`` a `RankedGrasps`, best first.
     ``precheck`` is the object's `PreCheck` (its model, as the methods' phase-1 pre-check reads
     it) or, None where no model is known, the pre-check's stand-in from ``object.cloud`` (a Drake
-    ``PointCloud`` with normals in O; `CloudPreCheck`, bound by ``protocol``), as palm-diffusion
-    ranks from a cloud alone. The output depends on the inputs only.
+    ``PointCloud`` with normals in O, and the cameras' ``object.views`` where known;
+    `CloudPreCheck`, bound by ``protocol``), as palm-diffusion ranks from a cloud alone. The
+    output depends on the inputs only.
     """
 
     def __init__(self, precheck: PreCheck | None, num_grasps: int, hand: HandSpec, protocol: ProtocolConfig):
@@ -46,6 +48,7 @@ class GraspRanker(LeafSystem):
         self.DeclareAbstractInputPort("grasp.candidates", AbstractValue.Make(empty))
         self.DeclareAbstractInputPort("object.anchor_scores", AbstractValue.Make(np.zeros(0)))
         self.DeclareAbstractInputPort("object.cloud", AbstractValue.Make(PointCloud()))
+        declare_views_input(self)
         self.DeclareAbstractOutputPort(
             "grasp.ranked", lambda: AbstractValue.Make(RankedGrasps(np.zeros((0, GRASP_DIM)), np.zeros(0))),
             self._calc, {self.all_input_ports_ticket()})
@@ -58,7 +61,8 @@ class GraspRanker(LeafSystem):
         if precheck is None:
             cloud = self.GetInputPort("object.cloud").Eval(context)
             points_O, normals_O = cloud_arrays(cloud, "GraspRanker object.cloud")
-            precheck = CloudPreCheck.of_cloud(self._hand, points_O, normals_O, self._protocol)
+            precheck = CloudPreCheck.of_cloud(self._hand, points_O, normals_O, self._protocol,
+                                              views_input(self, context))
         depth = precheck.depths(candidates.q)
         output.set_value(rank_candidates(candidates, scores, depth, passes_penetration(depth, precheck.protocol),
                                          self._num_grasps))

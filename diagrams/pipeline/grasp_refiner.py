@@ -11,7 +11,7 @@ from pydrake.systems.framework import LeafSystem
 from diagrams.methods.budgeted import VerificationSplit, refine_split, split_for_verification
 from diagrams.methods.interface import RankedGrasps
 from diagrams.station.config import ProtocolConfig
-from diagrams.systems.point_cloud import cloud_arrays
+from diagrams.systems.point_cloud import cloud_arrays, declare_views_input, views_input
 from hand_models import GRASP_DIM, HandSpec
 
 _EMPTY_Q = np.zeros((0, GRASP_DIM))
@@ -29,12 +29,14 @@ class VerificationChooser(LeafSystem):
         input_ports:
         - grasp.ranked
         - object.cloud
+        - object.views (optional)
         output_ports:
         - verification.split
         - grasp.to_verify
 
     ``grasp.ranked`` is every candidate (a `RankedGrasps`, in the base order); ``object.cloud``
-    the Drake ``PointCloud`` with normals in O. ``verification.split`` is the
+    the Drake ``PointCloud`` with normals in O; ``object.views`` its cameras' depth views in O,
+    where known. ``verification.split`` is the
     `VerificationSplit`; ``grasp.to_verify`` its ``to_verify`` as a `RankedGrasps` (the proxy's
     scores). Both depend on the inputs only. A ``budget`` below 1 is a ValueError.
     """
@@ -46,6 +48,7 @@ class VerificationChooser(LeafSystem):
         self._hand, self._budget, self._protocol = hand, int(budget), protocol
         self.DeclareAbstractInputPort("grasp.ranked", AbstractValue.Make(RankedGrasps(_EMPTY_Q, np.zeros(0))))
         self.DeclareAbstractInputPort("object.cloud", AbstractValue.Make(PointCloud()))
+        declare_views_input(self)
         split = self.DeclareAbstractOutputPort("verification.split", lambda: AbstractValue.Make(_EMPTY_SPLIT),
                                                self._calc_split, {self.all_input_ports_ticket()})
         empty = RankedGrasps(_EMPTY_Q, np.zeros(0))
@@ -57,7 +60,7 @@ class VerificationChooser(LeafSystem):
         points_O, normals_O = cloud_arrays(self.GetInputPort("object.cloud").Eval(context),
                                            "VerificationChooser object.cloud")
         output.set_value(split_for_verification(ranked.q, points_O, normals_O, self._hand, self._budget,
-                                                self._protocol))
+                                                self._protocol, views_input(self, context)))
 
     def _calc_to_verify(self, context, output):
         split = self.GetOutputPort("verification.split").Eval(context)
@@ -76,12 +79,14 @@ class GraspRefiner(LeafSystem):
         - verification.split
         - verification.signatures
         - object.cloud
+        - object.views (optional)
         output_ports:
         - grasp.refined
 
     ``verification.split`` is the chooser's `VerificationSplit`; ``verification.signatures`` the
     `VerifiedGrasp` read at each of its ``to_verify`` so far (`GraspVerification`: a candidate
-    not yet verified counts as unverified); ``object.cloud`` the cloud in O. ``grasp.refined``
+    not yet verified counts as unverified); ``object.cloud`` the cloud in O and ``object.views``
+    its cameras' depth views, where known. ``grasp.refined``
     is ``num_grasps`` `RankedGrasps`, best first; ``actor=False`` keeps each verified candidate
     as it is. The output depends on the inputs only.
     """
@@ -95,6 +100,7 @@ class GraspRefiner(LeafSystem):
         self.DeclareAbstractInputPort("verification.split", AbstractValue.Make(_EMPTY_SPLIT))
         self.DeclareAbstractInputPort("verification.signatures", AbstractValue.Make(()))
         self.DeclareAbstractInputPort("object.cloud", AbstractValue.Make(PointCloud()))
+        declare_views_input(self)
         self.DeclareAbstractOutputPort("grasp.refined", lambda: AbstractValue.Make(empty), self._calc,
                                        {self.all_input_ports_ticket()})
 
@@ -104,5 +110,5 @@ class GraspRefiner(LeafSystem):
         points_O, normals_O = cloud_arrays(self.GetInputPort("object.cloud").Eval(context), "GraspRefiner object.cloud")
         verified = [*signatures, *[None] * (len(split.to_verify) - len(signatures))]
         refined, _ = refine_split(split, verified, points_O, normals_O, self._hand, self._num_grasps, self._actor,
-                                  self._protocol)
+                                  self._protocol, views=views_input(self, context))
         output.set_value(refined)

@@ -3,11 +3,13 @@
 No object model enters: the camera's depth image becomes the cloud (cropped to the workspace, a
 box of half-width ``crop_half_width`` around ``crop_center_W``; normals estimated toward the
 camera; 1024 points by farthest-point sampling), planned from in the cloud frame K
-(`diagrams.station.cameras.cloud_frame`); the hand closes at k candidates, the palm brought to
-each by whoever answers the palm requests (`diagrams.station.palm_lcm`: a user's arm, or
-``palmgrasp hand-sim``), and the refined choice is executed with the same closer. Stages, each
-printed with its time: camera, plan (anchors, sampling, ranking, proxy), verify (k closes),
-execute. What it did goes to ``out_dir/pick.json`` (the cloud to ``cloud.npz``).
+(`diagrams.station.cameras.cloud_frame`) with the camera's depth image as its free space (the
+pipeline's ``object.views``: the hand is kept out of what the camera never saw); the hand
+closes at k candidates, the palm brought to each by whoever answers the palm requests
+(`diagrams.station.palm_lcm`: a user's arm, or ``palmgrasp hand-sim``), and the refined choice
+is executed with the same closer. Stages, each printed with its time: camera, plan (anchors,
+sampling, ranking, proxy), verify (k closes), execute. What it did goes to ``out_dir/pick.json``
+(the cloud to ``cloud.npz``).
 
 `AddPickPipeline` and `pick` are the two halves (build, run), so one process can hold the
 hand-sim and the pick pipeline on one ``memq://`` bus (the tests do); `run_pick` is the command.
@@ -20,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -29,7 +32,7 @@ from diagrams.pipeline.diagram import MakeGraspPipeline
 from diagrams.pipeline.palm_placement import RunVerifiedGrasp, verification_end_time
 from diagrams.runs.jsonl import write_json
 from diagrams.station.camera_lcm import IMAGE_TIMEOUT, wait_for_camera_image
-from diagrams.station.cameras import CLOUD_POINTS, cloud_frame, crop_cloud, sample_cloud
+from diagrams.station.cameras import CLOUD_POINTS, cloud_frame, crop_cloud, depth_view, sample_cloud
 from diagrams.station.config import LcmHandDriver, StationConfig, load_station_config
 from diagrams.station.hardware import check_lcm_url
 from diagrams.station.palm_lcm import PALM_TIMEOUT, LcmPalm
@@ -96,10 +99,13 @@ def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, s
         raise ValueError(f"camera '{camera.name}': {len(points_W)} points within {settings.crop_half_width:g} m of "
                          f"{list(settings.crop_center_W)} (need {MIN_POINTS}); is the object in view and the crop "
                          f"(--crop-center, --crop-half-width) around it?")
-    points_W, normals_W = sample_cloud(points_W, normals_W)
-    X_WK = cloud_frame(points_W)
-    points_K = points_W - X_WK.translation()
+    sampled_W, normals_W = sample_cloud(points_W, normals_W)
+    X_WK = cloud_frame(sampled_W)
+    view = depth_view(camera, pipeline.GetOutputPort(f"{camera.name}.depth_image").Eval(context), X_WK.inverse(),
+                      points_W)
+    points_K = sampled_W - X_WK.translation()
     pipeline.GetInputPort("object.cloud").FixValue(context, make_point_cloud(points_K, normals_W))
+    pipeline.GetInputPort("object.views").FixValue(context, AbstractValue.Make((view,)))
     np.savez(out_dir / "cloud.npz", points_K=points_K, normals_K=normals_W, p_WK=X_WK.translation())
     stages["camera"] = _stage(out, "camera", start,
                               f"{len(points_K)} points in K, p_WK {np.round(X_WK.translation(), 3)}")
@@ -127,6 +133,8 @@ def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, s
                                           f"{sum(palm.seconds):.2f} s")
     report = {
         "settings": dataclasses.asdict(settings), "stages_s": stages, "p_WK": X_WK.translation().tolist(),
+        "free_space": {"p_KC": view.X_FC[:3, 3].tolist(), "image": list(view.depth.shape),
+                       "shadow_depth": view.shadow_depth},
         "to_verify": {"q": to_verify.q.tolist(), "proxy_score": to_verify.scores.tolist()},
         "signatures": [{"q": s.q.tolist(), "theta": s.theta.tolist(), "pressure": s.pressure.tolist(),
                         "closed_at": s.closed_at} for s in signatures],

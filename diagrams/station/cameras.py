@@ -150,6 +150,19 @@ def sample_cloud(points: np.ndarray, normals: np.ndarray, num_points: int = CLOU
     return points[keep], normals[keep]
 
 
+def depth_view(camera: CameraConfig, depth_image, X_FW: RigidTransform, points_W: np.ndarray) -> DepthView:
+    """The view of station camera ``camera`` for the free-space test, in a frame F: its
+    ``depth_image`` (a Drake 32-bit float depth image, m, as ``<name>.depth_image`` gives it),
+    its intrinsics, its pose X_FC = X_FW X_WC, and the object's assumed thickness from the
+    object's points seen in that image, ``points_W`` (N, 3) in W (`shadow_depth_of`)."""
+    depth = np.array(depth_image.data[..., 0], float)
+    intrinsics = camera.MakeCameras()[1].core().intrinsics()
+    X_WC = camera.X_PB.GetDeterministicValue()
+    points_C = X_WC.inverse().multiply(np.asarray(points_W, float).T).T if len(points_W) else np.zeros((1, 3))
+    return DepthView(depth, (intrinsics.focal_x(), intrinsics.focal_y(), intrinsics.center_x(), intrinsics.center_y()),
+                     (X_FW @ X_WC).GetAsMatrix4(), shadow_depth_of(points_C))
+
+
 def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float):
     """(points (N, 3), normals (N, 3), the view (`DepthView`), all in O; seconds) of one view."""
     start = time.perf_counter()
@@ -157,17 +170,12 @@ def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, cr
     plant_context = plant.GetMyMutableContextFromRoot(context)
     plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("object"), X_WO)
     cloud_W = station.GetOutputPort(f"{camera.name}.point_cloud").Eval(context)
-    X_WC = camera.X_PB.GetDeterministicValue()
-    points_W, normals_W = crop_cloud(cloud_W, X_WC.translation(), X_WO.translation(), crop_radius)
+    points_W, normals_W = crop_cloud(cloud_W, camera.X_PB.GetDeterministicValue().translation(), X_WO.translation(),
+                                     crop_radius)
     X_OW = X_WO.inverse()
     points_O = points_W @ X_OW.rotation().matrix().T + X_OW.translation()
     normals_O = normals_W @ X_OW.rotation().matrix().T
-    depth = np.array(station.GetOutputPort(f"{camera.name}.depth_image").Eval(context).data[..., 0], float)
-    intrinsics = camera.MakeCameras()[1].core().intrinsics()
-    X_OC = X_OW @ X_WC
-    points_C = X_WC.inverse().multiply(points_W.T).T if len(points_W) else np.zeros((1, 3))
-    view = DepthView(depth, (intrinsics.focal_x(), intrinsics.focal_y(), intrinsics.center_x(),
-                             intrinsics.center_y()), X_OC.GetAsMatrix4(), shadow_depth_of(points_C))
+    view = depth_view(camera, station.GetOutputPort(f"{camera.name}.depth_image").Eval(context), X_OW, points_W)
     return points_O, normals_O, view, time.perf_counter() - start
 
 

@@ -1,9 +1,13 @@
-"""Object clouds as Drake ``PointCloud`` values with normals, the form a camera would feed."""
+"""Object clouds as Drake ``PointCloud`` values with normals, the form a camera would feed, and
+the optional input of the cameras' depth views beside them."""
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.perception import BaseField, Fields, PointCloud
+
+from learned.points.free_space import DepthView
 
 
 def make_point_cloud(points_O, normals_O) -> PointCloud:
@@ -25,3 +29,21 @@ def cloud_arrays(cloud: PointCloud, port: str) -> tuple[np.ndarray, np.ndarray]:
     if cloud.size() == 0:
         raise ValueError(f"{port}: the point cloud is empty")
     return np.array(cloud.xyzs().T, dtype=float), np.array(cloud.normals().T, dtype=float)
+
+
+def declare_views_input(system) -> None:
+    """Declares a system's optional ``object.views`` input: the depth views in O of the cameras
+    that gave ``object.cloud`` (a tuple of `learned.points.free_space.DepthView`), so that the
+    hand is kept out of the space they never saw; unconnected where none are known."""
+    system.DeclareAbstractInputPort("object.views", AbstractValue.Make(()))
+
+
+def views_input(system, context) -> tuple[DepthView, ...]:
+    """The views on ``system``'s ``object.views`` input (`declare_views_input`), () unconnected;
+    anything but DepthViews there is a ValueError naming the port."""
+    port = system.GetInputPort("object.views")
+    views = tuple(port.Eval(context)) if port.HasValue(context) else ()
+    if not all(isinstance(view, DepthView) for view in views):
+        raise ValueError(f"{system.get_name() or type(system).__name__} object.views: expected DepthViews, got "
+                         f"{sorted({type(view).__name__ for view in views})}")
+    return views

@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -75,6 +77,11 @@ def test_zero_or_mismatched_normals_are_named(hand, can):
 def test_budget_must_cover_the_grasps(hand, can):
     with pytest.raises(ValueError, match="num_grasps <= num_candidates"):
         request(hand, can, candidates=4, grasps=8)
+
+
+def test_views_must_be_depth_views(hand, can):
+    with pytest.raises(ValueError, match=r"grasp request: views must be DepthViews, got \['str'\]"):
+        dataclasses.replace(request(hand, can), views=("camera0",))
 
 
 def test_heuristic_at_given_anchors_places_the_palm_there(hand, can):

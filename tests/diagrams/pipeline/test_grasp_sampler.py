@@ -10,6 +10,7 @@ from diagrams.pipeline.grasp_sampler import GraspSampler
 from diagrams.systems.point_cloud import make_point_cloud
 from hand_models import HandSpec
 from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+from learned.points.free_space import DepthView
 
 
 @pytest.fixture(scope="module")
@@ -50,3 +51,24 @@ def test_bad_input_is_a_clear_error(model, can):
     _, sampler = build(model, can)
     with pytest.raises(ValueError, match=r"points must have shape \(N, 3\)"):
         sampler.candidates(can.points_O[:, :2], can.normals_O, np.zeros(1024))
+
+
+def test_the_cameras_views_on_object_views_keep_the_hand_out_of_the_unseen_side(model, can):
+    """A view from above fixed on object.views gives the candidates `candidates` gives with it,
+    projected otherwise than without it; anything but DepthViews there is named."""
+    diagram, sampler = build(model, can)
+    viewpoint = np.array([0.0, 0.0, 0.5])
+    seen = can.points_O[can.normals_O @ [0.0, 0.0, 1.0] > 0.3]
+    views = (DepthView.from_cloud(seen, viewpoint),)
+    context = diagram.CreateDefaultContext()
+    without = diagram.GetOutputPort("grasp.candidates").Eval(context).q
+    sampler.GetInputPort("object.views").FixValue(sampler.GetMyMutableContextFromRoot(context),
+                                                  AbstractValue.Make(views))
+    with_views = diagram.GetOutputPort("grasp.candidates").Eval(context).q
+    scores = AnchorField().scores(can.points_O)
+    assert np.allclose(with_views, sampler.candidates(can.points_O, can.normals_O, scores, views).q)
+    assert not np.allclose(with_views, without)
+    sampler.GetInputPort("object.views").FixValue(sampler.GetMyMutableContextFromRoot(context),
+                                                  AbstractValue.Make((np.zeros(3),)))
+    with pytest.raises(ValueError, match=r"object.views: expected DepthViews, got \['ndarray'\]"):
+        diagram.GetOutputPort("grasp.candidates").Eval(context)

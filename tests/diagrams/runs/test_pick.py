@@ -67,6 +67,18 @@ def test_the_cloud_is_the_cameras_view_of_the_object(picked, can):
     assert np.ptp(np.load(out_dir / "cloud.npz")["points_K"], axis=0).max() < 1.5 * extent
 
 
+def test_the_cameras_depth_image_is_the_plans_free_space(picked, can):
+    """The pipeline's object.views holds the camera's view in K: at the camera's place, its whole
+    image, and the can's assumed thickness no more than its largest extent."""
+    report, _, _ = picked
+    free_space = report["free_space"]
+    camera = load_station_config(PICK_STATION).cameras[0]
+    p_WC = camera.X_PB.GetDeterministicValue().translation()
+    np.testing.assert_allclose(np.array(free_space["p_KC"]) + report["p_WK"], p_WC, atol=1e-9)
+    assert free_space["image"] == [camera.height, camera.width]
+    assert 0.02 < free_space["shadow_depth"] <= np.ptp(can.points_O, axis=0).max()
+
+
 def test_the_watchdog_trip_stops_a_pick_whose_hand_stops_answering(hand, can, tmp_path):
     config, lcm, simulator, pipeline, palm = _rig(hand, can)
     hand_sim = simulator.get_system().GetSubsystemByName("hand_sim")
