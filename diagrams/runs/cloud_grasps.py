@@ -103,19 +103,16 @@ def check_cloud_extent(points: np.ndarray, name: str, remedy) -> None:
 @dataclasses.dataclass(frozen=True)
 class CloudFile:
     """A cloud file as read: points and normals (N, 3) in the file's frame, how many points the
-    file holds, when it held more than were kept how they were downsampled, and the camera's
-    position (3,) where the file gives it."""
+    file holds, when it held more than were kept how they were downsampled, the camera's
+    position (3,) where the file gives it, and then its view of the cloud rendered back from the
+    points (`DepthView.from_cloud`; none without a viewpoint: unseen space counts as free)."""
 
     points: np.ndarray
     normals: np.ndarray
     file_points: int
     downsampled: str | None = None
     viewpoint: np.ndarray | None = None
-
-    def views(self) -> tuple[DepthView, ...]:
-        """The camera's view of the cloud, rendered back from the points and the viewpoint
-        (`DepthView.from_cloud`); none without a viewpoint (unseen space is then taken as free)."""
-        return () if self.viewpoint is None else (DepthView.from_cloud(self.points, self.viewpoint),)
+    views: tuple[DepthView, ...] = ()
 
 
 def read_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -156,7 +153,11 @@ def load_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> 
         points, normals = points[keep], normals[keep]
         downsampled = downsampling_note(file_points, max_points, seed)
     points, normals = check_cloud(points, normals, f"{name} (estimated normals)")
-    return CloudFile(points, normals, file_points, downsampled, viewpoint)
+    try:
+        views = () if viewpoint is None else (DepthView.from_cloud(points, viewpoint),)
+    except ValueError as error:
+        raise ValueError(f"{name}: {error}") from None
+    return CloudFile(points, normals, file_points, downsampled, viewpoint, views)
 
 
 def _not_npz(path: Path) -> str | None:
@@ -206,7 +207,7 @@ def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int =
         print(f"cloud file '{path}': no viewpoint, so the space behind the cloud counts as free (give the camera's "
               f"position as 'viewpoint' in an NPZ to keep the hand out of what it never saw)")
     ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, f"cloud file '{path}'",
-                               views=cloud.views())
+                               views=cloud.views)
     records = [grasp_record(index, q, score, hand, frame="F") for index, (q, score) in
                enumerate(zip(ranked.q, ranked.scores))]
     for index, score in enumerate(ranked.scores):

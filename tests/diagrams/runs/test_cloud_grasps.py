@@ -68,6 +68,7 @@ def bad_file(folder, kind, points, normals):
               "line": {"points": points * [1, 0, 0]},
               "nan-viewpoint": {"points": points, "viewpoint": [np.nan, 0.0, 1.0]},
               "viewpoint-shape": {"points": points, "viewpoint": [0.0, 1.0]},
+              "viewpoint-inside": {"points": points, "viewpoint": points.mean(axis=0)},
               "millimetres": {"points": points * 1000, "normals": normals},
               "centimetres": {"points": points * 100},
               "crumb": {"points": points * 1e-2, "normals": normals}}[kind]
@@ -81,6 +82,7 @@ def bad_file(folder, kind, points, normals):
     ("npy", r"not an NPZ archive \(a single .npy array, as numpy.save writes\); write one with numpy.savez"),
     ("nan-viewpoint", r"viewpoint \[nan, 0.0, 1.0\] is not finite"),
     ("viewpoint-shape", r"viewpoint must be 3 numbers \(x, y, z\), got shape \(2,\)"),
+    ("viewpoint-inside", r"viewpoint \[.*\]: inside the cloud's extent"),
     ("millimetres", r"largest extent 1\d\d(\.\d+)? m is not that of a hand-held object \(0.01 to 0.5 m\); looks like "
                     r"millimetres: convert the file to metres \(coordinates x 0.001: 0.1\d+ m\); grasp --cloud reads "
                     r"metres, --scale is for meshes$"),
@@ -130,7 +132,7 @@ def test_a_large_cloud_is_downsampled_and_the_command_says_so(tmp_path, capsys):
     assert f"200000 points downsampled to {MAX_POINTS}" in capsys.readouterr().out
     written = json.loads((tmp_path / "out" / "grasps.json").read_text())
     assert (written["points"], written["file_points"]) == (MAX_POINTS, 200_000) and "seed 0" in written["downsampled"]
-    assert written["viewpoint"] == viewpoint.tolist() and len(cloud.views()) == 1
+    assert written["viewpoint"] == viewpoint.tolist() and len(cloud.views) == 1
 
 
 def test_a_flat_view_is_planned_from_with_the_hand_on_the_cameras_side(hand):
