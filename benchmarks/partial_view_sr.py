@@ -15,7 +15,9 @@ away; one view is the first direction, two views fuse both. Each view's cloud is
 normals estimated, 1024 points kept (`diagrams.station.cameras.capture_views`).
 Every cloud goes through the cloud-only path (`diagrams.runs.cloud_grasps.grasps_from_cloud`:
 the cloud frame K, no verifier, the cloud-based penetration stand-in; a view's cloud with its
-cameras' depth views, so the hand is kept out of the space they never saw), and the grasps are
+cameras' depth views, so the hand is kept out of the space they never saw; a method that
+closes the hand at its candidates, ``--method tactile-refined-k8`` for one, closes the simulated
+hand on the true object, as ``palmgrasp pick`` closes a real one), and the grasps are
 executed on the true object under protocol v1 without the disturbance test. Prints each cloud's
 SR per source, its reasons (pre-check failures and method errors among them), its paired
 difference to the full cloud and, with ``--compare``, to another run on the same objects (each
@@ -29,7 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
+from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.cloud_grasps import grasps_from_cloud
 from diagrams.runs.evaluation import method_error_record
 from diagrams.runs.jsonl import read_jsonl
@@ -62,6 +66,8 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             views = [capture_views(station, context, camera_config.cameras, directions[:k], DISTANCE, CROP_RADIUS)
                      for k in (1, 2)]
         runner = RolloutRunner(hand, asset, load_station_config())
+        closes_hand = make_method(method).from_cloud_with_hand
+        hand_closing = GraspVerifier(hand, asset, load_station_config()) if closes_hand else None
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
     clouds = {"full": (asset.points_O, asset.normals_O, ()),
@@ -75,7 +81,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         wall0, cpu0 = time.perf_counter(), time.process_time()
         try:
             ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, object_id,
-                                       views=depth_views)
+                                       views=depth_views, verifier=hand_closing)
         except ValueError as error:  # e.g. a degenerate cloud: G failed grasps
             failed = method_error_record(f"{type(error).__name__}: {error}", False, time.perf_counter() - wall0,
                                          time.process_time() - cpu0)

@@ -84,6 +84,7 @@ class BudgetedTactileRefined(TactileRefinedMethod):
     """The module doc's method with budget ``verify`` (k) and the actor on or off."""
 
     base, weights = "palm-diffusion", REFINER_WEIGHTS[0]
+    from_cloud_with_hand = True
     verify: int
     actor: bool = True
 

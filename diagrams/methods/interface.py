@@ -98,11 +98,14 @@ class RankedGrasps:
 class GraspMethod(abc.ABC):
     """A grasp method: ``propose`` returns ``request.num_grasps`` grasps ranked best first.
     ``needs_geometry``: the method optimises against the object's SDF (`ObjectGeometry`);
-    ``from_cloud``: it also proposes from a cloud alone (a request without a verifier)."""
+    ``from_cloud``: it also proposes from a cloud alone (a request without a verifier);
+    ``from_cloud_with_hand``: it proposes from a cloud alone but closes the hand at some of its
+    candidates (a request whose verifier stands for the hand; it reads no object model)."""
 
     name: str
     needs_geometry: bool = False
     from_cloud: bool = False
+    from_cloud_with_hand: bool = False
 
     @abc.abstractmethod
     def propose(self, request: GraspRequest) -> RankedGrasps:

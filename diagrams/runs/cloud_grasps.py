@@ -2,7 +2,9 @@
 
 Without an object model there is no centre of mass, no SDF and no verifier, so only methods
 that declare ``from_cloud`` run (palm-diffusion, diffusion-unanchored: Where2Grasp, the
-diffusion sampler and the cloud-based penetration stand-in). They plan in the cloud frame K
+diffusion sampler and the cloud-based penetration stand-in); given a hand that closes at
+candidates (a benchmark's simulated one), so do those that declare ``from_cloud_with_hand``
+(the ``tactile-refined-k*`` methods). They plan in the cloud frame K
 (`diagrams.station.cameras.cloud_frame`: the cloud's centroid, the axes of the frame F the cloud
 is given in, which must have z up); the grasps come back in F.
 
@@ -34,6 +36,7 @@ import trimesh
 
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method, method_class, method_names
+from diagrams.protocol.verifier import GraspVerifier, VerifiedGrasp
 from diagrams.runs.jsonl import write_json
 from diagrams.runs.own_object import grasp_record, score_line
 from diagrams.runs.propose import checked_proposal
@@ -60,25 +63,58 @@ def cloud_methods() -> list[str]:
     return [name for name in method_names() if getattr(method_class(name), "from_cloud", False)]
 
 
-def _cloud_method(method: str | GraspMethod) -> GraspMethod:
+def _cloud_method(method: str | GraspMethod, hand_closes: bool = False) -> GraspMethod:
     instance = make_method(method) if isinstance(method, str) else method
-    if not getattr(instance, "from_cloud", False):
+    if not (instance.from_cloud or (hand_closes and instance.from_cloud_with_hand)):
         name = method if isinstance(method, str) else type(method).__name__
         raise ValueError(f"method '{name}' needs the object's model (a mesh: --mesh), not a cloud alone; from a "
                          f"cloud: {', '.join(cloud_methods())}")
     return instance
 
 
+class VerifierInCloudFrame:
+    """A `GraspVerifier` of the object in a frame F (the benchmark's simulated hand) asked for
+    grasps in the cloud frame K (K = F shifted to ``p_FK``, the same axes): what a method that
+    closes the hand at candidates planned from a cloud is given. Its ``counts`` are the verifier's."""
+
+    def __init__(self, verifier: GraspVerifier, p_FK: np.ndarray):
+        self.verifier, self.p_FK = verifier, np.asarray(p_FK, float)
+
+    @property
+    def counts(self) -> dict:
+        return self.verifier.counts
+
+    def _in_F(self, q_K: np.ndarray) -> np.ndarray:
+        q_F = np.array(q_K, dtype=float)
+        q_F[..., :3] += self.p_FK
+        return q_F
+
+    def penetration(self, q_K: np.ndarray) -> np.ndarray:
+        return self.verifier.penetration(self._in_F(q_K))
+
+    def passes(self, depths: np.ndarray) -> np.ndarray:
+        return self.verifier.passes(depths)
+
+    def settle_close(self, q_K: np.ndarray) -> VerifiedGrasp:
+        verified = self.verifier.settle_close(self._in_F(q_K))
+        q_K = np.array(verified.q, dtype=float)
+        q_K[..., :3] -= self.p_FK
+        return dataclasses.replace(verified, q=q_K)
+
+
 def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: HandSpec, candidates: int, grasps: int,
                       seed: int, name: str = "cloud", max_points: int = MAX_POINTS,
-                      views: tuple[DepthView, ...] = ()) -> RankedGrasps:
+                      views: tuple[DepthView, ...] = (), verifier: GraspVerifier | None = None) -> RankedGrasps:
     """``grasps`` ranked grasps of ``method`` (of ``candidates``) for a cloud in a z-up frame
     F, planned in the cloud frame K and returned in F; ``views`` are the depth views in F of the
     cameras that gave the cloud, where known (the method keeps the hand out of what they never
-    saw). Bad input (also a cloud that is not hand-sized in metres) is a ValueError naming
-    ``name``. A cloud of more than ``max_points`` is downsampled to that many first (seeded by
-    ``seed``; `read_cloud_file` does it and says so)."""
-    instance = _cloud_method(method)
+    saw). ``verifier``, a simulated hand closing on the object in F, lets the methods that close
+    the hand at their candidates run (``from_cloud_with_hand``: the ``tactile-refined-k*``
+    methods; `VerifierInCloudFrame`), as ``palmgrasp pick`` runs them with a real hand. Bad
+    input (also a cloud that is not hand-sized in metres) is a ValueError naming ``name``. A
+    cloud of more than ``max_points`` is downsampled to that many first (seeded by ``seed``;
+    `read_cloud_file` does it and says so)."""
+    instance = _cloud_method(method, hand_closes=verifier is not None)
     points_F, normals_F = check_cloud(points_F, normals_F, name)
     if normals_F is None:
         raise ValueError(f"{name}: no normals (estimate them: `read_cloud_file` does)")
@@ -86,8 +122,9 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     keep = downsample_index(points_F, max_points, np.random.default_rng([seed, 1]))
     points_F, normals_F = points_F[keep], normals_F[keep]
     p_FK = cloud_frame(points_F).translation()
+    hand_K = None if verifier is None else VerifierInCloudFrame(verifier, p_FK)
     request = GraspRequest(points_F - p_FK, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
-                           verifier=None, views=tuple(view.moved(p_FK) for view in views))
+                           verifier=hand_K, views=tuple(view.moved(p_FK) for view in views))
     ranked = checked_proposal(instance, request)
     q_F = ranked.q.copy()
     q_F[:, :3] += p_FK  # K and F share their axes

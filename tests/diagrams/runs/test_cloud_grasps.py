@@ -5,8 +5,16 @@ import pytest
 import trimesh
 
 from diagrams.cli import main
-from diagrams.runs.cloud_grasps import cloud_methods, grasps_from_cloud, load_cloud_file, read_cloud_file
+from diagrams.protocol.verifier import GraspVerifier
+from diagrams.runs.cloud_grasps import (
+    VerifierInCloudFrame,
+    cloud_methods,
+    grasps_from_cloud,
+    load_cloud_file,
+    read_cloud_file,
+)
 from diagrams.station.cameras import estimate_normals
+from diagrams.station.config import load_station_config
 from learned.points.cloud_checks import MAX_POINTS, downsample_index
 from learned.points.free_space import DepthView
 
@@ -159,3 +167,29 @@ def test_cli_grasp_cloud_writes_grasps_in_the_files_frame(tmp_path, can, capsys)
     assert np.allclose(X_FH[:3, 3], written["grasps"][0]["q"][:3])
     assert main(["grasp", "--cloud", str(cloud), "--method", "heuristic", "--out", str(tmp_path / "no")]) == 2
     assert "'heuristic' needs the object's model" in capsys.readouterr().err
+
+
+def test_the_verifier_in_the_cloud_frame_is_the_objects_shifted(hand, can, power_grasp):
+    verifier = GraspVerifier(hand, can, load_station_config())
+    p_FK = np.array([0.01, -0.02, 0.015])
+    in_K = VerifierInCloudFrame(verifier, p_FK)
+    q_K = power_grasp.copy()
+    q_K[:3] -= p_FK
+    assert in_K.penetration(q_K[None]) == pytest.approx(verifier.penetration(power_grasp[None]))
+    verified = in_K.settle_close(q_K)
+    np.testing.assert_allclose(verified.q, q_K)
+    assert verified.theta.shape == (20,)
+    assert in_K.counts["settle_close"] == 1
+
+
+def test_a_method_that_closes_the_hand_plans_from_a_cloud_given_a_hand(hand, can):
+    """tactile-refined-k1 from one side of the can (K a few cm from O): the simulated hand closes
+    once; without a hand it needs the object's model."""
+    side = can.points_O[:, 0] > -0.01
+    points, normals = can.points_O[side], can.normals_O[side]
+    verifier = GraspVerifier(hand, can, load_station_config())
+    ranked = grasps_from_cloud("tactile-refined-k1", points, normals, hand, 8, 2, seed=0, name="can side",
+                               verifier=verifier)
+    assert ranked.q.shape == (2, 29) and verifier.counts["settle_close"] == 1
+    with pytest.raises(ValueError, match="'tactile-refined-k1' needs the object's model"):
+        grasps_from_cloud("tactile-refined-k1", points, normals, hand, 8, 2, seed=0, name="can side")
