@@ -3,11 +3,13 @@ cloud, one simulated depth-camera view, and two fused views; overall and per obj
 with the camera's render + cloud time per view.
 
     python benchmarks/partial_view_sr.py [--method palm-diffusion] [--split unseen] [--objects 100]
-        [--grasps 8] [--candidates 64] [--seed 0] [--workers N] [--out runs/partial_view_sr]
+        [--grasps 8] [--candidates 64] [--seed 0] [--conditions full "one view" "two views"]
+        [--view-centre-offset X] [--workers N] [--out runs/partial_view_sr] [--compare DIR]
 
 Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgrasp eval
 --split unseen`` and `benchmarks/method_sr.py` take for the same seed, or ``report``, the first
-objects of the seen split's report holdout (`diagrams.runs.objects.benchmark_objects`). Views:
+objects of the seen split's report holdout (or, to choose settings, its selection holdout;
+`diagrams.runs.objects.benchmark_objects`). Views:
 the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
 directions of a camera above a table (`diagrams.station.cameras.tabletop_directions`: the upper
 hemisphere of O, seeded per object and recorded with each grasp as ``view_directions_O``), 0.5 m
@@ -40,7 +42,7 @@ from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import benchmark_objects, object_rng, worker_context
 from diagrams.runs.resumable import resume_object_records
-from diagrams.station.cameras import capture_views, tabletop_directions
+from diagrams.station.cameras import VIEW_CENTRE_OFFSET, capture_views, tabletop_directions
 from diagrams.station.config import load_station_config
 from diagrams.station.station import MakeGraspStation
 from learned.threads import torch_threads
@@ -53,7 +55,7 @@ DISTANCE, CROP_RADIUS = 0.5, 0.25  # m
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     """(id, records of every condition with the seconds per view, error) of one object, in a worker."""
-    object_id, method, grasps, candidates, seed = task
+    object_id, method, grasps, candidates, seed, conditions, view_centre_offset = task
     try:
         library, hand = worker_context()
         asset = library.load(object_id)
@@ -74,14 +76,16 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
               "one view": (views[0].points_O, views[0].normals_O, views[0].views),
               "two views": (views[1].points_O, views[1].normals_O, views[1].views)}
     records = []
-    for condition, (points, normals, depth_views) in clouds.items():
+    for condition in conditions:
+        points, normals, depth_views = clouds[condition]
         common = {"object_id": object_id, "source": asset.source, "category": asset.category,
                   "condition": condition, "cloud_points": len(points),
                   "view_directions_O": directions[:VIEWS[condition]].tolist()}
         wall0, cpu0 = time.perf_counter(), time.process_time()
         try:
             ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, object_id,
-                                       views=depth_views, verifier=hand_closing)
+                                       views=depth_views, verifier=hand_closing,
+                                       view_centre_offset=view_centre_offset)
         except ValueError as error:  # e.g. a degenerate cloud: G failed grasps
             failed = method_error_record(f"{type(error).__name__}: {error}", False, time.perf_counter() - wall0,
                                          time.process_time() - cpu0)
@@ -96,8 +100,12 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--method", default="palm-diffusion")
-    parser.add_argument("--split", choices=("unseen", "report"), default="unseen",
-                        help="unseen objects, or the seen split's report holdout")
+    parser.add_argument("--split", choices=("unseen", "report", "selection"), default="unseen",
+                        help="unseen objects, or the seen split's report or selection holdout (choose settings on "
+                             "the selection holdout only)")
+    parser.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=list(CONDITIONS))
+    parser.add_argument("--view-centre-offset", type=float, default=VIEW_CENTRE_OFFSET,
+                        help="how far behind a view's centroid the cloud frame K lies, in shadow depths")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
@@ -110,26 +118,28 @@ def main():
     settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")}
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
-    records = resume_object_records(_object_records, ids, (args.method, args.grasps, args.candidates, args.seed),
+    records = resume_object_records(_object_records, ids, (args.method, args.grasps, args.candidates, args.seed,
+                                                           tuple(args.conditions), args.view_centre_offset),
                                     args.out, settings, args.workers)
     print(f"{args.method} on {len({r['object_id'] for r in records})} {args.split} objects, G = {args.grasps} of "
           f"{args.candidates}, from a cloud alone ({time.perf_counter() - start:.0f} s this run; "
           f"{len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
-    groups = {condition: [r for r in records if r["condition"] == condition] for condition in CONDITIONS}
+    groups = {condition: [r for r in records if r["condition"] == condition] for condition in args.conditions}
     before = read_jsonl(args.compare / "grasps.jsonl") if args.compare else []
     for condition, group in groups.items():
         summary = summarize(group, disturbance=False, seed=args.seed)
         print(f"{condition:<10} {format_rates(summary)}; reasons {summary['reasons']}")
         for source, rates in summary["by_source"].items():
             print(f"{'':<12}{source:<20} {format_rates(rates)}")
-        if condition != "full":
+        if condition != "full" and "full" in groups:
             print(f"{'':<12}minus full: {format_difference(paired_difference(group, groups['full'], args.seed))}")
         if before:
             paired = paired_difference(group, [r for r in before if r["condition"] == condition], args.seed)
             print(f"{'':<12}minus {args.compare}: {format_difference(paired)}")
             for source, difference in paired["by_source"].items():
                 print(f"{'':<14}{source:<20} {format_difference(difference)}")
-    per_view = np.array([r["view_seconds"] for r in records if r["grasp_index"] == 0 and r["condition"] == "full"])
+    per_view = np.array([r["view_seconds"] for r in records
+                         if r["grasp_index"] == 0 and r["condition"] == args.conditions[0]])
     if len(per_view):
         print(f"camera render + cloud per view: median {np.median(per_view[:, 0]):.3f} s (one view), "
               f"{np.median(per_view[:, 1]):.3f} s (each of two)")

@@ -40,7 +40,7 @@ from diagrams.protocol.verifier import GraspVerifier, VerifiedGrasp
 from diagrams.runs.jsonl import write_json
 from diagrams.runs.own_object import grasp_record, score_line
 from diagrams.runs.propose import checked_proposal
-from diagrams.station.cameras import cloud_frame, estimate_normals
+from diagrams.station.cameras import VIEW_CENTRE_OFFSET, cloud_frame, estimate_normals
 from hand_models import HandSpec
 from learned.points.cloud_checks import (
     MAX_POINTS,
@@ -104,11 +104,13 @@ class VerifierInCloudFrame:
 
 def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: HandSpec, candidates: int, grasps: int,
                       seed: int, name: str = "cloud", max_points: int = MAX_POINTS,
-                      views: tuple[DepthView, ...] = (), verifier: GraspVerifier | None = None) -> RankedGrasps:
+                      views: tuple[DepthView, ...] = (), verifier: GraspVerifier | None = None,
+                      view_centre_offset: float = VIEW_CENTRE_OFFSET) -> RankedGrasps:
     """``grasps`` ranked grasps of ``method`` (of ``candidates``) for a cloud in a z-up frame
     F, planned in the cloud frame K and returned in F; ``views`` are the depth views in F of the
     cameras that gave the cloud, where known (the method keeps the hand out of what they never
-    saw). ``verifier``, a simulated hand closing on the object in F, lets the methods that close
+    saw; with them K lies behind the centroid, `cloud_frame`, by ``view_centre_offset``).
+    ``verifier``, a simulated hand closing on the object in F, lets the methods that close
     the hand at their candidates run (``from_cloud_with_hand``: the ``tactile-refined-k*``
     methods; `VerifierInCloudFrame`), as ``palmgrasp pick`` runs them with a real hand. Bad
     input (also a cloud that is not hand-sized in metres) is a ValueError naming ``name``. A
@@ -121,7 +123,7 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     check_cloud_extent(points_F, name, convert_remedy("the points"))
     keep = downsample_index(points_F, max_points, np.random.default_rng([seed, 1]))
     points_F, normals_F = points_F[keep], normals_F[keep]
-    p_FK = cloud_frame(points_F).translation()
+    p_FK = cloud_frame(points_F, views, view_centre_offset).translation()
     hand_K = None if verifier is None else VerifierInCloudFrame(verifier, p_FK)
     request = GraspRequest(points_F - p_FK, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
                            verifier=hand_K, views=tuple(view.moved(p_FK) for view in views))
@@ -255,7 +257,8 @@ def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int =
                                      "viewpoint": None if cloud.viewpoint is None else cloud.viewpoint.tolist(),
                                      "downsampled": cloud.downsampled, "method": method, "seed": seed,
                                      "candidates": candidates, "frame": "F, the cloud file's frame",
-                                     "p_FK": cloud_frame(points).translation().tolist(), "simulated": False,
+                                     "p_FK": cloud_frame(points, cloud.views).translation().tolist(),
+                                     "simulated": False,
                                      "grasps": records})
     print(f"{path}, {method}: {len(records)} grasps from {len(points)} points in {out / 'grasps.json'} "
           f"({time.perf_counter() - start:.1f} s)")

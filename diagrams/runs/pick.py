@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
@@ -100,9 +101,10 @@ def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, s
                          f"{list(settings.crop_center_W)} (need {MIN_POINTS}); is the object in view and the crop "
                          f"(--crop-center, --crop-half-width) around it?")
     sampled_W, normals_W = sample_cloud(points_W, normals_W)
-    X_WK = cloud_frame(sampled_W)
-    view = depth_view(camera, pipeline.GetOutputPort(f"{camera.name}.depth_image").Eval(context), X_WK.inverse(),
-                      points_W)
+    view_W = depth_view(camera, pipeline.GetOutputPort(f"{camera.name}.depth_image").Eval(context),
+                        RigidTransform(), points_W)
+    X_WK = cloud_frame(sampled_W, (view_W,))
+    view = view_W.moved(X_WK.translation())
     points_K = sampled_W - X_WK.translation()
     pipeline.GetInputPort("object.cloud").FixValue(context, make_point_cloud(points_K, normals_W))
     pipeline.GetInputPort("object.views").FixValue(context, AbstractValue.Make((view,)))

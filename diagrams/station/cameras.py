@@ -27,10 +27,11 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.perception import BaseField, DepthImageToPointCloud, Fields, PointCloud
 from pydrake.systems.sensors import CameraConfig, PixelType, RgbdSensor
 
-from learned.points.free_space import DepthView, shadow_depth_of
+from learned.points.free_space import DepthView, seen_centre, shadow_depth_of
 from learned.points.ops import farthest_point_sample
 
 CLOUD_POINTS = 1024
+VIEW_CENTRE_OFFSET = 0.0  # of a view's shadow depth: how far behind its centroid `cloud_frame` puts K
 TABLETOP_ELEVATION = (np.radians(10.0), np.radians(80.0))  # a camera above a table, seen from the object
 NORMAL_RADIUS = 0.01  # m, the neighbourhood of Drake's normal estimate
 NORMAL_NEIGHBOURS = 30
@@ -201,8 +202,11 @@ def capture_views(station, context, cameras: list[CameraConfig], directions_O: n
     return PartialCloud(sampled_points, sampled_normals, len(points), seconds, tuple(views))
 
 
-def cloud_frame(points: np.ndarray) -> RigidTransform:
+def cloud_frame(points: np.ndarray, views: tuple[DepthView, ...] = (),
+                offset: float = VIEW_CENTRE_OFFSET) -> RigidTransform:
     """The cloud frame K of a cloud given in some frame F with z up: the origin at the cloud's
-    centroid, the axes of F. Grasps planned from a cloud alone are in K (X_KH); on the object,
-    X_FH = X_FK X_KH."""
-    return RigidTransform(np.asarray(points, float).mean(axis=0))
+    centroid or, given the depth views (in F) of the cameras that saw it, behind it by ``offset``
+    times each view's shadow depth (`learned.points.free_space.seen_centre`: toward the object's
+    centre, where the whole clouds the models learnt from are centred), the axes of F. Grasps
+    planned from a cloud alone are in K (X_KH); on the object, X_FH = X_FK X_KH."""
+    return RigidTransform(seen_centre(points, views, offset))

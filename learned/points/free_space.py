@@ -32,6 +32,21 @@ def shadow_depth_of(points_C: np.ndarray) -> float:
     return float(np.min(np.ptp(points_C[:, :2], axis=0)))
 
 
+def seen_centre(points_F: np.ndarray, views: tuple[DepthView, ...], offset: float) -> np.ndarray:
+    """An estimate (3,) in F of the centre of an object seen by cameras: the centroid of its
+    points (N, 3), moved away from each camera along its ray to the centroid by ``offset`` times
+    that view's shadow depth (the mean over the views; the centroid itself without views), since
+    a camera sees the near side of an object only."""
+    centroid = np.asarray(points_F, float).mean(axis=0)
+    if not views:
+        return centroid
+    shifts = []
+    for view in views:
+        ray = centroid - np.asarray(view.X_FC, float)[:3, 3]
+        shifts.append(offset * view.shadow_depth * ray / np.linalg.norm(ray))
+    return centroid + np.mean(shifts, axis=0)
+
+
 @dataclasses.dataclass(frozen=True)
 class DepthView:
     """One depth camera's view of the object: ``depth`` (H, W) in metres along the optical axis
