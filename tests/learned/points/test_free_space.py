@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from learned.points.free_space import SURFACE_TOLERANCE, DepthView, FreeSpace, shadow_depth_of
+from learned.points.free_space import SURFACE_TOLERANCE, DepthView, FreeSpace, seen_centre, shadow_depth_of
 
 RADIUS = 0.05  # m, a ball seen from above
 
@@ -92,3 +92,12 @@ def test_a_viewpoint_inside_the_cloud_is_named():
 def test_free_space_needs_a_view():
     with pytest.raises(ValueError, match="at least one depth view"):
         FreeSpace(())
+
+
+def test_the_seen_centre_lies_behind_the_centroid_of_what_the_camera_saw(view_from_above):
+    """The top half of a ball seen from above has its centroid R/2 above the centre; a quarter
+    of the shadow depth (the ball's diameter) behind it is the centre."""
+    points = _front_of_ball(np.array([0.0, 0.0, 0.5]))
+    assert points.mean(axis=0)[2] == pytest.approx(RADIUS / 2, rel=0.05)
+    np.testing.assert_allclose(seen_centre(points, (view_from_above,), 0.25), [0.0, 0.0, 0.0], atol=2e-3)
+    np.testing.assert_array_equal(seen_centre(points, (), 0.25), points.mean(axis=0))
