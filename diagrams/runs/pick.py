@@ -102,7 +102,7 @@ def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, s
                          f"(--crop-center, --crop-half-width) around it?")
     sampled_W, normals_W = sample_cloud(points_W, normals_W)
     view_W = depth_view(camera, pipeline.GetOutputPort(f"{camera.name}.depth_image").Eval(context),
-                        RigidTransform(), points_W)
+                        RigidTransform(), points_W, sampled_W.mean(axis=0))
     X_WK = cloud_frame(sampled_W, (view_W,))
     view = view_W.moved(X_WK.translation())
     points_K = sampled_W - X_WK.translation()

@@ -151,17 +151,19 @@ def sample_cloud(points: np.ndarray, normals: np.ndarray, num_points: int = CLOU
     return points[keep], normals[keep]
 
 
-def depth_view(camera: CameraConfig, depth_image, X_FW: RigidTransform, points_W: np.ndarray) -> DepthView:
+def depth_view(camera: CameraConfig, depth_image, X_FW: RigidTransform, points_W: np.ndarray,
+               p_WS: np.ndarray) -> DepthView:
     """The view of station camera ``camera`` for the free-space test, in a frame F: its
     ``depth_image`` (a Drake 32-bit float depth image, m, as ``<name>.depth_image`` gives it),
-    its intrinsics, its pose X_FC = X_FW X_WC, and the object's assumed thickness from the
-    object's points seen in that image, ``points_W`` (N, 3) in W (`shadow_depth_of`)."""
+    its intrinsics, its pose X_FC = X_FW X_WC, the object's assumed thickness from the object's
+    points seen in that image, ``points_W`` (N, 3) in W (`shadow_depth_of`), and ``p_WS``, the
+    centroid of the cloud sampled from them (`sample_cloud`), in W."""
     depth = np.array(depth_image.data[..., 0], float)
     intrinsics = camera.MakeCameras()[1].core().intrinsics()
     X_WC = camera.X_PB.GetDeterministicValue()
     points_C = X_WC.inverse().multiply(np.asarray(points_W, float).T).T if len(points_W) else np.zeros((1, 3))
     return DepthView(depth, (intrinsics.focal_x(), intrinsics.focal_y(), intrinsics.center_x(), intrinsics.center_y()),
-                     (X_FW @ X_WC).GetAsMatrix4(), shadow_depth_of(points_C))
+                     (X_FW @ X_WC).GetAsMatrix4(), shadow_depth_of(points_C), X_FW.multiply(np.asarray(p_WS, float)))
 
 
 def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float):
@@ -176,7 +178,8 @@ def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, cr
     X_OW = X_WO.inverse()
     points_O = points_W @ X_OW.rotation().matrix().T + X_OW.translation()
     normals_O = normals_W @ X_OW.rotation().matrix().T
-    view = depth_view(camera, station.GetOutputPort(f"{camera.name}.depth_image").Eval(context), X_OW, points_W)
+    p_WS = sample_cloud(points_W, normals_W)[0].mean(axis=0) if len(points_W) else X_WO.translation()
+    view = depth_view(camera, station.GetOutputPort(f"{camera.name}.depth_image").Eval(context), X_OW, points_W, p_WS)
     return points_O, normals_O, view, time.perf_counter() - start
 
 

@@ -33,18 +33,17 @@ def shadow_depth_of(points_C: np.ndarray) -> float:
 
 
 def seen_centre(points_F: np.ndarray, views: tuple[DepthView, ...], offset: float) -> np.ndarray:
-    """An estimate (3,) in F of the centre of an object seen by cameras: the centroid of its
-    points (N, 3), moved away from each camera along its ray to the centroid by ``offset`` times
-    that view's shadow depth (the mean over the views; the centroid itself without views), since
-    a camera sees the near side of an object only."""
-    centroid = np.asarray(points_F, float).mean(axis=0)
+    """An estimate (3,) in F of the centre of an object: without views the centroid of its
+    points (N, 3); with them, since a camera sees the near side of an object only, the mean over
+    the views of each view's centroid ``p_FS`` moved away from its camera, along the ray to it, by
+    ``offset`` times that view's shadow depth."""
     if not views:
-        return centroid
-    shifts = []
+        return np.asarray(points_F, float).mean(axis=0)
+    centres = []
     for view in views:
-        ray = centroid - np.asarray(view.X_FC, float)[:3, 3]
-        shifts.append(offset * view.shadow_depth * ray / np.linalg.norm(ray))
-    return centroid + np.mean(shifts, axis=0)
+        ray = view.p_FS - np.asarray(view.X_FC, float)[:3, 3]
+        centres.append(view.p_FS + offset * view.shadow_depth * ray / np.linalg.norm(ray))
+    return np.mean(centres, axis=0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,12 +51,14 @@ class DepthView:
     """One depth camera's view of the object: ``depth`` (H, W) in metres along the optical axis
     (+z of the camera frame C; non-finite or non-positive: no return), the pinhole
     ``intrinsics`` (fx, fy, cx, cy) in pixels (pixel (u, v) = (fx x / z + cx, fy y / z + cy)),
-    ``X_FC`` (4, 4) the camera's pose in the cloud's frame F, and ``shadow_depth`` (m)."""
+    ``X_FC`` (4, 4) the camera's pose in the cloud's frame F, ``shadow_depth`` (m), and ``p_FS``
+    (3,) the centroid of the object's cloud from this view alone (as the cloud is sampled)."""
 
     depth: np.ndarray
     intrinsics: tuple[float, float, float, float]
     X_FC: np.ndarray
     shadow_depth: float
+    p_FS: np.ndarray
 
     def __post_init__(self):
         depth, X_FC = np.asarray(self.depth), np.asarray(self.X_FC, float)
@@ -70,12 +71,14 @@ class DepthView:
             raise ValueError("depth view: X_FC must be a finite rigid transform (4, 4)")
         if not (np.isfinite(self.shadow_depth) and self.shadow_depth >= 0):
             raise ValueError(f"depth view: shadow_depth must be finite and non-negative, got {self.shadow_depth}")
+        if np.shape(self.p_FS) != (3,) or not np.all(np.isfinite(self.p_FS)):
+            raise ValueError(f"depth view: p_FS must be 3 finite numbers, got {self.p_FS}")
 
     def moved(self, p_FK: np.ndarray) -> DepthView:
         """The same view in the frame K = F shifted to ``p_FK`` (same axes): X_KC."""
         X_KC = np.array(self.X_FC, float)
         X_KC[:3, 3] -= np.asarray(p_FK, float)
-        return dataclasses.replace(self, X_FC=X_KC)
+        return dataclasses.replace(self, X_FC=X_KC, p_FS=np.asarray(self.p_FS, float) - p_FK)
 
     @classmethod
     def from_cloud(cls, points_F: np.ndarray, viewpoint_F: np.ndarray, pixels: int = 64) -> DepthView:
@@ -110,7 +113,7 @@ class DepthView:
         depth = np.where(np.isfinite(depth), depth, neighbours)
         X_FC = np.eye(4)
         X_FC[:3, :3], X_FC[:3, 3] = R_FC, p_FC
-        return cls(depth, (f, f, c, c), X_FC, shadow_depth_of(points_C))
+        return cls(depth, (f, f, c, c), X_FC, shadow_depth_of(points_C), centre)
 
 
 class FreeSpace:

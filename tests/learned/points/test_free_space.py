@@ -76,9 +76,11 @@ def test_shadow_depth_is_the_narrower_extent_across_the_view():
     ({"intrinsics": (0.0, 1.0, 2.0, 2.0)}, r"intrinsics must be \(fx, fy, cx, cy\) with fx, fy > 0"),
     ({"X_FC": np.ones((4, 4))}, "X_FC must be a finite rigid transform"),
     ({"shadow_depth": np.nan}, "shadow_depth must be finite"),
+    ({"p_FS": np.zeros(2)}, "p_FS must be 3 finite numbers"),
 ])
 def test_a_bad_view_is_named(change, message):
-    good = {"depth": np.ones((4, 4)), "intrinsics": (1.0, 1.0, 2.0, 2.0), "X_FC": np.eye(4), "shadow_depth": 0.05}
+    good = {"depth": np.ones((4, 4)), "intrinsics": (1.0, 1.0, 2.0, 2.0), "X_FC": np.eye(4), "shadow_depth": 0.05,
+            "p_FS": np.zeros(3)}
     with pytest.raises(ValueError, match=f"depth view: {message}"):
         DepthView(**{**good, **change})
 
@@ -101,3 +103,7 @@ def test_the_seen_centre_lies_behind_the_centroid_of_what_the_camera_saw(view_fr
     assert points.mean(axis=0)[2] == pytest.approx(RADIUS / 2, rel=0.05)
     np.testing.assert_allclose(seen_centre(points, (view_from_above,), 0.25), [0.0, 0.0, 0.0], atol=2e-3)
     np.testing.assert_array_equal(seen_centre(points, (), 0.25), points.mean(axis=0))
+    side = np.array([0.5, 0.0, 0.0])
+    both = (view_from_above, DepthView.from_cloud(_front_of_ball(side), side))  # each view's own estimate, averaged
+    np.testing.assert_allclose(seen_centre(np.concatenate([points, _front_of_ball(side)]), both, 0.25), np.zeros(3),
+                               atol=2e-3)
