@@ -31,7 +31,10 @@ from learned.points.free_space import DepthView, seen_centre, shadow_depth_of
 from learned.points.ops import farthest_point_sample
 
 CLOUD_POINTS = 1024
-VIEW_CENTRE_OFFSET = 0.0  # of a view's shadow depth: how far behind its centroid `cloud_frame` puts K
+# Of a view's shadow depth: how far behind its centroid `cloud_frame` puts K. Chosen on the first 20
+# selection-holdout objects (benchmarks/partial_view_sr.py --split selection): one view 64.4% at 0,
+# 73.1% at 0.25, 66.2% at 0.5; two views 75.0% at 0, 75.6% at 0.25.
+VIEW_CENTRE_OFFSET = 0.25
 TABLETOP_ELEVATION = (np.radians(10.0), np.radians(80.0))  # a camera above a table, seen from the object
 NORMAL_RADIUS = 0.01  # m, the neighbourhood of Drake's normal estimate
 NORMAL_NEIGHBOURS = 30
