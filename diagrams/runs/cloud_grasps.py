@@ -5,8 +5,10 @@ that declare ``from_cloud`` run (palm-diffusion, diffusion-unanchored: Where2Gra
 diffusion sampler and the cloud-based penetration stand-in); given a hand that closes at
 candidates (a benchmark's simulated one), so do those that declare ``from_cloud_with_hand``
 (the ``tactile-refined-k*`` methods). They plan in the cloud frame K
-(`diagrams.station.cameras.cloud_frame`: the cloud's centroid, the axes of the frame F the cloud
-is given in, which must have z up); the grasps come back in F.
+(`diagrams.station.cameras.cloud_frame`: the cloud's centroid or, with its cameras' views, a
+quarter of the object's assumed thickness behind each view's centroid, toward the object's
+centre; the axes of the frame F the cloud is given in, which must have z up); the grasps come
+back in F.
 
 A cloud file is a PLY (points, with ``nx ny nz`` vertex normals if it has them) or an NPZ with
 ``points`` (N, 3), optional ``normals`` (N, 3) and optional ``viewpoint`` (3,) (the camera's
