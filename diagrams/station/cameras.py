@@ -169,8 +169,10 @@ def depth_view(camera: CameraConfig, depth_image, X_FW: RigidTransform, points_W
                      (X_FW @ X_WC).GetAsMatrix4(), shadow_depth_of(points_C), X_FW.multiply(np.asarray(p_WS, float)))
 
 
-def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float):
-    """(points (N, 3), normals (N, 3), the view (`DepthView`), all in O; seconds) of one view."""
+def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float,
+                p_WS: np.ndarray | None):
+    """(points (N, 3), normals (N, 3), the view (`DepthView`), all in O; seconds) of one view;
+    ``p_WS`` the centroid of its sampled cloud in W (None: sample the view's cloud for it)."""
     start = time.perf_counter()
     plant = station.GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -181,7 +183,8 @@ def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, cr
     X_OW = X_WO.inverse()
     points_O = points_W @ X_OW.rotation().matrix().T + X_OW.translation()
     normals_O = normals_W @ X_OW.rotation().matrix().T
-    p_WS = sample_cloud(points_W, normals_W)[0].mean(axis=0) if len(points_W) else X_WO.translation()
+    if p_WS is None:
+        p_WS = sample_cloud(points_W, normals_W)[0].mean(axis=0) if len(points_W) else X_WO.translation()
     view = depth_view(camera, station.GetOutputPort(f"{camera.name}.depth_image").Eval(context), X_OW, points_W, p_WS)
     return points_O, normals_O, view, time.perf_counter() - start
 
@@ -192,10 +195,13 @@ def capture_views(station, context, cameras: list[CameraConfig], directions_O: n
     by the cameras in turn (camera ``i % len(cameras)`` takes view i), ``num_points`` kept by
     farthest-point sampling. A view that sees too little of the object is a ValueError."""
     points, normals, views, seconds = [], [], [], 0.0
-    for index, direction in enumerate(np.atleast_2d(directions_O)):
+    directions_O = np.atleast_2d(directions_O)
+    for index, direction in enumerate(directions_O):
         camera = cameras[index % len(cameras)]
         X_WO = object_pose_for_view(camera.X_PB.GetDeterministicValue(), direction, distance)
-        p, n, view, t = _cloud_in_O(station, context, camera, X_WO, crop_radius)
+        # one view's centroid is that of the cloud sampled below: set it there, not sampled twice
+        p, n, view, t = _cloud_in_O(station, context, camera, X_WO, crop_radius,
+                                    X_WO.translation() if len(directions_O) == 1 else None)
         if len(p) < num_points // 4:
             raise ValueError(f"camera '{camera.name}': the view from {np.round(direction, 3)} sees {len(p)} points "
                              f"of the object, too few for a cloud of {num_points}")
@@ -204,7 +210,11 @@ def capture_views(station, context, cameras: list[CameraConfig], directions_O: n
         views.append(view)
         seconds += t
     points, normals = np.concatenate(points), np.concatenate(normals)
+    start = time.perf_counter()
     sampled_points, sampled_normals = sample_cloud(points, normals, num_points)
+    if len(views) == 1:
+        views = [dataclasses.replace(views[0], p_FS=sampled_points.mean(axis=0))]
+    seconds += time.perf_counter() - start
     return PartialCloud(sampled_points, sampled_normals, len(points), seconds, tuple(views))
 
 
