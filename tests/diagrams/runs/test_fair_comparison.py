@@ -92,7 +92,7 @@ def heuristic_run(objects, tmp_path_factory):
 def test_a_method_gets_no_object_model_so_cannot_read_outcomes(objects, tmp_path):
     request_fields = {f.name for f in dataclasses.fields(GraspRequest)}
     assert request_fields == {"points_O", "normals_O", "hand", "num_candidates", "num_grasps", "rng", "verifier",
-                              "geometry"}
+                              "geometry", "views"}  # views: the cameras' depth images, what a camera reports
     summary = run("test-peeks-at-outcomes", objects, tmp_path)
     found = grasp_records(tmp_path)
     assert summary["sr"] == 0.0 and summary["reasons"] == {"method_error": 2 * G}
