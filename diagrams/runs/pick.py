@@ -33,7 +33,7 @@ from diagrams.pipeline.diagram import MakeGraspPipeline
 from diagrams.pipeline.palm_placement import RunVerifiedGrasp, verification_end_time
 from diagrams.runs.jsonl import write_json
 from diagrams.station.camera_lcm import IMAGE_TIMEOUT, wait_for_camera_image
-from diagrams.station.cameras import CLOUD_POINTS, cloud_frame, crop_cloud, depth_view, sample_cloud
+from diagrams.station.cameras import CLOUD_POINTS, cloud_frame, crop_cloud, depth_of_image, depth_view, sample_cloud
 from diagrams.station.config import LcmHandDriver, StationConfig, load_station_config
 from diagrams.station.hardware import check_lcm_url
 from diagrams.station.palm_lcm import PALM_TIMEOUT, LcmPalm
@@ -101,7 +101,7 @@ def pick(simulator: Simulator, pipeline, lcm: DrakeLcm, config: StationConfig, s
                          f"{list(settings.crop_center_W)} (need {MIN_POINTS}); is the object in view and the crop "
                          f"(--crop-center, --crop-half-width) around it?")
     sampled_W, normals_W = sample_cloud(points_W, normals_W)
-    view_W = depth_view(camera, pipeline.GetOutputPort(f"{camera.name}.depth_image").Eval(context),
+    view_W = depth_view(camera, depth_of_image(pipeline.GetOutputPort(f"{camera.name}.depth_image").Eval(context)),
                         RigidTransform(), points_W, sampled_W.mean(axis=0))
     X_WK = cloud_frame(sampled_W, (view_W,))
     view = view_W.moved(X_WK.translation())

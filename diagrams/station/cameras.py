@@ -154,25 +154,52 @@ def sample_cloud(points: np.ndarray, normals: np.ndarray, num_points: int = CLOU
     return points[keep], normals[keep]
 
 
-def depth_view(camera: CameraConfig, depth_image, X_FW: RigidTransform, points_W: np.ndarray,
-               p_WS: np.ndarray) -> DepthView:
+def depth_of_image(depth_image) -> np.ndarray:
+    """The depth (H, W) in m of a Drake 32-bit float depth image (as ``<name>.depth_image``
+    gives it), copied out of it."""
+    return np.array(depth_image.data[..., 0], float)
+
+
+def depth_view(camera: CameraConfig, depth: np.ndarray, X_FW: RigidTransform, points_W: np.ndarray,
+               p_FS: np.ndarray) -> DepthView:
     """The view of station camera ``camera`` for the free-space test, in a frame F: its
-    ``depth_image`` (a Drake 32-bit float depth image, m, as ``<name>.depth_image`` gives it),
-    its intrinsics, its pose X_FC = X_FW X_WC, the object's assumed thickness from the object's
-    points seen in that image, ``points_W`` (N, 3) in W (`shadow_depth_of`), and ``p_WS``, the
-    centroid of the cloud sampled from them (`sample_cloud`), in W."""
-    depth = np.array(depth_image.data[..., 0], float)
+    ``depth`` image (H, W) in m (`depth_of_image`), its intrinsics, its pose X_FC = X_FW X_WC,
+    the object's assumed thickness from the object's points seen in that image, ``points_W``
+    (N, 3) in W (`shadow_depth_of`), and ``p_FS``, the centroid of the cloud sampled from them
+    (`sample_cloud`), in F."""
     intrinsics = camera.MakeCameras()[1].core().intrinsics()
     X_WC = camera.X_PB.GetDeterministicValue()
     points_C = X_WC.inverse().multiply(np.asarray(points_W, float).T).T if len(points_W) else np.zeros((1, 3))
     return DepthView(depth, (intrinsics.focal_x(), intrinsics.focal_y(), intrinsics.center_x(), intrinsics.center_y()),
-                     (X_FW @ X_WC).GetAsMatrix4(), shadow_depth_of(points_C), X_FW.multiply(np.asarray(p_WS, float)))
+                     (X_FW @ X_WC).GetAsMatrix4(), shadow_depth_of(points_C), np.asarray(p_FS, float))
 
 
-def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float,
-                p_WS: np.ndarray | None):
-    """(points (N, 3), normals (N, 3), the view (`DepthView`), all in O; seconds) of one view;
-    ``p_WS`` the centroid of its sampled cloud in W (None: sample the view's cloud for it)."""
+@dataclasses.dataclass(frozen=True)
+class _Shot:
+    """One camera's render of the object: its cloud in O (points, normals (N, 3)), what its
+    `DepthView` is made of (the camera, its depth (H, W), X_OW, the cloud in W: points and
+    normals) and the seconds."""
+
+    points_O: np.ndarray
+    normals_O: np.ndarray
+    camera: CameraConfig
+    depth: np.ndarray
+    X_OW: RigidTransform
+    points_W: np.ndarray
+    normals_W: np.ndarray
+    seconds: float
+
+    def sampled_centroid_O(self, num_points: int) -> np.ndarray:
+        """The centroid in O of the cloud `sample_cloud` keeps of this render alone."""
+        return self.X_OW.multiply(sample_cloud(self.points_W, self.normals_W, num_points)[0].mean(axis=0))
+
+    def view(self, p_OS: np.ndarray) -> DepthView:
+        """Its view in O, ``p_OS`` the centroid of the cloud sampled from it."""
+        return depth_view(self.camera, self.depth, self.X_OW, self.points_W, p_OS)
+
+
+def _shoot(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float) -> _Shot:
+    """The object posed at X_WO, rendered by ``camera`` and cropped (see the module doc)."""
     start = time.perf_counter()
     plant = station.GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
@@ -183,39 +210,33 @@ def _cloud_in_O(station, context, camera: CameraConfig, X_WO: RigidTransform, cr
     X_OW = X_WO.inverse()
     points_O = points_W @ X_OW.rotation().matrix().T + X_OW.translation()
     normals_O = normals_W @ X_OW.rotation().matrix().T
-    if p_WS is None:
-        p_WS = sample_cloud(points_W, normals_W)[0].mean(axis=0) if len(points_W) else X_WO.translation()
-    view = depth_view(camera, station.GetOutputPort(f"{camera.name}.depth_image").Eval(context), X_OW, points_W, p_WS)
-    return points_O, normals_O, view, time.perf_counter() - start
+    depth = depth_of_image(station.GetOutputPort(f"{camera.name}.depth_image").Eval(context))
+    return _Shot(points_O, normals_O, camera, depth, X_OW, points_W, normals_W, time.perf_counter() - start)
 
 
 def capture_views(station, context, cameras: list[CameraConfig], directions_O: np.ndarray, distance: float,
                   crop_radius: float, num_points: int = CLOUD_POINTS) -> PartialCloud:
     """The fused cloud of the object seen from each direction of ``directions_O`` (V, 3) in O,
     by the cameras in turn (camera ``i % len(cameras)`` takes view i), ``num_points`` kept by
-    farthest-point sampling. A view that sees too little of the object is a ValueError."""
-    points, normals, views, seconds = [], [], [], 0.0
-    directions_O = np.atleast_2d(directions_O)
-    for index, direction in enumerate(directions_O):
+    farthest-point sampling, with each view's `DepthView` (its ``p_FS`` the centroid of its own
+    sampled cloud: for one view, the cloud itself). A view that sees too little of the object
+    is a ValueError."""
+    shots = []
+    for index, direction in enumerate(np.atleast_2d(directions_O)):
         camera = cameras[index % len(cameras)]
         X_WO = object_pose_for_view(camera.X_PB.GetDeterministicValue(), direction, distance)
-        # one view's centroid is that of the cloud sampled below: set it there, not sampled twice
-        p, n, view, t = _cloud_in_O(station, context, camera, X_WO, crop_radius,
-                                    X_WO.translation() if len(directions_O) == 1 else None)
-        if len(p) < num_points // 4:
-            raise ValueError(f"camera '{camera.name}': the view from {np.round(direction, 3)} sees {len(p)} points "
-                             f"of the object, too few for a cloud of {num_points}")
-        points.append(p)
-        normals.append(n)
-        views.append(view)
-        seconds += t
-    points, normals = np.concatenate(points), np.concatenate(normals)
+        shot = _shoot(station, context, camera, X_WO, crop_radius)
+        if len(shot.points_O) < num_points // 4:
+            raise ValueError(f"camera '{camera.name}': the view from {np.round(direction, 3)} sees "
+                             f"{len(shot.points_O)} points of the object, too few for a cloud of {num_points}")
+        shots.append(shot)
     start = time.perf_counter()
+    points, normals = np.concatenate([s.points_O for s in shots]), np.concatenate([s.normals_O for s in shots])
     sampled_points, sampled_normals = sample_cloud(points, normals, num_points)
-    if len(views) == 1:
-        views = [dataclasses.replace(views[0], p_FS=sampled_points.mean(axis=0))]
-    seconds += time.perf_counter() - start
-    return PartialCloud(sampled_points, sampled_normals, len(points), seconds, tuple(views))
+    centroids = [sampled_points.mean(axis=0)] if len(shots) == 1 else [s.sampled_centroid_O(num_points) for s in shots]
+    views = tuple(shot.view(p_OS) for shot, p_OS in zip(shots, centroids))
+    seconds = sum(s.seconds for s in shots) + time.perf_counter() - start
+    return PartialCloud(sampled_points, sampled_normals, len(points), seconds, views)
 
 
 def cloud_frame(points: np.ndarray, views: tuple[DepthView, ...] = (),
