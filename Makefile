@@ -19,8 +19,10 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/palmgrasp demo --out demo_out
 
+# The tests on every core (at most 4 processes, a test file to one), then the real-time ones alone.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --maxprocesses 4 --dist loadfile -m "not realtime"
+	$(BIN)/python -m pytest -q -m realtime
 
 # The diffusion models' training data (not in git): force-closure grasps on the seen objects
 # outside the frozen holdout (object_models/holdout.py). Every household object (procedural,

@@ -129,6 +129,7 @@ def test_an_os_error_is_one_line_and_exit_2(tmp_path):
         shutil.rmtree(top)
 
 
+@pytest.mark.realtime
 @pytest.mark.timeout(300)
 def test_ctrl_c_is_one_line_saying_how_to_resume_and_exit_130(tmp_path):
     """A real Ctrl-C (SIGINT to the process group) while two workers evaluate; the same

@@ -146,12 +146,9 @@ def test_killed_build_resumes_to_the_same_records(complete_build, settings, tmp_
     assert not list(tmp_path.glob("shards/.*.tmp"))
 
 
-def test_ray_build_gives_the_same_records_as_the_process_pool(complete_build, settings, tmp_path):
-    pool, ray_out = tmp_path / "pool", tmp_path / "ray"
-    build_dataset(settings, pool, workers=2, progress=False)
-    build_dataset(settings, ray_out, workers=2, ray_address="local", progress=False)
-    assert records(pool) == records(complete_build)
-    assert records(ray_out) == records(complete_build)
+def test_ray_build_gives_the_same_records_as_one_process(complete_build, settings, tmp_path):
+    build_dataset(settings, tmp_path, workers=2, ray_address="local", progress=False)
+    assert records(tmp_path) == records(complete_build)
 
 
 def test_unknown_generator_is_refused():

@@ -164,6 +164,7 @@ def test_workers_and_the_resource_tracker_end_when_the_driver_is_killed(start_po
     assert not alive, f"still running 20 s after their driver was killed: {alive}"
 
 
+@pytest.mark.realtime
 @pytest.mark.timeout(120)
 @pytest.mark.parametrize("group", [True, False], ids=["ctrl-c", "driver-only"])
 def test_an_interrupt_is_one_in_the_driver_and_stops_the_workers(start_pool_driver, group):

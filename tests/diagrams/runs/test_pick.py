@@ -108,6 +108,7 @@ def test_bad_pick_settings_are_named(settings, words, tmp_path):
 UDPM = "udpm://239.255.76.67:7669?ttl=0"
 
 
+@pytest.mark.realtime
 @pytest.mark.skipif(lcm_url_problem(UDPM) is not None, reason=f"no multicast here: {lcm_url_problem(UDPM)}")
 def test_pick_drives_a_hand_sim_in_another_process_over_udpm(tmp_path):
     """Two real-time processes on two cores: the watchdog waits 1 s (not 0.1) so that a slow

@@ -333,6 +333,7 @@ def _multicast_works(url) -> str | None:
     return None if got else f"LCM multicast on {url} does not loop back on this machine (route 224.0.0.0/4?)"
 
 
+@pytest.mark.realtime
 @pytest.mark.timeout(120)
 def test_hand_sim_in_another_process_over_udp_multicast(hand, can):
     url = f"udpm://239.255.76.67:{random.randint(20000, 30000)}?ttl=0"
