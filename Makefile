@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install training-data tactile-corpus clean
+.PHONY: demo test install training-data training-views tactile-corpus clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,12 @@ training-data: $(STAMP)
 		--candidates 64 --out runs/training/household
 	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources random_urdfs --objects 300 --grasps-per-object 8 \
 		--candidates 32 --out runs/training/shapes
+
+# What a camera above a table sees of every training-pool object (not in git): 4 views each, for
+# training the diffusion models on views (learned/training/diffusion.py, view_corpus). About 10 min
+# on 2 cores. Resumable.
+training-views: $(STAMP)
+	$(BIN)/palmgrasp dataset views --views 4 --out runs/training/views
 
 # The tactile corpus of the refiner and the tactile encoders (not in git): palm-diffusion's
 # samples (all of them, not its top-ranked) on 400 training-pool objects, 48 each, 4 of which

@@ -42,15 +42,20 @@ from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import benchmark_objects, object_rng, worker_context
 from diagrams.runs.resumable import resume_object_records
-from diagrams.station.cameras import VIEW_CENTRE_OFFSET, capture_views, tabletop_directions
+from diagrams.station.cameras import (
+    CAMERA_STATION,
+    VIEW_CENTRE_OFFSET,
+    VIEW_CROP_RADIUS,
+    VIEW_DISTANCE,
+    capture_views,
+    tabletop_directions,
+)
 from diagrams.station.config import load_station_config
 from diagrams.station.station import MakeGraspStation
 from learned.threads import torch_threads
 
-CAMERA_STATION = Path(__file__).parents[1] / "diagrams" / "station" / "camera_station.yaml"
 VIEWS = {"full": 0, "one view": 1, "two views": 2}
 CONDITIONS = tuple(VIEWS)
-DISTANCE, CROP_RADIUS = 0.5, 0.25  # m
 
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
@@ -65,7 +70,8 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         rng = object_rng(seed, object_id)
         directions = tabletop_directions(rng, 2)
         with torch_threads(1):
-            views = [capture_views(station, context, camera_config.cameras, directions[:k], DISTANCE, CROP_RADIUS)
+            views = [capture_views(station, context, camera_config.cameras, directions[:k], VIEW_DISTANCE,
+                                   VIEW_CROP_RADIUS)
                      for k in (1, 2)]
         runner = RolloutRunner(hand, asset, load_station_config())
         closes_hand = make_method(method).from_cloud_with_hand

@@ -20,15 +20,12 @@ import torch
 from diagrams.methods.force_closure.hand_geometry import HandGeometry
 from diagrams.runs.cloud_grasps import grasps_from_cloud
 from diagrams.runs.objects import benchmark_objects, object_rng, worker_context
-from diagrams.station.cameras import capture_views, tabletop_directions
+from diagrams.station.cameras import CAMERA_STATION, VIEW_CROP_RADIUS, VIEW_DISTANCE, capture_views, tabletop_directions
 from diagrams.station.config import load_station_config
 from diagrams.station.station import MakeGraspStation
 from hand_models import HandKinematics, grasp_to_transform
 from learned.points.free_space import FreeSpace
 from learned.threads import torch_threads
-
-CAMERA_STATION = "diagrams/station/camera_station.yaml"
-DISTANCE, CROP_RADIUS = 0.5, 0.25  # m, as benchmarks/partial_view_sr.py
 
 
 def _cpu(work):
@@ -53,8 +50,8 @@ def main():
             station = MakeGraspStation(camera_config, hand, asset, tactile=False)
             context = station.CreateDefaultContext()
             direction = tabletop_directions(object_rng(args.seed, object_id), 2)[:1]
-            view, view_s = _cpu(lambda: capture_views(station, context, camera_config.cameras, direction, DISTANCE,
-                                                      CROP_RADIUS))
+            view, view_s = _cpu(lambda: capture_views(station, context, camera_config.cameras, direction, VIEW_DISTANCE,
+                                                      VIEW_CROP_RADIUS))
             if not rows:  # load the models before timing
                 grasps_from_cloud("palm-diffusion", view.points_O, view.normals_O, hand, 8, 8, args.seed, object_id)
             plans = {}

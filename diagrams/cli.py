@@ -85,6 +85,15 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     build.add_argument("--ray-address", default=None,
                        help="run objects on this Ray cluster ('auto', 'ray://host:10001', or 'local')")
+    views = dataset_commands.add_parser("views", help="render what a camera above a table sees of training-pool "
+                                                      "objects, for training on views (resumable)")
+    views.add_argument("--out", type=Path, required=True)
+    views.add_argument("--objects", type=int, default=None,
+                       help="a seeded pick of this many training-pool objects (default: all of them)")
+    views.add_argument("--sources", nargs="+", default=None, help="only objects of these sources")
+    views.add_argument("--views", type=int, default=4, help="views per object, each from its own direction")
+    views.add_argument("--seed", type=int, default=0)
+    views.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     info = dataset_commands.add_parser("info", help="counts and success ratio per category")
     info.add_argument("dir", type=Path)
     hand_sim = commands.add_parser("hand-sim",
@@ -160,7 +169,8 @@ def _name(args) -> str:
 
 def _how_to_resume(args) -> str:
     """What an interrupted command's line adds: the commands that resume say how."""
-    if args.command in ("eval", "train") or (args.command == "dataset" and args.dataset_command == "build"):
+    if args.command in ("eval", "train") or (
+            args.command == "dataset" and args.dataset_command in ("build", "views")):
         return "; run the same command again to resume (what is finished is kept)"
     return ""
 
@@ -278,8 +288,7 @@ def method_rows() -> list[str]:
 
 def _build_objects(args) -> tuple[int, tuple[str, ...] | None]:
     """(objects, object_ids) of ``dataset build``: --objects N (a seeded pick of the split), or
-    --training-pool [--sources ...] (every seen object training may use, or with --objects N a
-    seeded pick of N of them)."""
+    --training-pool [--sources ...] (`_training_pool_ids`)."""
     if not args.training_pool:
         if args.sources is not None:
             raise ValueError("--sources: only with --training-pool")
@@ -288,6 +297,13 @@ def _build_objects(args) -> tuple[int, tuple[str, ...] | None]:
         return args.objects, None
     if args.split != "seen":
         raise ValueError(f"--training-pool: seen objects outside the holdout; needs --split seen, not {args.split}")
+    ids = _training_pool_ids(args)
+    return len(ids), ids
+
+
+def _training_pool_ids(args) -> tuple[str, ...]:
+    """Every seen object training may use (of --sources, when given), or with --objects N a
+    seeded pick of N of them."""
     from object_models import ObjectLibrary
     from object_models.holdout import training_pool
     from object_models.library import seeded_pick
@@ -296,7 +312,7 @@ def _build_objects(args) -> tuple[int, tuple[str, ...] | None]:
         if args.objects > len(ids):
             raise ValueError(f"--objects {args.objects}: the training pool has {len(ids)} such objects")
         ids = sorted(seeded_pick(ids, args.objects, args.seed))
-    return len(ids), tuple(ids)
+    return tuple(ids)
 
 
 def _dataset(args) -> None:
@@ -304,6 +320,13 @@ def _dataset(args) -> None:
     from diagrams.station.config import resolve_station_yaml
     if args.dataset_command == "info":
         print(format_info(dataset_info(args.dir)))
+        return
+    if args.dataset_command == "views":
+        from diagrams.runs.view_cache import ViewCacheSettings, build_view_cache
+        counts = build_view_cache(ViewCacheSettings(_training_pool_ids(args), args.views, args.seed), args.out,
+                                  workers=args.workers)
+        print(f"view cache {args.out}: {counts['objects']} objects, {counts['views']} views, "
+              f"{counts['object_errors']} object errors")
         return
     objects, object_ids = _build_objects(args)
     settings = BuildSettings(args.generator, args.split, objects, args.grasps_per_object,

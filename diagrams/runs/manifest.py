@@ -1,5 +1,5 @@
 """The settings file that claims an output directory for one run (keeping eval runs and
-dataset builds in directories of their own, one writer at a time), and the run-wide checks of
+dataset builds (and view caches) in directories of their own, one writer at a time), and the run-wide checks of
 a run's method (built, its weights loaded and digested), split and station config."""
 
 from __future__ import annotations
@@ -38,11 +38,12 @@ def check_method_and_split(method: str, split: str, flag: str, splits: tuple[str
 RUN_FILES = {
     "run.json": ("an eval run", ("grasps.jsonl", "summary.json", "tactile", "errors.jsonl")),
     "build.json": ("a dataset build", ("shards", "errors.jsonl")),
+    "views.json": ("a view cache", ("views", "errors.jsonl")),
 }
 
 
 def directory_kind(directory: Path) -> str | None:
-    """What ``directory`` holds by its manifest: 'an eval run', 'a dataset build', or None."""
+    """What ``directory`` holds by its manifest: 'an eval run', 'a dataset build', 'a view cache', or None."""
     for name, (kind, _) in RUN_FILES.items():
         if (Path(directory) / name).exists():
             return kind

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -27,14 +28,15 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.perception import BaseField, DepthImageToPointCloud, Fields, PointCloud
 from pydrake.systems.sensors import CameraConfig, PixelType, RgbdSensor
 
-from learned.points.free_space import DepthView, seen_centre, shadow_depth_of
+from learned.points.free_space import VIEW_CENTRE_OFFSET, DepthView, seen_centre, shadow_depth_of
 from learned.points.ops import farthest_point_sample
 
 CLOUD_POINTS = 1024
-# Of a view's shadow depth: how far behind its centroid `cloud_frame` puts K. Chosen on the first 20
-# selection-holdout objects (benchmarks/partial_view_sr.py --split selection): one view 64.4% at 0,
-# 73.1% at 0.25, 66.2% at 0.5; two views 75.0% at 0, 75.6% at 0.25.
-VIEW_CENTRE_OFFSET = 0.25
+# The camera the partial-view benchmarks and the training views see objects with: protocol v1 plus
+# one 640x480 depth camera, the object presented VIEW_DISTANCE in front of it and its cloud cropped
+# to a box of half-width VIEW_CROP_RADIUS around it.
+CAMERA_STATION = Path(__file__).parent / "camera_station.yaml"
+VIEW_DISTANCE, VIEW_CROP_RADIUS = 0.5, 0.25  # m
 TABLETOP_ELEVATION = (np.radians(10.0), np.radians(80.0))  # a camera above a table, seen from the object
 NORMAL_RADIUS = 0.01  # m, the neighbourhood of Drake's normal estimate
 NORMAL_NEIGHBOURS = 30

@@ -23,6 +23,10 @@ import torch
 
 SURFACE_TOLERANCE = 0.002  # m: within this of the observed surface a point counts as on it, not behind it
 NO_RETURN = np.inf  # the depth of a pixel that saw nothing
+# Of a view's shadow depth: how far behind its centroid the cloud frame K lies (`seen_centre`). Chosen on the first 20
+# selection-holdout objects (benchmarks/partial_view_sr.py --split selection): one view 64.4% at 0,
+# 73.1% at 0.25, 66.2% at 0.5; two views 75.0% at 0, 75.6% at 0.25.
+VIEW_CENTRE_OFFSET = 0.25
 
 
 def shadow_depth_of(points_C: np.ndarray) -> float:
@@ -32,18 +36,24 @@ def shadow_depth_of(points_C: np.ndarray) -> float:
     return float(np.min(np.ptp(points_C[:, :2], axis=0)))
 
 
+def behind_view(p_FS: np.ndarray, p_FC: np.ndarray, shadow_depth: np.ndarray, offset: float) -> np.ndarray:
+    """Per view, the point (V, 3) in F ``offset`` times its ``shadow_depth`` (V,) behind its
+    cloud's centroid ``p_FS`` (V, 3), along the ray from its camera at ``p_FC`` (V, 3)."""
+    p_FS, p_FC = np.atleast_2d(np.asarray(p_FS, float)), np.atleast_2d(np.asarray(p_FC, float))
+    ray = p_FS - p_FC
+    return p_FS + offset * np.asarray(shadow_depth, float).reshape(-1, 1) * ray / np.linalg.norm(ray, axis=1,
+                                                                                             keepdims=True)
+
+
 def seen_centre(points_F: np.ndarray, views: tuple[DepthView, ...], offset: float) -> np.ndarray:
     """An estimate (3,) in F of the centre of an object: without views the centroid of its
     points (N, 3); with them, since a camera sees the near side of an object only, the mean over
     the views of each view's centroid ``p_FS`` moved away from its camera, along the ray to it, by
-    ``offset`` times that view's shadow depth."""
+    ``offset`` times that view's shadow depth (`behind_view`)."""
     if not views:
         return np.asarray(points_F, float).mean(axis=0)
-    centres = []
-    for view in views:
-        ray = view.p_FS - np.asarray(view.X_FC, float)[:3, 3]
-        centres.append(view.p_FS + offset * view.shadow_depth * ray / np.linalg.norm(ray))
-    return np.mean(centres, axis=0)
+    return behind_view(np.array([v.p_FS for v in views]), np.array([np.asarray(v.X_FC, float)[:3, 3] for v in views]),
+                       np.array([v.shadow_depth for v in views]), offset).mean(axis=0)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,7 +15,14 @@ grasps and augments object and grasps together:
 then keeps a random subset of the cloud's points and takes the x0 loss of every stage. A
 grasp's anchor is the cloud point nearest its palm anchor point A (`hand_models.palm_anchor`);
 the hand stage is re-centred at p_OH plus Gaussian jitter. Where2Grasp scores come from the
-shipped model, once per object (on the unscaled cloud).
+shipped model, once per cloud (on the unscaled cloud).
+
+With a ``view_corpus`` (``palmgrasp dataset views``, `learned.datasets.view_shards`), a draw is
+with Pr ``view_fraction`` what a camera above a table saw of the object instead of its whole
+surface: one cached view or two fused, in the cloud frame K behind the views' centroids that
+inference uses (``view_centre_offset``), with the grasps whose palm anchor the view saw
+(`learned.training.view_clouds`). ``init_from`` starts from saved weights (a fine-tune) instead
+of a fresh initialisation; the model's config is then theirs, and their provenance is kept.
 
 `train(config, out_dir)` keeps a `learned.training.run_directory.RunDirectory`: a checkpoint every
 ``steps_per_epoch`` steps, resumed from the latest one, history.jsonl, and finally
@@ -38,11 +45,16 @@ import torch
 from hand_models import HandSpec, grasp_to_transform, transform_to_grasp
 from hand_models.palm_anchor import palm_anchor_H
 from learned.datasets.grasp_dataset import GraspDataset
+from learned.datasets.view_shards import read_view_corpus
 from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
+from learned.points.free_space import VIEW_CENTRE_OFFSET
+from learned.pretrained import WEIGHTS_FILE
 from learned.provenance import Provenance
-from learned.training.checks import check_config, each, held_out_split, number, text, whole
+from learned.tensor_files import file_sha256
+from learned.training.checks import check_config, each, held_out_split, number, optional, text, whole
 from learned.training.optim import OptimConfig, make_optimizer
 from learned.training.run_directory import RunDirectory, run_trainer, step_options, step_overrides, trainer_parser
+from learned.training.view_clouds import TrainingCloud, drawn_cloud, palm_anchors_O, view_clouds, whole_cloud
 from learned.where2grasp.model import DEFAULT_WEIGHTS, Where2Grasp
 from object_models.holdout import training_pool
 
@@ -69,13 +81,21 @@ class DiffusionTrainConfig:
     balance: bool = True  # draw objects with equal shares per source, then per category
     val_fraction: float = 0.05  # of the objects, held out for the validation loss
     where2grasp: str = str(DEFAULT_WEIGHTS)
+    view_corpus: str | None = None  # a view cache (`palmgrasp dataset views`); None: whole clouds only
+    view_fraction: float = 0.5  # of the draws, from views (with a view_corpus)
+    view_centre_offset: float = VIEW_CENTRE_OFFSET  # K behind a view's centroid, as at inference
+    seen_radius: float = 0.005  # m: a view saw a grasp's palm anchor when a cloud point is this near it
+    init_from: str | None = None  # saved weights to start from (a fine-tune); None: a fresh model
     seed: int = 0
     threads: int = 0  # torch threads (0: torch's default)
     device: str = "cpu"
 
     def __post_init__(self):
         check_config(self, {"objects_per_batch": whole(1), "grasps_per_object": whole(1), "palm_jitter": number(0.0),
-                            "tilt_max": number(0.0, math.pi), "scale_range": _scale_range, "where2grasp": text})
+                            "tilt_max": number(0.0, math.pi), "scale_range": _scale_range, "where2grasp": text,
+                            "view_corpus": optional(text), "view_fraction": number(0.0, 1.0),
+                            "view_centre_offset": number(0.0), "seen_radius": number(0.0, above=True),
+                            "init_from": optional(text)})
 
 
 def _scale_range(value) -> str | None:
@@ -85,39 +105,34 @@ def _scale_range(value) -> str | None:
 
 @dataclass
 class TrainingObject:
-    """One object's id, source and category, cloud (N, 3), normals, Where2Grasp scores (N,) and
-    successful grasps q (G, 29) with their anchor point indices (G,)."""
+    """One object's id, source and category, its successful grasps q (G, 29) in O, its whole
+    surface cloud and (with a view corpus) its one-view and two-view clouds
+    (`learned.training.view_clouds.TrainingCloud`)."""
 
     id: str
     source: str
     category: str
-    points_O: np.ndarray
-    normals_O: np.ndarray
-    scores: np.ndarray
     q: np.ndarray
-    anchors: np.ndarray
-
-
-def anchor_indices(points_O: np.ndarray, q: np.ndarray, p_HA: np.ndarray) -> np.ndarray:
-    """Per grasp, the index of the cloud point nearest its palm anchor point p_OA = X_OH p_HA."""
-    X_OH, _ = grasp_to_transform(torch.from_numpy(np.asarray(q, dtype=np.float64)))
-    p_OA = (X_OH[:, :3, :3] @ torch.from_numpy(p_HA) + X_OH[:, :3, 3]).numpy()
-    return np.linalg.norm(p_OA[:, None] - points_O[None], axis=-1).argmin(axis=1)
+    whole: TrainingCloud
+    views: tuple[tuple[TrainingCloud, ...], tuple[TrainingCloud, ...]] = ((), ())
 
 
 def training_objects(config: DiffusionTrainConfig, hand: HandSpec, library=None) -> list[TrainingObject]:
     """The corpus's objects with at least one successful grasp; an object outside the training
-    pool (an unseen one, or one of the seen holdout) is a ValueError."""
+    pool (an unseen one, or one of the seen holdout) is a ValueError, in the grasp corpus or
+    the view corpus."""
     if library is None:
         from object_models import ObjectLibrary
         library = ObjectLibrary.default()
     dataset = GraspDataset([Path(p) for p in config.corpus], success_only=True,
                            build_hint="the default corpus is built by `make training-data`")
     allowed = set(training_pool(library))
-    outside = [oid for oid in dataset.object_ids if oid not in allowed]
-    if outside:
-        raise ValueError(f"train diffusion: corpus objects outside the training pool (unseen or seen holdout): "
-                         f"{outside[:5]}")
+    shards = {} if config.view_corpus is None else read_view_corpus(Path(config.view_corpus))
+    for what, ids in (("corpus", dataset.object_ids), ("view corpus", shards)):
+        outside = [oid for oid in ids if oid not in allowed]
+        if outside:
+            raise ValueError(f"train diffusion: {what} objects outside the training pool (unseen or seen holdout): "
+                             f"{outside[:5]}")
     where2grasp = Where2Grasp.from_pretrained(config.where2grasp)
     q_all, index = dataset.column("q").double().numpy(), dataset.column("object_index").numpy()
     p_HA = palm_anchor_H(hand)
@@ -127,8 +142,11 @@ def training_objects(config: DiffusionTrainConfig, hand: HandSpec, library=None)
         if not len(q):
             continue
         asset, info = library.load(oid), library.info(oid)
-        objects.append(TrainingObject(oid, info.source, info.category, asset.points_O, asset.normals_O,
-                                      where2grasp.predict(asset.points_O), q, anchor_indices(asset.points_O, q, p_HA)))
+        p_OA = palm_anchors_O(q, p_HA)
+        whole = whole_cloud(asset.points_O, asset.normals_O, where2grasp.predict(asset.points_O), p_OA)
+        views = ((), ()) if oid not in shards else view_clouds(shards[oid], p_OA, where2grasp.predict,
+                                                              config.view_centre_offset, config.seen_radius)
+        objects.append(TrainingObject(oid, info.source, info.category, q, whole, views))
     return objects
 
 
@@ -170,17 +188,19 @@ def make_batch(objects: list[TrainingObject], config: DiffusionTrainConfig, rng:
     points, scores, q, anchor_p, anchor_n, object_index = [], [], [], [], [], []
     for slot, k in enumerate(chosen):
         o = objects[k]
+        cloud = drawn_cloud(o.whole, o.views, c.view_fraction, rng)
         R, scale = augmentation(c, rng)
-        keep = rng.choice(len(o.points_O), size=c.model.num_points, replace=False)
-        points.append(scale * o.points_O[keep] @ R.T)
-        scores.append(o.scores[keep])
-        pick = rng.integers(0, len(o.q), size=c.grasps_per_object)
-        X_OH, theta = grasp_to_transform(torch.from_numpy(o.q[pick]))
-        X_OH[:, :3, :3] = torch.from_numpy(R) @ X_OH[:, :3, :3]
-        X_OH[:, :3, 3] = scale * X_OH[:, :3, 3] @ torch.from_numpy(R).T
-        q.append(transform_to_grasp(X_OH, theta).numpy())
-        anchor_p.append(scale * o.points_O[o.anchors[pick]] @ R.T)
-        anchor_n.append(o.normals_O[o.anchors[pick]] @ R.T)
+        keep = rng.choice(len(cloud.points_K), size=c.model.num_points, replace=False)
+        points.append(scale * cloud.points_K[keep] @ R.T)
+        scores.append(cloud.scores[keep])
+        pick = rng.integers(0, len(cloud.rows), size=c.grasps_per_object)
+        X_KH, theta = grasp_to_transform(torch.from_numpy(o.q[cloud.rows[pick]]))
+        X_KH[:, :3, 3] -= torch.from_numpy(cloud.p_OK)
+        X_KH[:, :3, :3] = torch.from_numpy(R) @ X_KH[:, :3, :3]
+        X_KH[:, :3, 3] = scale * X_KH[:, :3, 3] @ torch.from_numpy(R).T
+        q.append(transform_to_grasp(X_KH, theta).numpy())
+        anchor_p.append(scale * cloud.points_K[cloud.anchors[pick]] @ R.T)
+        anchor_n.append(cloud.normals_K[cloud.anchors[pick]] @ R.T)
         object_index.append(np.full(c.grasps_per_object, slot))
     q = np.concatenate(q)
     palm = q[:, :3] + rng.normal(scale=c.palm_jitter, size=(len(q), 3))
@@ -220,6 +240,12 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     if not config.model.joint_lower:
         config = dataclasses.replace(config, model=dataclasses.replace(
             config.model, joint_lower=tuple(map(float, hand.lower)), joint_upper=tuple(map(float, hand.upper))))
+    initial = None if config.init_from is None else GraspDiffusion.from_pretrained(config.init_from)
+    if initial is not None and initial.config != config.model:
+        differ = [f.name for f in dataclasses.fields(config.model)
+                  if getattr(initial.config, f.name) != getattr(config.model, f.name)]
+        raise ValueError(f"train diffusion: init_from '{config.init_from}' is a model with other settings than the "
+                         f"config's model (differs in: {', '.join(differ)})")
     if config.threads:
         torch.set_num_threads(config.threads)
     objects = training_objects(config, hand, library)  # the corpus and the weights read before the claim
@@ -231,6 +257,8 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
 
     torch.manual_seed(config.seed)  # the run's entry point: module initialisation
     model = GraspDiffusion(config.model).to(config.device).train()
+    if initial is not None:
+        model.load_state_dict(initial.state_dict())
     opt = make_optimizer(model.parameters(), config.optim)
     rng = np.random.default_rng(config.seed)
     generator = torch.Generator(device=config.device).manual_seed(config.seed)
@@ -243,8 +271,25 @@ def train(config: DiffusionTrainConfig, out_dir, library=None) -> Path:
     kind = "palm-anchored" if config.model.anchored else "unanchored"
     run.train_steps(model, opt, rng, generator, config, step,
                     lambda: {"val_loss": validation_loss(model, val, config)}, f"diffusion ({kind})")
-    provenance = Provenance(trained_on=tuple(o.id for o in fit), selected_on=tuple(o.id for o in val))
+    provenance = _provenance(config, fit, val, initial)
     return run.save_model(model.eval(), provenance)
+
+
+def _provenance(config: DiffusionTrainConfig, fit: list[TrainingObject], val: list[TrainingObject],
+                initial: GraspDiffusion | None) -> Provenance:
+    """The objects the weights were fitted and validated on, those of ``initial`` (the weights a
+    fine-tune started from) included."""
+    trained, selected = {o.id for o in fit}, {o.id for o in val}
+    if initial is None:
+        return Provenance(trained_on=tuple(trained), selected_on=tuple(selected))
+    if initial.provenance is None:
+        raise ValueError(f"train diffusion: init_from '{config.init_from}' records no provenance (which objects "
+                         f"did it see?)")
+    note = f"fine-tuned from weights sha256 {file_sha256(Path(config.init_from) / WEIGHTS_FILE)}"
+    return Provenance(trained_on=tuple(trained | set(initial.provenance.trained_on)),
+                      selected_on=tuple(selected | set(initial.provenance.selected_on)),
+                      reconstructed=initial.provenance.reconstructed,
+                      note="; ".join(filter(None, [note, initial.provenance.note])))
 
 
 def parser() -> argparse.ArgumentParser:

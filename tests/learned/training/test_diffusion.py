@@ -70,7 +70,7 @@ def test_missing_weights_or_too_few_objects_are_refused_before_the_run_directory
 
 
 def _object(source, category, index):
-    return TrainingObject(f"{source}/{category}_{index}", source, category, *(np.zeros(0),) * 5)
+    return TrainingObject(f"{source}/{category}_{index}", source, category, np.zeros((0, 29)), None)
 
 
 def test_balanced_draws_give_each_source_then_each_category_an_equal_share():
@@ -111,4 +111,68 @@ def test_a_batch_scales_the_cloud_and_the_palm_but_not_the_joints():
     assert all(len(p) for p in picked)  # joints unchanged
     for row, p in zip(batch["q"].numpy(), picked):
         assert np.allclose(row[:3], 1.1 * o.q[p[0], :3], atol=1e-6)
-    assert np.abs(batch["points"].numpy()).max() == pytest.approx(1.1 * np.abs(o.points_O).max(), rel=0.05)
+    assert np.abs(batch["points"].numpy()).max() == pytest.approx(1.1 * np.abs(o.whole.points_K).max(), rel=0.05)
+
+
+@pytest.fixture(scope="module")
+def view_corpus(tmp_path_factory):
+    """Two one-sided views of each sample object, from +x and -x above it (no render: the points
+    whose normals face the camera), as `palmgrasp dataset views` writes them."""
+    from learned.datasets.view_shards import VIEW_DIR, ViewShard, write_view_shard
+    root, library = tmp_path_factory.mktemp("view_corpus"), ObjectLibrary.default()
+    directions = np.array([[1.0, 0.0, 0.5], [-1.0, 0.0, 0.5]]) / np.sqrt(1.25)
+    for path in shard_paths(SAMPLE):
+        object_id = read_shard(path).attrs["object_id"]
+        asset = library.load(object_id)
+        seen = [np.flatnonzero(asset.normals_O @ d > 0.2)[:300] for d in directions]
+        arrays = {"points_O": np.stack([asset.points_O[i] for i in seen]),
+                  "normals_O": np.stack([asset.normals_O[i] for i in seen]),
+                  "p_OC": 0.5 * directions, "p_OS": np.stack([asset.points_O[i].mean(axis=0) for i in seen]),
+                  "shadow_depth": np.array([0.03, 0.03]), "directions_O": directions,
+                  "raw_points": np.array([300, 300])}
+        write_view_shard(root / VIEW_DIR / shard_name(object_id), ViewShard({"object_id": object_id, "build_id": "t"},
+                                                                             arrays))
+    return root
+
+
+def test_a_view_draw_is_a_seen_cloud_in_k_with_its_grasps_moved_into_k(view_corpus):
+    hand = HandSpec.load()
+    config = dataclasses.replace(tiny(), corpus=(str(SAMPLE.with_name("force-closure")),), view_corpus=str(view_corpus),
+                                 view_fraction=1.0, tilt_max=0.0, rotate_about_z=False, scale_range=(1.0, 1.0),
+                                 palm_jitter=0.0, objects_per_batch=1, seen_radius=0.01)
+    objects = [o for o in training_objects(config, hand) if o.views[0]]
+    assert objects, "no sample object's view saw a grasp's anchor"
+    for seed in range(4):
+        o = objects[seed % len(objects)]
+        batch = make_batch([o], config, np.random.default_rng(seed), "cpu")
+        clouds = [c for group in o.views for c in group]
+        points = batch["points"].numpy()[0].astype(float)
+        cloud = next(c for c in clouds
+                     if np.linalg.norm(points[:, None] - c.points_K[None], axis=-1).min(axis=1).max() < 1e-6)
+        seen_rows = [np.flatnonzero(np.all(np.isclose(o.q[:, 3:], row[3:].numpy(), atol=1e-6), axis=1))
+                     for row in batch["q"]]
+        for row, rows in zip(batch["q"].numpy(), seen_rows):
+            assert set(rows) & set(cloud.rows)
+            np.testing.assert_allclose(row[:3], o.q[rows[0], :3] - cloud.p_OK, atol=1e-6)
+        assert np.linalg.norm(batch["anchor_p"].numpy() - batch["palm_O"].numpy(), axis=1).max() < 0.2
+
+
+def test_a_fine_tune_starts_from_its_weights_and_keeps_their_provenance(tmp_path, view_corpus):
+    from learned.pretrained import WEIGHTS_FILE
+    from learned.tensor_files import file_sha256
+    start = train(tiny(steps=2), tmp_path / "start")
+    # a learning rate of 1e-9 in its first steps: the weights stay where they started
+    frozen = tiny(steps=2, optim=OptimConfig(warmup_steps=10**6, weight_decay=0.0), init_from=str(start),
+                  view_corpus=str(view_corpus))
+    tuned = GraspDiffusion.from_pretrained(train(frozen, tmp_path / "tuned"))
+    first = GraspDiffusion.from_pretrained(start)
+    fresh = GraspDiffusion.from_pretrained(train(dataclasses.replace(frozen, init_from=None), tmp_path / "fresh"))
+    gaps = {name: [(value - model.state_dict()[name]).abs().max().item() for model in (tuned, fresh)]
+            for name, value in first.state_dict().items() if value.is_floating_point()}
+    assert max(tuned_gap for tuned_gap, _ in gaps.values()) < 1e-6
+    assert max(fresh_gap for _, fresh_gap in gaps.values()) > 1e-4  # two steps at 1e-3 moved the start
+    assert set(first.provenance.trained_on) <= set(tuned.provenance.trained_on)
+    assert tuned.provenance.note == f"fine-tuned from weights sha256 {file_sha256(start / WEIGHTS_FILE)}"
+    other = dataclasses.replace(frozen, model=GraspDiffusionConfig(num_points=128))
+    with pytest.raises(ValueError, match="init_from .* other settings .*differs in: .*num_points"):
+        train(other, tmp_path / "other")
