@@ -4,12 +4,13 @@ with the camera's render + cloud time per view.
 
     python benchmarks/partial_view_sr.py [--method palm-diffusion] [--split unseen] [--objects 100]
         [--grasps 8] [--candidates 64] [--seed 0] [--conditions full "one view" "two views"]
-        [--view-centre-offset X] [--workers N] [--out runs/partial_view_sr] [--compare DIR]
+        [--view-centre-offset X] [--weights DIR] [--workers N] [--out runs/partial_view_sr] [--compare DIR]
 
 Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgrasp eval
 --split unseen`` and `benchmarks/method_sr.py` take for the same seed, or ``report``, the first
 objects of the seen split's report holdout (or, to choose settings, its selection holdout;
-`diagrams.runs.objects.benchmark_objects`). Views:
+`diagrams.runs.objects.benchmark_objects`); ``--weights`` tries a diffusion method's candidate weights,
+on the selection holdout only. Views:
 the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
 directions of a camera above a table (`diagrams.station.cameras.tabletop_directions`: the upper
 hemisphere of O, seeded per object and recorded with each grasp as ``view_directions_O``), 0.5 m
@@ -33,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from diagrams.methods.diffusion import DiffusionMethod
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.protocol.verifier import GraspVerifier
@@ -60,9 +62,12 @@ CONDITIONS = tuple(VIEWS)
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     """(id, records of every condition with the seconds per view, error) of one object, in a worker."""
-    object_id, method, grasps, candidates, seed, conditions, view_centre_offset = task
+    object_id, method, weights, grasps, candidates, seed, conditions, view_centre_offset = task
     try:
         library, hand = worker_context()
+        method = make_method(method)
+        if weights is not None:
+            method.weights = Path(weights)
         asset = library.load(object_id)
         camera_config = load_station_config(CAMERA_STATION)
         station = MakeGraspStation(camera_config, hand, asset, tactile=False)
@@ -74,7 +79,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
                                    VIEW_CROP_RADIUS)
                      for k in (1, 2)]
         runner = RolloutRunner(hand, asset, load_station_config())
-        closes_hand = make_method(method).from_cloud_with_hand
+        closes_hand = method.from_cloud_with_hand
         hand_closing = GraspVerifier(hand, asset, load_station_config()) if closes_hand else None
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
@@ -112,6 +117,9 @@ def main():
     parser.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=list(CONDITIONS))
     parser.add_argument("--view-centre-offset", type=float, default=VIEW_CENTRE_OFFSET,
                         help="how far behind a view's centroid the cloud frame K lies, in shadow depths")
+    parser.add_argument("--weights", type=Path, default=None,
+                        help="a diffusion method's weights to try instead of its shipped ones; with --split "
+                             "selection only (weights are chosen there, never on unseen or report objects)")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
@@ -121,11 +129,19 @@ def main():
     parser.add_argument("--compare", type=Path, default=None,
                         help="another run's --out (e.g. before a change): paired differences per cloud")
     args = parser.parse_args()
-    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")}
+    if args.weights is not None:
+        if args.split != "selection":
+            parser.error("--weights: candidate weights are tried on --split selection only")
+        if not isinstance(make_method(args.method), DiffusionMethod):
+            parser.error(f"--weights: {args.method} is not a diffusion method")
+    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare", "weights")}
+    if args.weights is not None:  # runs with the shipped weights keep their settings as they were
+        settings["weights"] = str(args.weights)
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
-    records = resume_object_records(_object_records, ids, (args.method, args.grasps, args.candidates, args.seed,
-                                                           tuple(args.conditions), args.view_centre_offset),
+    weights = None if args.weights is None else str(args.weights)
+    records = resume_object_records(_object_records, ids, (args.method, weights, args.grasps, args.candidates,
+                                                           args.seed, tuple(args.conditions), args.view_centre_offset),
                                     args.out, settings, args.workers)
     print(f"{args.method} on {len({r['object_id'] for r in records})} {args.split} objects, G = {args.grasps} of "
           f"{args.candidates}, from a cloud alone ({time.perf_counter() - start:.0f} s this run; "

@@ -243,9 +243,11 @@ class GraspDiffusion(PretrainedModel):
         return self.hand_stage.encoder(self._subsample(points)[None])[0]
 
     def _subsample_index(self, points: torch.Tensor) -> torch.Tensor:
+        """The ``num_points`` the encoders see: a farthest-point sample, or of a smaller cloud
+        (a small object far from the camera) every point, repeated in turn up to that number."""
         n = self.config.num_points
         if len(points) < n:
-            raise ValueError(f"GraspDiffusion.sample: {len(points)} points, the model needs at least {n}")
+            return torch.arange(n, device=points.device) % len(points)
         return farthest_point_sample(points[None], n)[0]
 
     def _subsample(self, points: torch.Tensor) -> torch.Tensor:

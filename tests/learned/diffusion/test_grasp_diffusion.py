@@ -76,6 +76,19 @@ def test_sampling_shapes_determinism_and_anchors(hand, can, anchored):
         assert torch.all(a.anchor_index == -1)
 
 
+@pytest.mark.parametrize("anchored", [True, False])
+def test_a_cloud_smaller_than_the_encoders_input_is_planned_from_all_its_points(hand, can, anchored):
+    """A small object far from the camera: 200 points, every one seen by the encoders."""
+    m = model(hand, anchored)
+    few = np.random.default_rng(0).choice(len(can.points_O), 200, replace=False)
+    index = m._subsample_index(torch.as_tensor(can.points_O[few]))
+    assert len(index) == m.config.num_points and set(index.tolist()) == set(range(200))
+    samples = m.sample(can.points_O[few], can.normals_O[few], np.zeros(200), 2, 2, torch.Generator().manual_seed(0))
+    assert samples.q.shape == (4, 29) and torch.isfinite(samples.q).all()
+    if anchored:
+        assert samples.anchor_index.max() < 200
+
+
 def test_bad_input_is_a_clear_error(hand, can, tmp_path):
     m = model(hand)
     g = torch.Generator().manual_seed(0)
