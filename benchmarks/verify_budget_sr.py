@@ -17,7 +17,8 @@ grasps are executed under protocol v1 (no disturbance test); a grasp shared by c
 rolled out once.
 
 Printed per condition: SR (95% CI) overall and per source, the SR of the executed grasp (rank
-0, what ``palmgrasp pick`` executes), the actor's paired effect at each k,
+0, what ``palmgrasp pick`` executes), the actor's paired effect at each k and its ceiling (the most
+a perfect actor could add: per object, min(k, the failures with the actor off)),
 paired differences to palm-diffusion (cloud) and to each ``--compare`` run (committed per-grasp
 records of the same objects and seed, e.g. ``tactile-refined``, which verifies all 64 with the
 model's pre-check), and the cost per object: compute core-s (proposal: anchors and sampling;
@@ -115,6 +116,19 @@ def _cost_line(records: list[dict]) -> str:
             f"refine {mean['refine_cpu_s']:.3f}); closing {mean['closing_sim_s']:.2f} simulated s")
 
 
+def _ceiling(off: list[dict], k: int, grasps: int) -> str:
+    """What a perfect actor could add at k to the G grasps with the actor off (``off``'s records):
+    it moves the k verified grasps only, and each one either holds where it failed or, ranked
+    anew, takes the place of one grasp; so per object it turns at most min(k, the failures among
+    the G) into holds."""
+    per_object = {}
+    for r in off:
+        per_object[r["object_id"]] = per_object.get(r["object_id"], 0) + (not r["success"])
+    gain = sum(min(k, failures) for failures in per_object.values())
+    share = 100 * gain / (grasps * len(per_object)) if per_object else float("nan")
+    return f"at most +{share:.1f} points over G ({gain} grasps on {len(per_object)} objects)"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--split", choices=("unseen", "report", "selection"), default="unseen",
@@ -152,7 +166,8 @@ def main():
         rank0 = [[r for r in group if r["grasp_index"] == 0] for group in (on, off)]
         print(f"actor at {condition_name(k, True, ranking)}: on - off "
               f"{format_difference(paired_difference(on, off, args.seed))}; the executed grasp "
-              f"{format_difference(paired_difference(*rank0, args.seed))}")
+              f"{format_difference(paired_difference(*rank0, args.seed))}; a perfect actor: "
+              f"{_ceiling(off, k, args.grasps)}")
     others = {BASE: groups.get(BASE, [])}
     others.update({str(path): read_jsonl(path / "grasps.jsonl") for path in args.compare})
     for condition, group in groups.items():
