@@ -22,7 +22,7 @@ with Pr ``view_fraction`` what a camera above a table saw of the object instead 
 surface: one cached view or two fused, in the cloud frame K behind the views' centroids that
 inference uses (``view_centre_offset``), with the grasps whose palm anchor the view saw
 (`learned.training.view_clouds`). ``init_from`` starts from saved weights (a fine-tune) instead
-of a fresh initialisation; the model's config is then theirs, and their provenance is kept.
+of a fresh initialisation (the config's model must be theirs), and their provenance is kept.
 
 `train(config, out_dir)` keeps a `learned.training.run_directory.RunDirectory`: a checkpoint every
 ``steps_per_epoch`` steps, resumed from the latest one, history.jsonl, and finally

@@ -16,6 +16,7 @@ import itertools
 import numpy as np
 import torch
 
+from hand_models import grasp_to_transform
 from learned.datasets.view_shards import ViewShard
 from learned.points.free_space import behind_view
 from learned.points.ops import farthest_point_sample
@@ -37,7 +38,6 @@ class TrainingCloud:
 
 def palm_anchors_O(q: np.ndarray, p_HA: np.ndarray) -> np.ndarray:
     """Each grasp's palm anchor point p_OA = X_OH p_HA (G, 3)."""
-    from hand_models import grasp_to_transform
     X_OH, _ = grasp_to_transform(torch.from_numpy(np.asarray(q, dtype=np.float64)))
     return (X_OH[:, :3, :3] @ torch.from_numpy(p_HA) + X_OH[:, :3, 3]).numpy()
 
