@@ -19,7 +19,6 @@ import torch
 from hand_models import grasp_to_transform
 from learned.datasets.view_shards import ViewShard
 from learned.points.free_space import behind_view
-from learned.points.ops import farthest_point_sample
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,21 +57,17 @@ def whole_cloud(points_O: np.ndarray, normals_O: np.ndarray, scores: np.ndarray,
 def view_clouds(shard: ViewShard, p_OA: np.ndarray, score, offset: float, seen_radius: float
                 ) -> tuple[tuple[TrainingCloud, ...], tuple[TrainingCloud, ...]]:
     """(the one-view clouds, the two-view clouds) of an object's cached views: each view alone,
-    and each pair fused and brought back to one view's number of points by farthest-point
-    sampling (as `diagrams.station.cameras.capture_views` fuses them); K behind the views'
-    centroids by ``offset`` of their shadow depths; ``score(points_K)`` gives Where2Grasp's
-    scores. A cloud that saw no grasp's anchor is left out."""
+    and each pair fused, their points together (a draw takes a random subset of a cloud, as of
+    the whole surface); K behind the views' centroids by ``offset`` of their shadow depths, as
+    at inference (`diagrams.station.cameras.capture_views`, `cloud_frame`); ``score(points_K)``
+    gives Where2Grasp's scores. A cloud that saw no grasp's anchor is left out."""
     a = shard.arrays
     points, normals = a["points_O"].astype(float), a["normals_O"].astype(float)
-    per_view = points.shape[1]
 
     def cloud(views: tuple[int, ...]) -> TrainingCloud | None:
         index = list(views)
         p_OK = behind_view(a["p_OS"][index], a["p_OC"][index], a["shadow_depth"][index], offset).mean(axis=0)
         cloud_O, cloud_normals = points[index].reshape(-1, 3), normals[index].reshape(-1, 3)
-        if len(views) > 1:
-            keep = farthest_point_sample(torch.from_numpy(cloud_O)[None], per_view)[0].numpy()
-            cloud_O, cloud_normals = cloud_O[keep], cloud_normals[keep]
         nearest, distance = nearest_points(cloud_O, p_OA)
         rows = np.flatnonzero(distance <= seen_radius)
         if not len(rows):

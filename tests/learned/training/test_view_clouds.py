@@ -48,7 +48,7 @@ def test_a_view_cloud_lies_in_k_behind_its_centroid_with_the_grasps_it_saw(ball_
     assert np.linalg.norm(from_x.points_K[from_x.anchors[0]] + from_x.p_OK - p_OA[0]) <= 0.01
     assert one[1].rows.tolist() == [1]
     fused = two[0]
-    assert fused.rows.tolist() == [0, 1] and len(fused.points_K) == 256
+    assert fused.rows.tolist() == [0, 1] and len(fused.points_K) == 512
     np.testing.assert_allclose(fused.p_OK, (from_x.p_OK + one[1].p_OK) / 2)
 
 
