@@ -40,13 +40,13 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from hand_models import NUM_JOINTS, NUM_TACTILE
+from learned.datasets.h5_files import written_atomically
 
 SCHEMA = "palmgrasp.grasp_shard"
 SCHEMA_VERSION = 3
@@ -105,9 +105,7 @@ def write_shard(path: Path, shard: Shard) -> None:
         raise ValueError(f"shard for '{shard.attrs.get('object_id')}': missing attributes {missing}")
     arrays = {name: np.asarray(shard.arrays[name], dtype=object if dtype == "str" else dtype)
               for name, (_, dtype) in FIELDS.items()}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp")
-    with h5py.File(temporary, "w") as f:
+    with written_atomically(path) as f:
         f.attrs["schema"] = SCHEMA
         f.attrs["schema_version"] = SCHEMA_VERSION
         for key in ATTRIBUTES:
@@ -118,10 +116,6 @@ def write_shard(path: Path, shard: Shard) -> None:
                 f.create_dataset(name, data=data, dtype=h5py.string_dtype())
             else:
                 f.create_dataset(name, data=data, **({"compression": "gzip", "shuffle": True} if data.ndim > 1 else {}))
-        f.flush()
-    with open(temporary, "rb+") as handle:
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
 
 
 def read_shard(path: Path) -> Shard:

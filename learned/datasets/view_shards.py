@@ -25,11 +25,12 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from learned.datasets.h5_files import written_atomically
 
 SCHEMA = "palmgrasp.view_shard"
 VIEW_DIR = "views"  # the shards' folder in a view cache
@@ -92,19 +93,13 @@ def write_view_shard(path: Path, shard: ViewShard) -> None:
     missing = [k for k in ATTRIBUTES if k not in shard.attrs]
     if missing:
         raise ValueError(f"{name}: missing attributes {missing}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_name(f".{path.name}.tmp")
-    with h5py.File(temporary, "w") as f:
+    with written_atomically(path) as f:
         f.attrs["schema"], f.attrs["schema_version"] = SCHEMA, SCHEMA_VERSION
         for key in ATTRIBUTES:
             f.attrs[key] = shard.attrs[key]
         f.attrs["checksum"] = view_shard_checksum(shard.attrs, arrays)
         for key, data in arrays.items():
             f.create_dataset(key, data=data, **({"compression": "gzip", "shuffle": True} if data.ndim > 2 else {}))
-        f.flush()
-    with open(temporary, "rb+") as handle:
-        os.fsync(handle.fileno())
-    os.replace(temporary, path)
 
 
 def read_view_shard(path: Path) -> ViewShard:
