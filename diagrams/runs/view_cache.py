@@ -37,6 +37,8 @@ from diagrams.station.cameras import (
     capture_views,
     tabletop_directions,
 )
+from diagrams.station.config import load_station_config
+from diagrams.station.station import MakeGraspStation
 from learned.datasets.grasp_shards import shard_name
 from learned.datasets.view_shards import VIEW_DIR, ViewShard, read_view_shard, view_shard_paths, write_view_shard
 from learned.threads import torch_threads
@@ -76,8 +78,6 @@ def view_directions(settings: ViewCacheSettings, object_id: str) -> np.ndarray:
 
 def render_object_views(task: ObjectTask) -> ObjectResult:
     """One object's `ViewShard`, in a worker (see the module doc)."""
-    from diagrams.station.config import load_station_config
-    from diagrams.station.station import MakeGraspStation
     settings: ViewCacheSettings = task.payload
     try:
         library, hand = worker_context()
@@ -108,14 +108,15 @@ def render_object_views(task: ObjectTask) -> ObjectResult:
     return ObjectResult(task.object_id, shard, units=settings.views)
 
 
-def _finished(settings: ViewCacheSettings, out: Path) -> set[str]:
-    done = set()
+def _finished(settings: ViewCacheSettings, out: Path) -> dict[str, int]:
+    """The views of each object the cache in ``out`` holds, its shards checked to be this cache's."""
+    done = {}
     for path in view_shard_paths(out):
         shard = read_view_shard(path)
         if shard.attrs["build_id"] != settings.build_id():
             raise ValueError(f"view shard '{path}' belongs to another cache (build_id {shard.attrs['build_id']}, "
                              f"this cache {settings.build_id()})")
-        done.add(shard.attrs["object_id"])
+        done[shard.attrs["object_id"]] = shard.num_views
     return done
 
 
@@ -130,15 +131,15 @@ def build_view_cache(settings: ViewCacheSettings, out: Path, workers: int | None
         done = _finished(settings, out)
         errors_path = out / "errors.jsonl"
         failed = {e["object_id"] for e in read_jsonl(errors_path)}
-        tasks = [ObjectTask(oid, settings) for oid in settings.object_ids if oid not in done | failed]
+        tasks = [ObjectTask(oid, settings) for oid in settings.object_ids if oid not in done.keys() | failed]
 
         def write(result: ObjectResult) -> None:
             if result.error is None:
                 write_view_shard(out / VIEW_DIR / shard_name(result.object_id), result.value)
+                done[result.object_id] = result.value.num_views
 
         run_object_tasks(render_object_views, tasks, write, workers=workers,
-                         total=len(settings.object_ids) * settings.views, done=len(done | failed) * settings.views,
+                         total=len(settings.object_ids) * settings.views,
+                         done=len(done.keys() | failed) * settings.views,
                          unit="view", desc="views", errors_path=errors_path, progress=progress)
-    shards = [read_view_shard(p) for p in view_shard_paths(out)]
-    return {"objects": len(shards), "views": sum(s.num_views for s in shards),
-            "object_errors": len(read_jsonl(errors_path))}
+    return {"objects": len(done), "views": sum(done.values()), "object_errors": len(read_jsonl(errors_path))}
