@@ -31,7 +31,7 @@ import torch
 from diagrams.methods.budgeted import split_for_verification
 from diagrams.methods.diffusion import shipped_model
 from diagrams.methods.grasp_projection import CloudPreCheck
-from diagrams.methods.refined import load_refiner, settle_close
+from diagrams.methods.refined import load_refiner, refine_passing, settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
@@ -39,7 +39,7 @@ from diagrams.runs.objects import worker_context
 from diagrams.runs.propose import grasp_request
 from diagrams.runs.resumable import resume_object_records
 from diagrams.station.config import ProtocolConfig, load_station_config
-from learned.refiner.model import REFINER_WEIGHTS, refine
+from learned.refiner.model import REFINER_WEIGHTS
 from learned.shipped import shipped_holdout
 from learned.threads import torch_threads
 
@@ -83,12 +83,8 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             moved_q = {}
             for variant in variants:
                 joints, pose, scale, gain = parse_variant(variant)
-                refined = refine(refiner, torch.as_tensor(start, dtype=torch.float32), z_t, cloud, hand.lower,
-                                 hand.upper, joints, pose, scale, gain)
-                final, moved = refined.q.double().numpy(), ~refined.refused.numpy()
-                if moved.any():
-                    back = np.flatnonzero(moved)[~passes(final[moved])]
-                    final[back], moved[back] = start[back], False
+                final, moved, refined = refine_passing(refiner, start, z_t, cloud, hand, passes, joints, pose,
+                                                       scale, gain)
                 moved_q[variant] = (final, moved, refined.initial_value.numpy(), refined.value.numpy())
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"

@@ -134,7 +134,8 @@ def main():
             parser.error("--weights: candidate weights are tried on --split selection only")
         if not isinstance(make_method(args.method), DiffusionMethod):
             parser.error(f"--weights: {args.method} is not a diffusion method")
-    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare", "weights")}
+    # the object count is not a setting: each object's records are its own, so a run can grow
+    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare", "weights", "objects")}
     if args.weights is not None:  # runs with the shipped weights keep their settings as they were
         settings["weights"] = str(args.weights)
     ids = benchmark_objects(args.split, args.objects, args.seed)

@@ -42,7 +42,7 @@ from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.methods.registry import make_method
 from diagrams.protocol.verifier import GraspVerifier, VerifiedGrasp
 from hand_models import HandSpec
-from learned.refiner.model import REFINER_WEIGHTS, TactileRefiner, refine
+from learned.refiner.model import REFINER_WEIGHTS, Refined, TactileRefiner, refine
 from learned.tactile.encoder import ENCODERS, TactileEncoder
 
 RANKING = "lcb"  # or "mean": the ensemble mean alone
@@ -132,6 +132,22 @@ def refine_candidates(refiner: TactileRefiner, encoder: TactileEncoder | None, v
     return ranked, stats
 
 
+def refine_passing(refiner: TactileRefiner, start: np.ndarray, z_t, cloud, hand: HandSpec,
+                   passes: Callable[[np.ndarray], np.ndarray], joint_steps: int = JOINT_STEPS,
+                   pose_steps: int = POSE_STEPS, step_scale: float = 1.0,
+                   min_gain: float = 0.0) -> tuple[np.ndarray, np.ndarray, Refined]:
+    """The actor's steps on verified candidates ``start`` (n, 29) (`refine`'s settings), each
+    refined grasp that fails ``passes(q)`` (the pre-check) falling back to its candidate:
+    (the grasps (n, 29), whether each moved (n, bool), `refine`'s result before the fallback)."""
+    refined = refine(refiner, torch.as_tensor(start, dtype=torch.float32), z_t, cloud, hand.lower, hand.upper,
+                     joint_steps, pose_steps, step_scale, min_gain)
+    final, moved = refined.q.double().numpy(), ~refined.refused.numpy()
+    if moved.any():
+        back = np.flatnonzero(moved)[~passes(final[moved])]
+        final[back], moved[back] = start[back], False
+    return final, moved, refined
+
+
 def refine_verified(refiner: TactileRefiner, encoder: TactileEncoder | None, candidates: np.ndarray,
                     verified: list[VerifiedGrasp | None], good: np.ndarray, points_O: np.ndarray, hand: HandSpec,
                     num_grasps: int, passes: Callable[[np.ndarray], np.ndarray], actor: bool = True,
@@ -154,16 +170,9 @@ def refine_verified(refiner: TactileRefiner, encoder: TactileEncoder | None, can
         with torch.no_grad():
             z_t = encoder(np.stack([verified[i].pressure for i in np.flatnonzero(good)]),
                           np.stack([verified[i].theta for i in np.flatnonzero(good)]))
-    start = candidates[good]
     steps = (JOINT_STEPS, POSE_STEPS) if actor else (0, 0)
-    refined = refine(refiner, torch.as_tensor(start, dtype=torch.float32), z_t, cloud, hand.lower, hand.upper,
-                     *steps)
-    final = refined.q.double().numpy()
-    moved = ~refined.refused.numpy()
-    if moved.any():
-        back = np.flatnonzero(moved)[~passes(final[moved])]
-        final[back], moved[back] = start[back], False
-        stats.fell_back = len(back)
+    final, moved, refined = refine_passing(refiner, candidates[good], z_t, cloud, hand, passes, *steps)
+    stats.fell_back = int((~refined.refused.numpy()).sum() - moved.sum())
     stats.moved = int(moved.sum())
     score, mean, std = critic_score(refiner, final, z_t, cloud)
     order = np.argsort(-score, kind="stable")
