@@ -17,8 +17,12 @@ from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
 
 @pytest.fixture(scope="session", autouse=True)
 def asset_cache(tmp_path_factory):
-    """Every test session processes objects into its own cache, never the user's."""
-    path = tmp_path_factory.mktemp("palmgrasp_cache")
+    """Every test session processes objects into its own cache, never the user's; the
+    processes of one ``pytest -n`` session share it (each entry is installed by one rename,
+    so two workers building the same object at once both end with a whole entry)."""
+    base = tmp_path_factory.getbasetemp()
+    path = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "palmgrasp_cache"
+    path.mkdir(exist_ok=True)
     previous = os.environ.get("PALMGRASP_CACHE")
     os.environ["PALMGRASP_CACHE"] = str(path)
     yield path

@@ -33,13 +33,13 @@ from pydrake.systems.lcm import ApplyLcmBusConfig, LcmPublisherSystem, LcmSubscr
 from diagrams.station.camera_lcm import AddCameraLcmReceivers
 from diagrams.station.config import LcmHandDriver, StationConfig, check_station_config
 from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
-from diagrams.systems.hand_watchdog import STATUS_LIMIT_TOLERANCE, HandFault, HandWatchdog, status_problem
+from diagrams.systems.hand_watchdog import STATUS_LIMIT_TOLERANCE, HandFault, HandWatchdog, count_at, status_problem
 from hand_models import HandSpec
 from hand_models.tactile_layout import TactileLayout
 from learned.tactile.reading import TactileReading
 
 __all__ = ["HandFault", "HandStatusReceiver", "HandTactileReceiver", "MakeHandHardwareInterface",
-           "check_tactile_message", "lcm_hand_driver", "rest_position"]
+           "lcm_hand_driver", "rest_position", "tactile_problem"]
 
 
 def lcm_hand_driver(config: StationConfig, what: str) -> LcmHandDriver:
@@ -115,20 +115,29 @@ def driver_lcm(builder: DiagramBuilder, config: StationConfig, driver: LcmHandDr
     return buses.Find("hand_driver", driver.lcm_bus)
 
 
-def check_tactile_message(message: lcmt_palmhand_tactile, num_taxels: int, num_links: int,
-                          channel: str) -> bool:
-    """True where ``message`` is a hand's reading, False for the empty message a subscriber
-    holds before any has arrived (``num_taxels`` = 0); a ValueError naming the channel where it
-    has the wrong number of taxels or links (0 links: the hand reports no wrenches)."""
+def tactile_problem(message, num_taxels: int, num_links: int, channel: str) -> str | None:
+    """Why ``message`` (a ``palmgrasp_lcm.lcmt_palmhand_tactile``) is not a usable tactile
+    reading, in words naming ``channel``; None where it is one. A usable one has
+    ``num_taxels`` finite pressures and 0 (the hand reports no wrenches) or ``num_links``
+    finite link wrenches of 6 values each. The empty message a subscriber holds before any has
+    arrived (0 taxels and 0 links) is not usable either: "no tactile message yet"."""
+    what = f"lcmt_palmhand_tactile on {channel}"
     if message.num_taxels == 0 and message.num_links == 0:
-        return False
+        return f"{what}: no tactile message yet"
     if message.num_taxels != num_taxels or len(message.pressure) != num_taxels:
-        raise ValueError(f"lcmt_palmhand_tactile on {channel}: {message.num_taxels} taxels "
-                         f"({len(message.pressure)} pressures), the hand's layout has {num_taxels}")
-    if message.num_links not in (0, num_links) or len(message.wrench) != message.num_links:
-        raise ValueError(f"lcmt_palmhand_tactile on {channel}: {message.num_links} link wrenches "
-                         f"({len(message.wrench)} rows), expected 0 or {num_links} (the tactile links)")
-    return True
+        return (f"{what}: {message.num_taxels} taxels ({len(message.pressure)} pressures), the hand's layout has "
+                f"{num_taxels}")
+    if message.num_links not in (0, num_links) or len(message.wrench) != message.num_links or any(
+            len(row) != 6 for row in message.wrench):
+        return (f"{what}: {message.num_links} link wrenches ({len(message.wrench)} rows), expected 0 or {num_links} "
+                f"(the tactile links) of 6 values")
+    pressure = np.asarray(message.pressure, dtype=float)
+    if not np.isfinite(pressure).all():
+        return f"{what}: pressure is not finite at {count_at(np.flatnonzero(~np.isfinite(pressure)), 'taxel')}"
+    wrench = np.asarray(message.wrench, dtype=float).reshape(-1, 6)
+    if not np.isfinite(wrench).all():
+        return f"{what}: wrench is not finite at {count_at(np.flatnonzero(~np.isfinite(wrench).all(axis=1)), 'link')}"
+    return None
 
 
 class HandStatusReceiver(LeafSystem):
@@ -190,44 +199,62 @@ class HandTactileReceiver(LeafSystem):
         - hand.tactile_pressure
         - hand.tactile
         - hand.contact_wrenches
+        - hand.tactile_problem
 
     ``hand.tactile_pressure`` holds the layout's T taxel pressures (N/cm^2); ``hand.tactile``
     the same as a `TactileReading` with zero normals (a hand reports no contact normals);
     ``hand.contact_wrenches`` the (num_links * 6) vector [tau_LLo_L (3), f_L (3)] per tactile
-    link, zeros where the hand reports no wrenches. All are zeros until a message has arrived;
-    a message with another number of taxels (or of links, other than 0) is a ValueError
-    naming ``channel`` when an output is evaluated.
+    link, zeros where the hand reports no wrenches. They come from the message where it is
+    usable (`tactile_problem`), else from the last usable one, kept at every simulator step (a
+    per-step unrestricted update); zeros until a usable message has arrived.
+    ``hand.tactile_problem`` says why the newest message is not usable ("" while it is, or
+    before one has arrived): the watchdog trips on it, so a malformed or non-finite message
+    never raises and never reaches the outputs.
     """
 
     def __init__(self, layout: TactileLayout, num_links: int, channel: str = "tactile"):
         super().__init__()
         self._layout, self._links, self._channel = layout, num_links, channel
         T = layout.num_taxels
+        self._last = self.DeclareAbstractState(AbstractValue.Make((np.zeros(T), np.zeros(6 * num_links))))
         self.DeclareAbstractInputPort("lcmt_palmhand_tactile", AbstractValue.Make(lcmt_palmhand_tactile()))
-        inputs = {self.all_input_ports_ticket()}
+        inputs = {self.all_input_ports_ticket(), self.abstract_state_ticket(self._last)}
         empty = TactileReading.from_taxels(layout, np.zeros(T))
         self.DeclareVectorOutputPort("hand.tactile_pressure", T, self._calc_pressure, inputs)
         self.DeclareAbstractOutputPort("hand.tactile", lambda: AbstractValue.Make(empty), self._calc_reading, inputs)
         self.DeclareVectorOutputPort("hand.contact_wrenches", 6 * num_links, self._calc_wrenches, inputs)
+        self.DeclareAbstractOutputPort("hand.tactile_problem", lambda: AbstractValue.Make(""), self._calc_problem,
+                                       {self.all_input_ports_ticket()})
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._keep)
 
-    def _message(self, context):
+    def _problem(self, message) -> str | None:
+        return tactile_problem(message, self._layout.num_taxels, self._links, self._channel)
+
+    def _reading(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """(pressure (T), wrenches (6 * num_links)) of the newest usable message."""
         message = self.get_input_port().Eval(context)
-        return message if check_tactile_message(message, self._layout.num_taxels, self._links, self._channel) else None
+        if self._problem(message) is not None:
+            return context.get_abstract_state(self._last).get_value()
+        wrench = np.asarray(message.wrench, dtype=float).reshape(-1)
+        return np.asarray(message.pressure, dtype=float), wrench if len(wrench) else np.zeros(6 * self._links)
+
+    def _keep(self, context, state):
+        state.get_mutable_abstract_state(self._last).set_value(self._reading(context))
 
     def _calc_pressure(self, context, output):
-        message = self._message(context)
-        output.SetFromVector(np.zeros(self._layout.num_taxels) if message is None else np.asarray(message.pressure))
+        output.SetFromVector(self._reading(context)[0])
 
     def _calc_reading(self, context, output):
         pressure = self.GetOutputPort("hand.tactile_pressure").Eval(context)
         output.set_value(TactileReading.from_taxels(self._layout, pressure))
 
     def _calc_wrenches(self, context, output):
-        message = self._message(context)
-        if message is None or message.num_links == 0:
-            output.SetFromVector(np.zeros(6 * self._links))
-        else:
-            output.SetFromVector(np.asarray(message.wrench, dtype=float).reshape(-1))
+        output.SetFromVector(self._reading(context)[1])
+
+    def _calc_problem(self, context, output):
+        message = self.get_input_port().Eval(context)
+        empty = message.num_taxels == 0 and message.num_links == 0
+        output.set_value("" if empty else self._problem(message) or "")
 
 
 def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
@@ -288,12 +315,14 @@ def MakeHandHardwareInterface(config: StationConfig, hand: HandSpec, lcm=None):
         layout, len(hand.tactile_links), driver.tactile_channel))
     watchdog = builder.AddNamedSystem("watchdog", HandWatchdog(
         n, driver.command_period, driver.status_timeout, driver.safe_position, driver.status_channel,
-        lower=hand.lower, upper=hand.upper, rest_position=rest_position(hand), joint_names=hand.joint_names))
+        lower=hand.lower, upper=hand.upper, rest_position=rest_position(hand), joint_names=hand.joint_names,
+        tactile=True))
     publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
         driver.command_channel, lcmt_allegro_command, lcm, publish_period=driver.command_period))
     builder.Connect(status_sub.get_output_port(), status.get_input_port())
     builder.Connect(status_sub.get_output_port(), watchdog.GetInputPort("hand.status"))
     builder.Connect(tactile_sub.get_output_port(), tactile.get_input_port())
+    builder.Connect(tactile.GetOutputPort("hand.tactile_problem"), watchdog.GetInputPort("hand.tactile_problem"))
     builder.Connect(watchdog.GetOutputPort("hand.command"), publisher.get_input_port())
 
     builder.ExportInput(watchdog.GetInputPort("hand.desired_state"), "hand.desired_state")

@@ -1,7 +1,7 @@
 """The hand-driver watchdog of a hand over LCM: it turns the desired state into the joint
 command (finite, clipped into the joint limits), and holds the hand at a finite pose when its
-status stops arriving, arrives malformed, non-finite or beyond the limits, or the desired state
-is not finite."""
+status stops arriving, arrives malformed, non-finite or beyond the limits, its tactile message
+arrives malformed or non-finite, or the desired state is not finite."""
 
 from __future__ import annotations
 
@@ -40,6 +40,12 @@ def _joints_outside(theta: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol
     return shown + (f" and {len(bad) - 3} more" if len(bad) > 3 else "")
 
 
+def count_at(bad: np.ndarray, unit: str, names=()) -> str:
+    """"N unit(s) (i, j, k, ...)" of the ``bad`` indices, by name where ``names`` are given."""
+    shown = ", ".join(str(names[i]) if names else str(i) for i in bad[:3])
+    return f"{len(bad)} {unit}(s) ({shown}{', ...' if len(bad) > 3 else ''})"
+
+
 def status_problem(status: lcmt_allegro_status, num_joints: int, channel: str, lower=None, upper=None,
                    tolerance: float = STATUS_LIMIT_TOLERANCE, joint_names=()) -> str | None:
     """Why ``status`` is not a usable hand status, in words naming ``channel``; None where it is
@@ -59,10 +65,8 @@ def status_problem(status: lcmt_allegro_status, num_joints: int, channel: str, l
                     f"{num_joints}")
         values = np.asarray(values, dtype=float)
         if not np.isfinite(values).all():
-            bad = np.flatnonzero(~np.isfinite(values))
-            where = ", ".join(str(joint_names[i]) if joint_names else str(i) for i in bad[:3])
-            return (f"lcmt_allegro_status on {channel}: {field} is not finite at {len(bad)} joint(s) ({where}"
-                    f"{', ...' if len(bad) > 3 else ''})")
+            bad = count_at(np.flatnonzero(~np.isfinite(values)), "joint", joint_names)
+            return f"lcmt_allegro_status on {channel}: {field} is not finite at {bad}"
     theta = np.asarray(status.joint_position_measured, dtype=float)
     lo = np.full(num_joints, -np.inf) if lower is None else np.asarray(lower, dtype=float)
     hi = np.full(num_joints, np.inf) if upper is None else np.asarray(upper, dtype=float)
@@ -107,13 +111,17 @@ class HandWatchdog(LeafSystem):
         input_ports:
         - hand.desired_state
         - hand.status
+        - hand.tactile_problem (with tactile=True)
         output_ports:
         - hand.command
         - hand.fault
 
     ``hand.desired_state`` is [theta_desired (n), theta_dot_desired (n)] in the hand model's
     joint order (velocities are not sent); ``hand.status`` the newest ``lcmt_allegro_status``
-    (an LcmSubscriberSystem's output: the empty message until one has arrived).
+    (an LcmSubscriberSystem's output: the empty message until one has arrived);
+    ``hand.tactile_problem``, declared where ``tactile``, is why the hand's newest tactile
+    message is not usable, in words ("" while it is, or before one has arrived; the tactile
+    receiver's output of the same name).
     ``hand.command`` is the ``lcmt_allegro_command`` to publish (utime: the diagram time in
     us; positions only, ``num_torques`` = 0). ``hand.fault`` is a `HandFault`.
 
@@ -131,6 +139,8 @@ class HandWatchdog(LeafSystem):
     - the status is not usable (`status_problem`: the wrong number of joints or entries, a
       position or velocity that is not finite, a position more than ``limit_tolerance`` rad
       beyond a limit): a malformed status is a fault, never an exception;
+    - ``hand.tactile_problem`` is not empty: the refiner would judge a grasp on a reading
+      the hand did not take;
     - the desired state is not finite (while a status is being received).
 
     Tripped, the command holds a finite pose whatever the desired state: ``safe_position``
@@ -150,7 +160,7 @@ class HandWatchdog(LeafSystem):
 
     def __init__(self, num_joints: int, period: float, timeout: float, safe_position=(),
                  channel: str = "status", lower=None, upper=None, rest_position=None,
-                 limit_tolerance: float = STATUS_LIMIT_TOLERANCE, joint_names=()):
+                 limit_tolerance: float = STATUS_LIMIT_TOLERANCE, joint_names=(), tactile: bool = False):
         super().__init__()
         if not period > 0 or not timeout > 0:
             raise ValueError(f"HandWatchdog: period ({period}) and timeout ({timeout}) must be positive")
@@ -171,11 +181,14 @@ class HandWatchdog(LeafSystem):
             raise ValueError(f"HandWatchdog: rest_position must be {n} finite angles")
         self._n, self._timeout, self._channel = num_joints, timeout, channel
         self._tolerance, self._names = float(limit_tolerance), tuple(joint_names)
+        self._tactile = tactile
         self._safe = safe.copy() if safe.size else None
         self._rest = np.clip(rest, self._lower, self._upper)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(WatchdogState()))
         self.DeclareVectorInputPort("hand.desired_state", 2 * num_joints)
         self.DeclareAbstractInputPort("hand.status", AbstractValue.Make(lcmt_allegro_status()))
+        if tactile:
+            self.DeclareAbstractInputPort("hand.tactile_problem", AbstractValue.Make(""))
         state = self.abstract_state_ticket(self._state_index)
         self.DeclareAbstractOutputPort(
             "hand.command", lambda: AbstractValue.Make(lcmt_allegro_command()), self._calc_command,
@@ -206,6 +219,10 @@ class HandWatchdog(LeafSystem):
             return np.clip(s.measured, self._lower, self._upper), "last measured"
         return self._rest.copy(), "rest"
 
+    def _tactile_fault(self, context) -> str | None:
+        problem = self.GetInputPort("hand.tactile_problem").Eval(context) if self._tactile else ""
+        return f"bad tactile: {problem}" if problem else None
+
     def _trip(self, s: WatchdogState, t: float, why: str) -> WatchdogState:
         hold, name = self._hold(s)
         reason = f"{why}; holding the {name} position"
@@ -219,10 +236,11 @@ class HandWatchdog(LeafSystem):
         status = self.GetInputPort("hand.status").Eval(context)
         problem = None if status.num_joints == 0 else status_problem(
             status, self._n, self._channel, self._lower, self._upper, self._tolerance, self._names)
+        problem = f"bad status: {problem}" if problem else self._tactile_fault(context)
         fresh = status.num_joints != 0 and problem is None and (not s.received or status.utime != s.last_utime)
         if problem is not None:
             if not s.tripped:
-                s = self._trip(s, t, f"bad status: {problem}")
+                s = self._trip(s, t, problem)
         elif fresh:
             measured = np.array(status.joint_position_measured, dtype=float)
             if not s.received and s.fault.active:
@@ -243,10 +261,8 @@ class HandWatchdog(LeafSystem):
         if s.received and not s.tripped:
             desired = np.asarray(self.GetInputPort("hand.desired_state").Eval(context), dtype=float)[: self._n]
             if not np.isfinite(desired).all():
-                bad = np.flatnonzero(~np.isfinite(desired))
-                where = ", ".join(str(self._names[i]) if self._names else str(i) for i in bad[:3])
-                s = self._trip(s, t, f"hand.desired_state is not finite at {len(bad)} joint(s) ({where}"
-                                     f"{', ...' if len(bad) > 3 else ''}); nothing non-finite is sent")
+                bad = count_at(np.flatnonzero(~np.isfinite(desired)), "joint", self._names)
+                s = self._trip(s, t, f"hand.desired_state is not finite at {bad}; nothing non-finite is sent")
             else:
                 beyond = not ((desired >= self._lower).all() and (desired <= self._upper).all())
                 if beyond and not s.clipping:

@@ -198,10 +198,10 @@ def test_watchdog_sends_the_safe_position(hand):
         MakeHandHardwareInterface(lcm_config(safe_position=beyond.tolist()), hand)
 
 
-def test_a_malformed_status_is_a_fault_and_a_malformed_tactile_message_an_error(hand):
+def test_a_malformed_status_or_tactile_message_is_a_fault_not_an_error(hand):
     """A status with 19 joints is the watchdog's fault (the station goes on, hand.state stays
-    zeros; more cases in test_hardware_faults.py); a tactile message with 400 taxels is an
-    error naming its channel when a tactile output is read."""
+    zeros; more cases in test_hardware_faults.py); so is a tactile message with 400 taxels:
+    the tactile outputs stay zeros and say why."""
     builder = DiagramBuilder()
     bus = DrakeLcm("memq://")
     lcm = builder.AddSystem(LcmInterfaceSystem(bus))
@@ -211,7 +211,7 @@ def test_a_malformed_status_is_a_fault_and_a_malformed_tactile_message_an_error(
     context = diagram.CreateDefaultContext()
     diagram.get_input_port().FixValue(context, np.zeros(40))
     tactile = lcmt_palmhand_tactile()
-    tactile.num_taxels, tactile.pressure = 400, [0.0] * 400
+    tactile.num_taxels, tactile.pressure = 400, [1.0] * 400
     bus.Publish(DRIVER.tactile_channel, tactile.encode(), 0.0)
     status = lcmt_allegro_status()
     status.num_joints = 19
@@ -225,8 +225,11 @@ def test_a_malformed_status_is_a_fault_and_a_malformed_tactile_message_an_error(
     fault = station.GetOutputPort("hand.fault").Eval(station_context)
     assert fault.active and "lcmt_allegro_status on PALMHAND_STATUS: num_joints is 19, the hand has 20" in fault.reason
     assert np.array_equal(station.GetOutputPort("hand.state").Eval(station_context), np.zeros(40))
-    with pytest.raises(ValueError, match="lcmt_palmhand_tactile on PALMHAND_TACTILE: 400 taxels"):
-        station.GetOutputPort("hand.tactile_pressure").Eval(station_context)
+    tactile_receiver = station.GetSubsystemByName("tactile_receiver")
+    problem = tactile_receiver.GetOutputPort("hand.tactile_problem").Eval(
+        tactile_receiver.GetMyContextFromRoot(context))
+    assert "lcmt_palmhand_tactile on PALMHAND_TACTILE: 400 taxels (400 pressures), the hand's layout has" in problem
+    assert not station.GetOutputPort("hand.tactile_pressure").Eval(station_context).any()
 
 
 CLOSING = 0.8  # rad beyond the open pose along the closing directions

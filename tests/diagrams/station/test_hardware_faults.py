@@ -1,7 +1,8 @@
 """The hardware station's watchdog against bad input: a status that is malformed, not finite or
-beyond the joint limits, a desired state that is not finite or beyond the limits, and the
-hand-sim's checks of its duration and LCM URL. All over Drake's LCM (memq://) with the real
-hardware station and hand-sim, as in test_hardware.py."""
+beyond the joint limits, a tactile message that is malformed or not finite, a desired state
+that is not finite or beyond the limits, and the hand-sim's checks of its duration and LCM
+URL. All over Drake's LCM (memq://) with the real hardware station and hand-sim, as in
+test_hardware.py."""
 
 import dataclasses
 import logging
@@ -20,7 +21,9 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmSubscriberSystem
 from diagrams.station.config import LcmHandDriver, StationConfig
 from diagrams.station.hand_sim import MakeHandSim, run_hand_sim
 from diagrams.station.hardware import MakeHandHardwareInterface, lcm_url_problem, rest_position
+from diagrams.station.lcmtypes.palmgrasp_lcm import lcmt_palmhand_tactile
 from diagrams.station.station import MakeGraspStation
+from hand_models.tactile_layout import TactileLayout
 
 REPO = Path(__file__).resolve().parents[3]
 DRIVER = LcmHandDriver()
@@ -46,25 +49,26 @@ def status_message(t, theta, velocity=None, num_joints=None):
 
 
 class ScriptedHand(LeafSystem):
-    """Publishes ``script(t)`` (an lcmt_allegro_status, or None for silence) every status
-    period on ``lcm``."""
+    """Publishes ``script(t)`` (an lcmt_allegro_status, or None for silence) and
+    ``tactile(t)`` (an lcmt_palmhand_tactile, or None) every status period on ``lcm``."""
 
-    def __init__(self, lcm, script):
+    def __init__(self, lcm, script, tactile=lambda t: None):
         super().__init__()
-        self._lcm, self._script = lcm, script
+        self._lcm, self._script, self._tactile = lcm, script, tactile
         self.DeclarePeriodicPublishEvent(DRIVER.status_period, 0.0, self._publish)
 
     def _publish(self, context):
-        status = self._script(context.get_time())
-        if status is not None:
-            self._lcm.Publish(DRIVER.status_channel, status.encode(), context.get_time())
+        t = context.get_time()
+        for channel, message in ((DRIVER.status_channel, self._script(t)), (DRIVER.tactile_channel, self._tactile(t))):
+            if message is not None:
+                self._lcm.Publish(channel, message.encode(), t)
 
 
 class Rig:
     """The hardware station on a memq:// bus with a ScriptedHand, the desired state as a fixed
     input, and a listener of the commands it publishes."""
 
-    def __init__(self, hand, script, desired, config=None):
+    def __init__(self, hand, script, desired, config=None, tactile=lambda t: None):
         config = lcm_config() if config is None else config
         builder = DiagramBuilder()
         bus = DrakeLcm("memq://")
@@ -72,7 +76,7 @@ class Rig:
         self.station = builder.AddSystem(MakeHandHardwareInterface(config, hand, lcm=lcm))
         builder.ExportInput(self.station.GetInputPort("hand.desired_state"), "desired")
         self.listener = builder.AddSystem(LcmSubscriberSystem.Make(DRIVER.command_channel, lcmt_allegro_command, lcm))
-        builder.AddSystem(ScriptedHand(bus, script))
+        builder.AddSystem(ScriptedHand(bus, script, tactile))
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
         self.context = self.simulator.get_mutable_context()
@@ -94,6 +98,9 @@ class Rig:
 
     def fault(self):
         return self.station.GetOutputPort("hand.fault").Eval(self.station.GetMyContextFromRoot(self.context))
+
+    def output(self, name):
+        return self.station.GetOutputPort(name).Eval(self.station.GetMyContextFromRoot(self.context))
 
     def state(self):
         return self.station.GetOutputPort("hand.state").Eval(self.station.GetMyContextFromRoot(self.context))
@@ -201,6 +208,50 @@ def test_a_status_with_19_joints_is_a_fault_not_an_exception(hand):
     assert np.array_equal(rig.state(), np.zeros(40))
     assert np.array_equal(rig.command().joint_position, rest_position(hand))
 
+
+
+def tactile_message(hand, pressure, wrench=()):
+    message = lcmt_palmhand_tactile()
+    message.num_taxels, message.pressure = len(pressure), [float(p) for p in pressure]
+    message.num_links, message.wrench = len(wrench), [list(map(float, row)) for row in wrench]
+    return message
+
+
+@pytest.mark.parametrize("bad, says", [
+    ("nan pressure", "pressure is not finite at 1 taxel(s) (7)"),
+    ("inf wrench", "wrench is not finite at 1 link(s) (2)"),
+    ("5 wrenches", "5 link wrenches (5 rows), expected 0 or 16 (the tactile links) of 6 values"),
+])
+def test_a_bad_tactile_message_is_a_fault_and_never_reaches_the_tactile_outputs(hand, caplog, bad, says):
+    """Good status throughout; a good tactile message until 0.05 s, then a bad one: the
+    watchdog trips naming it and holds the last measured pose, and the tactile outputs keep
+    the good message's reading."""
+    T, L = TactileLayout.from_hand(hand).num_taxels, len(hand.tactile_links)
+    good = tactile_message(hand, np.arange(T) * 0.01, np.ones((L, 6)))
+    pressure, wrench = np.arange(T) * 0.01, np.ones((L, 6))
+    if bad == "nan pressure":
+        pressure[7] = np.nan
+    elif bad == "inf wrench":
+        wrench[2, 4] = np.inf
+    else:
+        wrench = wrench[:5]
+    broken = tactile_message(hand, pressure, wrench)
+    theta = hand.open_pose
+    rig = Rig(hand, lambda t: status_message(t, theta), desired_at(hand, theta),
+              tactile=lambda t: good if t < 0.05 else broken)
+    with caplog.at_level(logging.WARNING):
+        rig.advance(0.03)
+        assert not rig.fault().active
+        assert np.array_equal(rig.output("hand.tactile_pressure"), np.float32(good.pressure))
+        rig.advance(0.1)
+    fault = rig.fault()
+    assert fault.active and f"bad tactile: lcmt_palmhand_tactile on {DRIVER.tactile_channel}: {says}" in fault.reason
+    assert fault.reason.endswith("holding the last measured position") and 0.05 <= fault.since < 0.06
+    assert np.array_equal(rig.output("hand.tactile_pressure"), np.float32(good.pressure))
+    assert np.array_equal(rig.output("hand.contact_wrenches"), np.ones(6 * L))
+    assert np.allclose(rig.commands[-1][1], np.clip(theta, hand.lower, hand.upper))
+    rig.assert_every_command_finite_and_within(hand)
+    assert "bad tactile" in caplog.text
 
 
 def test_a_nan_desired_state_is_never_sent(hand, caplog):
