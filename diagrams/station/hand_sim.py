@@ -66,16 +66,20 @@ class HandCommandReceiver(LeafSystem):
     of the last command with ``num_joints`` > 0, read every ``period`` s (a periodic discrete
     update), and before any the positions of ``hand.state`` (the plant's [theta, theta_dot])
     when the context was initialised (``Simulator.Initialize``; ``theta0`` in a context not
-    yet initialised), so the hand holds still. An
-    empty command (``num_joints`` = 0, a watchdog's before any status) is ignored; so is one
-    whose positions are not all finite (NaN or inf: the hand keeps its last good command, and
-    the first such command is logged at WARNING), which would otherwise poison the plant; one
-    with another number of joints is a ValueError naming ``channel``.
+    yet initialised), so the hand holds still. As a real hand's firmware would, it clips a
+    command into the joint limits [``lower``, ``upper``] (rad; unbounded where None) and
+    ignores a command it cannot take, keeping its last good one: an empty command
+    (``num_joints`` = 0, a watchdog's before any status) silently; one with another number of
+    joints or positions, or with positions not all finite (NaN or inf, which would poison the
+    plant), logged at WARNING (once per kind, naming ``channel``).
     """
 
-    def __init__(self, num_joints: int, period: float, channel: str = "command", theta0=None):
+    def __init__(self, num_joints: int, period: float, channel: str = "command", theta0=None, lower=None,
+                 upper=None):
         super().__init__()
-        self._n, self._channel, self._warned = num_joints, channel, False
+        self._n, self._channel, self._warned = num_joints, channel, set()
+        self._lower = np.full(num_joints, -np.inf) if lower is None else np.asarray(lower, dtype=float)
+        self._upper = np.full(num_joints, np.inf) if upper is None else np.asarray(upper, dtype=float)
         self._theta = self.DeclareDiscreteState(np.zeros(num_joints) if theta0 is None else np.asarray(theta0, float))
         self.DeclareAbstractInputPort("lcmt_allegro_command", AbstractValue.Make(lcmt_allegro_command()))
         self.DeclareVectorInputPort("hand.state", 2 * num_joints)
@@ -98,16 +102,18 @@ class HandCommandReceiver(LeafSystem):
         if command.num_joints == 0:
             return
         if command.num_joints != self._n or len(command.joint_position) != self._n:
-            raise ValueError(f"lcmt_allegro_command on {self._channel}: num_joints {command.num_joints} with "
-                             f"{len(command.joint_position)} positions, the hand has {self._n} joints")
+            return self._ignore(context, "size", f"num_joints {command.num_joints} with "
+                                f"{len(command.joint_position)} positions, the hand has {self._n} joints")
         theta = np.asarray(command.joint_position, dtype=float)
         if not np.isfinite(theta).all():
-            if not self._warned:
-                self._warned = True
-                _log.warning("hand-sim: ignored a command on %s with non-finite positions (at t = %.3f s); "
-                             "holding the last good one", self._channel, context.get_time())
-            return
-        state.get_mutable_vector(self._theta).SetFromVector(theta)
+            return self._ignore(context, "finite", "non-finite positions")
+        state.get_mutable_vector(self._theta).SetFromVector(np.clip(theta, self._lower, self._upper))
+
+    def _ignore(self, context, kind: str, why: str) -> None:
+        if kind not in self._warned:
+            self._warned.add(kind)
+            _log.warning("hand-sim: ignored a command on %s with %s (at t = %.3f s); holding the last good one",
+                         self._channel, why, context.get_time())
 
     def _calc(self, context, output):
         output.SetFromVector(np.concatenate([context.get_discrete_state(self._theta).value(), np.zeros(self._n)]))
@@ -265,7 +271,7 @@ def MakeHandSim(config: StationConfig, hand: HandSpec, asset: ObjectAsset, lcm=N
     command_sub = builder.AddNamedSystem("command_subscriber", LcmSubscriberSystem.Make(
         driver.command_channel, lcmt_allegro_command, lcm))
     receiver = builder.AddNamedSystem("command_receiver", HandCommandReceiver(
-        n, config.plant.time_step, driver.command_channel, theta0=theta))
+        n, config.plant.time_step, driver.command_channel, theta0=theta, lower=hand.lower, upper=hand.upper))
     status = builder.AddNamedSystem("status_sender", HandStatusSender(hand))
     tactile = builder.AddNamedSystem("tactile_sender", HandTactileSender(layout.num_taxels, len(hand.tactile_links)))
     status_pub = builder.AddNamedSystem("status_publisher", LcmPublisherSystem.Make(

@@ -327,6 +327,36 @@ def test_the_hand_sim_stays_finite_when_the_controller_goes_nan(hand, can):
     assert np.isfinite(sim.GetOutputPort("hand.state").Eval(sim.GetMyContextFromRoot(context))).all()
 
 
+def test_the_hand_sim_clips_a_command_into_the_limits_and_ignores_one_of_the_wrong_size(hand, can, caplog):
+    """Commands published straight at the hand-sim, as a client without the watchdog would:
+    one beyond the limits is taken clipped into them; one with 19 joints is ignored (logged,
+    the hand keeps the last good command), not an exception that would end the hand-sim."""
+    builder = DiagramBuilder()
+    bus = DrakeLcm("memq://")
+    lcm = builder.AddSystem(LcmInterfaceSystem(bus))
+    sim = builder.AddSystem(MakeHandSim(lcm_config(), hand, can, lcm=lcm))
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    receiver = sim.GetSubsystemByName("command_receiver")
+
+    def desired():
+        return receiver.get_output_port().Eval(receiver.GetMyContextFromRoot(context))[:20]
+
+    beyond = hand.open_pose.copy()
+    beyond[0], beyond[8] = hand.upper[0] + 0.5, hand.lower[8] - 0.5
+    command = lcmt_allegro_command()
+    command.num_joints, command.joint_position = 20, beyond.tolist()
+    bus.Publish(DRIVER.command_channel, command.encode(), 0.0)
+    simulator.AdvanceTo(0.02)
+    assert np.array_equal(desired(), np.clip(beyond, hand.lower, hand.upper))
+    command.num_joints, command.joint_position = 19, [0.0] * 19
+    with caplog.at_level(logging.WARNING):
+        bus.Publish(DRIVER.command_channel, command.encode(), context.get_time())
+        simulator.AdvanceTo(0.04)
+    assert np.array_equal(desired(), np.clip(beyond, hand.lower, hand.upper))
+    assert f"ignored a command on {DRIVER.command_channel} with num_joints 19 with 19 positions" in caplog.text
+
+
 @pytest.mark.parametrize("duration", [-1.0, float("nan"), 0.0])
 def test_hand_sim_refuses_a_bad_duration(duration):
     with pytest.raises(ValueError, match=r"^--duration (-1|nan|0): must be a positive number of simulated seconds"):
