@@ -25,7 +25,7 @@ executed on the true object under protocol v1 without the disturbance test. Prin
 SR per source, its reasons (pre-check failures and method errors among them), its paired
 difference to the full cloud and, with ``--compare``, to another run on the same objects (each
 cloud against the same cloud there). Resumable: an object's records are written once all its
-conditions are done.
+conditions are done; a larger ``--objects`` on the same ``--out`` adds the objects it lacks.
 """
 
 import argparse
