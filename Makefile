@@ -26,8 +26,8 @@ test: $(STAMP)
 
 # The diffusion models' training data (not in git): force-closure grasps on the seen objects
 # outside the frozen holdout (object_models/holdout.py). Every household object (procedural,
-# ycb: 162) at 32 of 64 candidates; 300 of the 499 random_urdfs shapes at 8 of 32 (the
-# budget of one session on 2 cores: about 38 + 22 min). Resumable.
+# ycb: 162) at 32 of 64 candidates; 300 of the 499 random_urdfs shapes at 8 of 32 (on
+# 2 cores: about 80 + 35 min). Resumable.
 TRAINING_ARGS := --generator force-closure --split seen --training-pool
 training-data: $(STAMP)
 	$(BIN)/palmgrasp dataset build $(TRAINING_ARGS) --sources procedural ycb --grasps-per-object 32 \
