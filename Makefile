@@ -36,7 +36,7 @@ training-data: $(STAMP)
 		--candidates 32 --out runs/training/shapes
 
 # What a camera above a table sees of every training-pool object (not in git): 4 views each, for
-# training the diffusion models on views (learned/training/diffusion.py, view_corpus). About 10 min
+# training the diffusion models on views (learned/training/diffusion.py, view_corpus). About 15 min
 # on 2 cores. Resumable.
 training-views: $(STAMP)
 	$(BIN)/palmgrasp dataset views --views 4 --out runs/training/views
