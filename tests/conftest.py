@@ -1,9 +1,11 @@
 """Session fixtures: a private asset cache; torch on one thread in every test; a loader of
-the benchmark scripts; the hand, the bundled can and grasps of it that every engine's tests use."""
+the benchmark scripts; the hand, the bundled can and grasps of it that every engine's tests
+use. SIGINT is Python's again where the session started with it ignored."""
 
 import functools
 import importlib.util
 import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +15,15 @@ from pydrake.math import RigidTransform, RotationMatrix
 from hand_models import HandSpec, rigid_transform_to_grasp
 from learned.threads import torch_threads
 from object_models import DEFAULT_OBJECT_ID, ObjectLibrary
+
+
+def pytest_configure(config):
+    """A session started in the background (``make test &``, ``nohup``) inherits SIGINT ignored,
+    and so would every process it starts: the Ctrl-C tests would then test the shell's job
+    control, not the code. Python's handler is put back, so the processes the tests start get
+    SIGINT's default and raise KeyboardInterrupt as under a terminal."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session", autouse=True)
