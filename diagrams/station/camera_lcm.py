@@ -4,24 +4,26 @@ The messages are Drake's own, as ``ApplyCameraConfig`` publishes them: camera ``
 ``CameraConfig`` of ``StationConfig.cameras``) sends ``drake.lcmt_image_array`` on
 ``DRAKE_RGBD_CAMERA_IMAGES_<name>`` (`camera_channel`), on the hand driver's bus. The station
 reads the array's first depth image (``PIXEL_FORMAT_DEPTH``), which must have the camera's
-width x height, uint16 (mm) or float32 (m) pixels and zlib compression
-(`check_depth_message`). Zlib only: Drake's ``LcmImageArrayToImages`` (1.51) copies just
-width x height bytes of an uncompressed image, a quarter of a float32 one, so an
-uncompressed image is refused rather than decoded wrong.
+width x height and uint16 (mm) or float32 (m) pixels, zlib-compressed or not, rows
+``row_stride`` bytes apart (`depth_from_message`). The station decodes it itself rather than
+with Drake's ``LcmImageArrayToImages``, which (1.51) copies just width x height bytes of an
+uncompressed image, a quarter of a float32 one; uint16 pixels become m as Drake converts them
+(``ConvertDepth16UTo32F``: mm / 1000, 65535 too far, inf).
 
-`AddCameraLcmReceivers` gives the hardware station its cameras: per camera two subscribers
-to the channel (Drake's C++ message for ``LcmImageArrayToImages``, which decodes the depth
-image to float32 m, and the Python message for the checks, since Python cannot read the C++
-one), a `CameraImageCheck`, and the
-ports of every station camera (`diagrams.station.cameras.ExportCameraPorts`):
-``<name>.depth_image`` and ``<name>.point_cloud``, the cloud in W from the camera's pose X_WC
-(the config's ``X_PB``, its calibration). `AddCameraLcmPublishers` gives the hand-sim the
-camera's side. `wait_for_camera_image` is how a user of the hardware station asks for a fresh
-image (e.g. before it reads a cloud for the pipeline), with a timeout.
+`AddCameraLcmReceivers` gives the hardware station its cameras: per camera a subscriber to the
+channel, a `CameraDepthDecoder`, and the ports of every station camera
+(`diagrams.station.cameras.ExportCameraPorts`): ``<name>.depth_image`` and
+``<name>.point_cloud``, the cloud in W from the camera's pose X_WC (the config's ``X_PB``, its
+calibration). `AddCameraLcmPublishers` gives the hand-sim the camera's side.
+`wait_for_camera_image` is how a user of the hardware station asks for a fresh image (e.g.
+before it reads a cloud for the pipeline), with a timeout.
 """
 
 from __future__ import annotations
 
+import zlib
+
+import numpy as np
 from drake import lcmt_image, lcmt_image_array
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -29,9 +31,10 @@ from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantValueSource
 from pydrake.systems.sensors import (
     CameraConfig,
+    ConvertDepth16UTo32F,
+    ImageDepth16U,
     ImageDepth32F,
     ImageToLcmImageArrayT,
-    LcmImageArrayToImages,
     PixelType,
 )
 
@@ -40,7 +43,8 @@ from diagrams.station.cameras import ExportCameraPorts
 CHANNEL_PREFIX = "DRAKE_RGBD_CAMERA_IMAGES_"  # + the camera's name: Drake's ApplyCameraConfig channel
 IMAGE_TIMEOUT = 1.0  # s of diagram time `wait_for_camera_image` waits for a new image
 POLL_PERIOD = 0.01  # s of diagram time between its looks at the subscriber
-DEPTH_CHANNEL_TYPES = (lcmt_image.CHANNEL_TYPE_UINT16, lcmt_image.CHANNEL_TYPE_FLOAT32)
+DEPTH_PIXELS = {lcmt_image.CHANNEL_TYPE_UINT16: np.uint16, lcmt_image.CHANNEL_TYPE_FLOAT32: np.float32}
+DEPTH_COMPRESSIONS = (lcmt_image.COMPRESSION_METHOD_ZLIB, lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED)
 
 
 def camera_channel(camera: CameraConfig) -> str:
@@ -54,13 +58,14 @@ def _constant_name(prefix: str, value: int) -> str:
     return names[0].removeprefix(prefix) if names else str(value)
 
 
-def check_depth_message(message: lcmt_image_array, width: int, height: int, channel: str) -> bool:
-    """True where ``message`` holds a depth image the station can decode, False for the empty
-    message a subscriber holds before any has arrived (no images); a ValueError naming
-    ``channel`` where it has no depth image (``PIXEL_FORMAT_DEPTH``), or its first one is not
-    ``width`` x ``height``, not uint16 or float32, or not zlib-compressed."""
+def depth_from_message(message: lcmt_image_array, width: int, height: int, channel: str) -> ImageDepth32F | None:
+    """The depth image (float32, m) of ``message``, None for the empty message a subscriber
+    holds before any has arrived (no images); a ValueError naming ``channel`` where it has no
+    depth image (``PIXEL_FORMAT_DEPTH``), or its first one is not ``width`` x ``height``, not
+    uint16 or float32, neither zlib-compressed nor uncompressed, or its data is not that
+    image's (a row stride shorter than a row, too few or too many bytes, broken zlib)."""
     if message.num_images == 0:
-        return False
+        return None
     where = f"lcmt_image_array on {channel}"
     depth = next((image for image in message.images if image.pixel_format == lcmt_image.PIXEL_FORMAT_DEPTH), None)
     if depth is None:
@@ -70,34 +75,53 @@ def check_depth_message(message: lcmt_image_array, width: int, height: int, chan
     if (depth.width, depth.height) != (width, height):
         raise ValueError(f"{where}: a {depth.width}x{depth.height} depth image; the camera's intrinsics are "
                          f"{width}x{height}")
-    if depth.channel_type not in DEPTH_CHANNEL_TYPES:
+    if depth.channel_type not in DEPTH_PIXELS:
         raise ValueError(f"{where}: depth pixels of channel type {_constant_name('CHANNEL_TYPE_', depth.channel_type)}"
                          f"; expected UINT16 (mm) or FLOAT32 (m)")
-    if depth.compression_method != lcmt_image.COMPRESSION_METHOD_ZLIB:
+    if depth.compression_method not in DEPTH_COMPRESSIONS:
         method = _constant_name("COMPRESSION_METHOD_", depth.compression_method)
-        raise ValueError(f"{where}: depth image compression {method}; expected ZLIB (CameraConfig.do_compress: "
-                         f"true), since Drake's LcmImageArrayToImages decodes an uncompressed image only in part")
-    return True
+        raise ValueError(f"{where}: depth image compression {method}; expected ZLIB or NOT_COMPRESSED")
+    pixel = DEPTH_PIXELS[depth.channel_type]
+    row = width * np.dtype(pixel).itemsize
+    if depth.row_stride < row:
+        raise ValueError(f"{where}: a row stride of {depth.row_stride} bytes; a row of {width} "
+                         f"{np.dtype(pixel).name} pixels is {row}")
+    data = bytes(depth.data)
+    if depth.compression_method == lcmt_image.COMPRESSION_METHOD_ZLIB:
+        try:
+            data = zlib.decompress(data)
+        except zlib.error as error:
+            raise ValueError(f"{where}: the depth image's zlib data does not decompress ({error})") from None
+    if len(data) != depth.row_stride * height:
+        raise ValueError(f"{where}: the depth image holds {len(data)} bytes; {height} rows of "
+                         f"{depth.row_stride} bytes are {depth.row_stride * height}")
+    pixels = np.frombuffer(data, np.uint8).reshape(height, depth.row_stride)[:, :row].view(pixel)
+    if pixel is np.float32:
+        image = ImageDepth32F(width, height)
+        image.mutable_data[:, :, 0] = pixels
+        return image
+    in_mm, image = ImageDepth16U(width, height), ImageDepth32F()
+    in_mm.mutable_data[:, :, 0] = pixels
+    ConvertDepth16UTo32F(in_mm, image)
+    return image
 
 
-class CameraImageCheck(LeafSystem):
-    """A camera's depth image from LCM, passed on only when its message is one the station
-    can use.
+class CameraDepthDecoder(LeafSystem):
+    """A camera's depth image from its LCM message, decoded where the station can use it.
 
     .. pydrake_system::
 
-        name: CameraImageCheck
+        name: CameraDepthDecoder
         input_ports:
         - lcmt_image_array
-        - decoded_depth_image
         output_ports:
         - depth_image
 
-    ``lcmt_image_array`` is the message as received, ``decoded_depth_image`` Drake's decoding
-    of it (``LcmImageArrayToImages``: float32 m, a uint16 image in mm converted). Evaluating
-    ``depth_image`` is a ValueError naming the channel where `check_depth_message` refuses the
-    message (size other than the camera's intrinsics, no depth image, other pixels or
-    compression), and one naming the camera and channel before any image has arrived.
+    ``lcmt_image_array`` is the message as received; ``depth_image`` its depth image in float32
+    m (`depth_from_message`). Evaluating ``depth_image`` is a ValueError naming the channel
+    where the message is refused (size other than the camera's intrinsics, no depth image,
+    other pixels or compression, data not the image's), and one naming the camera and channel
+    before any image has arrived.
     """
 
     def __init__(self, camera: CameraConfig):
@@ -106,36 +130,30 @@ class CameraImageCheck(LeafSystem):
         self._name, self._channel = camera.name, camera_channel(camera)
         self._width, self._height = intrinsics.width(), intrinsics.height()
         self.DeclareAbstractInputPort("lcmt_image_array", AbstractValue.Make(lcmt_image_array()))
-        self.DeclareAbstractInputPort("decoded_depth_image", AbstractValue.Make(ImageDepth32F()))
         self.DeclareAbstractOutputPort("depth_image", lambda: AbstractValue.Make(ImageDepth32F()), self._calc)
 
     def _calc(self, context, output):
         message = self.GetInputPort("lcmt_image_array").Eval(context)
-        if not check_depth_message(message, self._width, self._height, self._channel):
+        image = depth_from_message(message, self._width, self._height, self._channel)
+        if image is None:
             raise ValueError(f"camera '{self._name}': no image has arrived on {self._channel} yet "
                              f"(wait_for_camera_image waits for one)")
-        output.set_value(self.GetInputPort("decoded_depth_image").Eval(context))
+        output.set_value(image)
 
 
 def AddCameraLcmReceivers(builder, cameras: list[CameraConfig], lcm) -> None:
     """The hardware station's cameras on ``lcm`` (see the module doc). Subsystems per camera:
-    ``camera_<name>_subscriber`` -> ``camera_<name>_to_images`` (``LcmImageArrayToImages``),
-    ``camera_<name>_message_subscriber``, ``camera_<name>_check`` (`CameraImageCheck`),
+    ``camera_<name>_subscriber`` -> ``camera_<name>_decoder`` (`CameraDepthDecoder`),
     ``camera_<name>_pose`` (X_WC) and ``camera_<name>_to_cloud``."""
     for camera in cameras:
-        channel, prefix = camera_channel(camera), f"camera_{camera.name}"
-        images = builder.AddNamedSystem(f"{prefix}_subscriber", LcmSubscriberSystem.Make(
-            channel, lcmt_image_array, lcm, use_cpp_serializer=True))
-        to_images = builder.AddNamedSystem(f"{prefix}_to_images", LcmImageArrayToImages())
-        messages = builder.AddNamedSystem(f"{prefix}_message_subscriber", LcmSubscriberSystem.Make(
-            channel, lcmt_image_array, lcm))
-        check = builder.AddNamedSystem(f"{prefix}_check", CameraImageCheck(camera))
+        prefix = f"camera_{camera.name}"
+        messages = builder.AddNamedSystem(f"{prefix}_subscriber", LcmSubscriberSystem.Make(
+            camera_channel(camera), lcmt_image_array, lcm))
+        decoder = builder.AddNamedSystem(f"{prefix}_decoder", CameraDepthDecoder(camera))
         X_WC = builder.AddNamedSystem(f"{prefix}_pose", ConstantValueSource(
             AbstractValue.Make(camera.X_PB.GetDeterministicValue())))
-        builder.Connect(images.get_output_port(), to_images.image_array_t_input_port())
-        builder.Connect(messages.get_output_port(), check.GetInputPort("lcmt_image_array"))
-        builder.Connect(to_images.depth_image_output_port(), check.GetInputPort("decoded_depth_image"))
-        ExportCameraPorts(builder, camera, check.get_output_port(), X_WC.get_output_port())
+        builder.Connect(messages.get_output_port(), decoder.GetInputPort("lcmt_image_array"))
+        ExportCameraPorts(builder, camera, decoder.get_output_port(), X_WC.get_output_port())
 
 
 def AddCameraLcmPublishers(builder, station, cameras: list[CameraConfig], lcm) -> None:
@@ -165,8 +183,8 @@ def wait_for_camera_image(simulator, station, camera_name: str, timeout: float =
     returns the station's ``<name>.depth_image``; ``<name>.point_cloud`` is then that image's
     cloud. The clock is the diagram's, as for the hand's watchdog: on hardware the simulator
     runs at a real-time rate of 1. A TimeoutError naming the camera and its channel where no
-    new image has come; the ValueError of `CameraImageCheck` where the image is refused."""
-    channel, subscriber_name = CHANNEL_PREFIX + camera_name, f"camera_{camera_name}_message_subscriber"
+    new image has come; the ValueError of `CameraDepthDecoder` where the image is refused."""
+    channel, subscriber_name = CHANNEL_PREFIX + camera_name, f"camera_{camera_name}_subscriber"
     if not station.HasSubsystemNamed(subscriber_name):
         raise ValueError(f"wait_for_camera_image: station '{station.get_name()}' has no LCM camera '{camera_name}'")
     subscriber = station.GetSubsystemByName(subscriber_name)

@@ -53,12 +53,16 @@ def hardware_rig(config, hand, asset=None, X_WO=None, add_camera=None):
 
 
 def image_message(pixels: np.ndarray, pixel_format=lcmt_image.PIXEL_FORMAT_DEPTH,
-                  channel_type=lcmt_image.CHANNEL_TYPE_FLOAT32, compress=True, utime=0) -> lcmt_image_array:
-    """A one-image lcmt_image_array of ``pixels`` (height, width[, channels]), as a camera sends it."""
+                  channel_type=lcmt_image.CHANNEL_TYPE_FLOAT32, compress=True, utime=0,
+                  padding=0) -> lcmt_image_array:
+    """A one-image lcmt_image_array of ``pixels`` (height, width[, channels]), as a camera sends
+    it, each row followed by ``padding`` bytes (in ``row_stride``)."""
+    rows = pixels.reshape(pixels.shape[0], -1).view(np.uint8)
+    data = np.pad(rows, ((0, 0), (0, padding)), constant_values=0xAB).tobytes()
     image = lcmt_image()
     image.height, image.width = pixels.shape[:2]
-    image.row_stride = pixels[0].nbytes
-    image.data = zlib.compress(pixels.tobytes()) if compress else pixels.tobytes()
+    image.row_stride = rows.shape[1] + padding
+    image.data = zlib.compress(data) if compress else data
     image.size = len(image.data)
     image.pixel_format, image.channel_type = pixel_format, channel_type
     image.compression_method = (lcmt_image.COMPRESSION_METHOD_ZLIB if compress
@@ -66,6 +70,14 @@ def image_message(pixels: np.ndarray, pixel_format=lcmt_image.PIXEL_FORMAT_DEPTH
     message = lcmt_image_array()
     message.header.utime = utime
     message.num_images, message.images = 1, [image]
+    return message
+
+
+def broken(message: lcmt_image_array, **fields) -> lcmt_image_array:
+    """``message`` with its image's ``fields`` replaced."""
+    for name, value in fields.items():
+        setattr(message.images[0], name, value)
+    message.images[0].size = len(message.images[0].data)
     return message
 
 
@@ -128,15 +140,57 @@ def test_a_camera_of_drakes_apply_camera_config_is_read(config, hand):
     assert cloud.size() == 640 * 480 and np.allclose(cloud.xyzs()[2], -1.595, atol=1e-3)  # mm steps
 
 
+@pytest.mark.parametrize("compress, padding", [(False, 0), (False, 16), (True, 16)],
+                         ids=["uncompressed", "uncompressed, padded rows", "zlib, padded rows"])
+def test_an_image_uncompressed_or_with_padded_rows_reads_as_the_packed_zlib_one(config, hand, compress, padding):
+    """uint16 mm with 65535 (Drake's too far) in a corner, and float32 m: the same depth image as
+    the packed zlib message of the same pixels, so the same cloud."""
+    simulator, station, _, bus = hardware_rig(config, hand)
+    in_mm = np.full((480, 640), 500, np.uint16)
+    in_mm[:10, :10] = np.iinfo(np.uint16).max
+    in_m = np.linspace(0.3, 0.9, 480 * 640, dtype=np.float32).reshape(480, 640)
+    utime = 0
+    for pixels, channel_type in ((in_mm, lcmt_image.CHANNEL_TYPE_UINT16), (in_m, lcmt_image.CHANNEL_TYPE_FLOAT32)):
+        images = []
+        for zlib_compressed, pad in ((True, 0), (compress, padding)):
+            utime += 1
+            bus.Publish(CHANNEL, image_message(pixels, channel_type=channel_type, compress=zlib_compressed,
+                                               padding=pad, utime=utime).encode())
+            images.append(wait_for_camera_image(simulator, station, "camera0").data[:, :, 0].copy())
+        assert np.array_equal(images[0], images[1])
+    in_m_read = images[1]
+    assert np.array_equal(in_m_read, in_m)
+    cloud = station.GetOutputPort("camera0.point_cloud").Eval(station.GetMyContextFromRoot(simulator.get_context()))
+    assert np.allclose(np.sort(cloud.xyzs()[2]), np.sort(-1.0 - in_m.ravel()), atol=1e-6)
+
+
+def test_a_uint16_image_too_far_is_inf_as_drake_converts_it(config, hand):
+    simulator, station, _, bus = hardware_rig(config, hand)
+    in_mm = np.full((480, 640), 500, np.uint16)
+    in_mm[:10, :10] = np.iinfo(np.uint16).max
+    bus.Publish(CHANNEL, image_message(in_mm, channel_type=lcmt_image.CHANNEL_TYPE_UINT16, compress=False,
+                                       padding=8).encode())
+    depth = wait_for_camera_image(simulator, station, "camera0").data[:, :, 0]
+    assert np.isinf(depth[:10, :10]).all() and np.isinf(depth).sum() == 100
+    assert np.all(depth[10:] == np.float32(0.5))
+
+
 @pytest.mark.parametrize("message, problem", [
     (image_message(np.ones((240, 320), np.float32)), "a 320x240 depth image; the camera's intrinsics are 640x480"),
     (image_message(np.zeros((480, 640, 4), np.uint8), lcmt_image.PIXEL_FORMAT_RGBA, lcmt_image.CHANNEL_TYPE_UINT8),
      "no depth image (pixel formats: RGBA)"),
     (image_message(np.ones((480, 640), np.float64), channel_type=lcmt_image.CHANNEL_TYPE_FLOAT64),
      "depth pixels of channel type FLOAT64; expected UINT16 (mm) or FLOAT32 (m)"),
-    (image_message(np.ones((480, 640), np.float32), compress=False),
-     "depth image compression NOT_COMPRESSED; expected ZLIB"),
-], ids=["wrong size", "color", "float64", "uncompressed"])
+    (broken(image_message(np.ones((480, 640), np.float32)), compression_method=lcmt_image.COMPRESSION_METHOD_JPEG),
+     "depth image compression JPEG; expected ZLIB or NOT_COMPRESSED"),
+    (broken(image_message(np.ones((480, 640), np.float32)), row_stride=640),
+     "a row stride of 640 bytes; a row of 640 float32 pixels is 2560"),
+    (broken(image_message(np.ones((480, 640), np.uint16), channel_type=lcmt_image.CHANNEL_TYPE_UINT16,
+                          compress=False), data=bytes(640 * 2 * 479)),
+     "the depth image holds 613120 bytes; 480 rows of 1280 bytes are 614400"),
+    (broken(image_message(np.ones((480, 640), np.float32)), data=b"not zlib"),
+     "the depth image's zlib data does not decompress"),
+], ids=["wrong size", "color", "float64", "jpeg", "short row stride", "truncated", "broken zlib"])
 def test_a_bad_camera_message_is_an_error_naming_the_channel(config, hand, message, problem):
     simulator, station, _, bus = hardware_rig(config, hand)
     bus.Publish(CHANNEL, message.encode())
