@@ -35,6 +35,9 @@ def _parser() -> argparse.ArgumentParser:
     source.add_argument("--cloud", type=Path,
                         help="a point cloud file, z up, metres (PLY, or NPZ with points [normals] [viewpoint]); "
                              "methods that work from a cloud alone only, no simulation")
+    grasp.add_argument("--viewpoint", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                       help="with --cloud: the camera's position in the cloud's frame (m), for a file that gives "
+                            "none, so the hand keeps out of the space behind what the camera saw")
     grasp.add_argument("--scale", type=float, default=1.0, help="metres per file unit (0.001 for millimetres)")
     grasp.add_argument("--method", default=None, help="grasp method (palmgrasp list methods; default: "
                                                       "tactile-refined, from a cloud palm-diffusion)")
@@ -195,6 +198,8 @@ def _not_meshcat_url(record: logging.LogRecord) -> bool:
 def _run(args) -> int:
     """Runs the parsed command; its exit status."""
     from diagrams.methods.registry import DEFAULT_CLOUD_METHOD, DEFAULT_METHOD
+    if args.command == "grasp" and args.viewpoint is not None and args.cloud is None:
+        raise ValueError("--viewpoint is the camera's position for --cloud; a mesh has no viewpoint")
     if args.command in ("grasp", "demo"):
         from diagrams.runs.manifest import check_output_directory
         check_output_directory(args.out)  # before the mesh is processed or a grasp proposed
@@ -206,7 +211,7 @@ def _run(args) -> int:
     elif args.command == "grasp" and args.cloud is not None:
         from diagrams.runs.cloud_grasps import grasp_cloud_file
         grasp_cloud_file(args.cloud, args.method or DEFAULT_CLOUD_METHOD, grasps=args.grasps,
-                         candidates=args.candidates, seed=args.seed, out=args.out)
+                         candidates=args.candidates, seed=args.seed, out=args.out, viewpoint=args.viewpoint)
     elif args.command == "grasp":
         from diagrams.runs.own_object import grasp_own_object
         grasp_own_object(args.mesh, args.scale, args.method or DEFAULT_METHOD, grasps=args.grasps,

@@ -12,7 +12,8 @@ back in F.
 
 A cloud file is a PLY (points, with ``nx ny nz`` vertex normals if it has them) or an NPZ with
 ``points`` (N, 3), optional ``normals`` (N, 3) and optional ``viewpoint`` (3,) (the camera's
-position), in metres. Missing normals are estimated with Drake (`PointCloud.EstimateNormals`)
+position), in metres; the viewpoint of a PLY (or of an NPZ without one) is given beside the
+file (``grasp --cloud FILE --viewpoint X Y Z``). Missing normals are estimated with Drake (`PointCloud.EstimateNormals`)
 and turned toward the viewpoint or, without one, away from the centroid, which is wrong on
 concave surfaces seen from outside them (the inside of a bowl): give normals or a viewpoint there.
 With a viewpoint the camera's view is rendered back from the cloud (`DepthView.from_cloud`) and
@@ -162,9 +163,11 @@ def read_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> 
     return cloud.points, cloud.normals
 
 
-def load_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> CloudFile:
+def load_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0, viewpoint=None) -> CloudFile:
     """A PLY or NPZ cloud file, checked (see the module doc), at most ``max_points`` of it (more
-    are downsampled, seeded by ``seed``), normals estimated where it has none."""
+    are downsampled, seeded by ``seed``), normals estimated where it has none; ``viewpoint``
+    (3,) is the camera's position for a file that gives none (a ValueError where the file
+    gives one too)."""
     path = Path(path)
     name = f"cloud file '{path}'"
     if not path.is_file():
@@ -175,11 +178,15 @@ def load_cloud_file(path: Path, max_points: int = MAX_POINTS, seed: int = 0) -> 
         raise ValueError(f"{name}: {problem}")
     try:
         if path.suffix.lower() == ".npz":
-            points, normals, viewpoint = _read_npz(path)
+            points, normals, file_viewpoint = _read_npz(path)
         else:
-            (points, normals), viewpoint = _read_ply(path), None
+            (points, normals), file_viewpoint = _read_ply(path), None
     except (OSError, ValueError, KeyError, IndexError, TypeError, zipfile.BadZipFile) as error:
         raise ValueError(f"{name}: unreadable ({error})") from None
+    if file_viewpoint is not None and viewpoint is not None:
+        raise ValueError(f"{name}: the file gives a viewpoint {np.asarray(file_viewpoint).tolist()} and so does "
+                         f"--viewpoint; give one")
+    viewpoint = file_viewpoint if viewpoint is None else viewpoint
     points, normals = check_cloud(points, normals, name)
     viewpoint = None if viewpoint is None else check_viewpoint(viewpoint, name)
     check_cloud_extent(points, name, convert_remedy("the file", "; grasp --cloud reads metres, --scale is for meshes"))
@@ -232,21 +239,23 @@ def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
 
 
 def grasp_cloud_file(path: Path, method: str, grasps: int = 8, candidates: int = 64, seed: int = 0,
-                     out: Path = Path("grasp_out")) -> list[dict]:
-    """``palmgrasp grasp --cloud FILE``: ``method``'s grasps for the cloud in ``path``, written
-    to ``out/grasps.json`` in the file's frame F (X_FH; no simulation: there is no object model
-    to simulate); returns the grasp records."""
+                     out: Path = Path("grasp_out"), viewpoint=None) -> list[dict]:
+    """``palmgrasp grasp --cloud FILE [--viewpoint X Y Z]``: ``method``'s grasps for the cloud in
+    ``path`` (seen from ``viewpoint`` in F, where the file gives none), written to
+    ``out/grasps.json`` in the file's frame F (X_FH; no simulation: there is no object model to
+    simulate); returns the grasp records."""
     start = time.perf_counter()
     if grasps <= 0 or candidates < grasps:
         raise ValueError(f"need --grasps > 0 and --candidates >= --grasps; got {grasps}, {candidates}")
-    cloud = load_cloud_file(path, seed=seed)
+    cloud = load_cloud_file(path, seed=seed, viewpoint=viewpoint)
     points, normals = cloud.points, cloud.normals
     if cloud.downsampled:
         print(f"cloud file '{path}': {cloud.downsampled}")
     hand = HandSpec.load()
     if cloud.viewpoint is None:
         print(f"cloud file '{path}': no viewpoint, so the space behind the cloud counts as free (give the camera's "
-              f"position as 'viewpoint' in an NPZ to keep the hand out of what it never saw)")
+              f"position with --viewpoint X Y Z, or as 'viewpoint' in an NPZ, to keep the hand out of what it never "
+              f"saw)")
     ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, f"cloud file '{path}'",
                                views=cloud.views)
     records = [grasp_record(index, q, score, hand, frame="F") for index, (q, score) in

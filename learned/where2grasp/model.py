@@ -89,11 +89,18 @@ class Where2Grasp(PretrainedModel):
 
     @torch.no_grad()
     def predict(self, points_O) -> np.ndarray:
-        """Scores (N,) of one cloud (N, 3) (or (B, N) of a batch), in eval mode, as numpy."""
+        """Scores (N,) of one cloud (N, 3) (or (B, N) of a batch), in eval mode, as numpy. A cloud
+        of fewer than `min_points` (a small object far from the camera) is scored with its
+        points repeated in turn up to that number, as the diffusion model sees such a cloud; a
+        point's score reads only where it is, so each copy scores alike."""
+        points = check_points(points_O)
+        count = points.shape[1]
+        if count < self.min_points:
+            points = points[:, torch.arange(self.min_points) % count]
         was = self.training
         self.eval()
         try:
-            s = self(points_O).cpu().numpy().astype(float)
+            s = self(points)[:, :count].cpu().numpy().astype(float)
         finally:
             self.train(was)
         return s[0] if np.ndim(points_O) == 2 else s

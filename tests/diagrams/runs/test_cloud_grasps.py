@@ -45,6 +45,14 @@ def test_grasps_follow_the_cloud_they_were_planned_on(hand, can):
     assert np.all(np.diff(here.scores) <= 0)
 
 
+def test_a_sparse_cloud_is_planned_from(hand, can):
+    """40 points (a small object far from the camera): fewer than either model's encoder sees,
+    more than `check_cloud`'s minimum; palm-diffusion plans from it."""
+    keep = np.random.default_rng(0).choice(len(can.points_O), 40, replace=False)
+    ranked = grasps_from_cloud("palm-diffusion", can.points_O[keep], can.normals_O[keep], hand, 16, 4, seed=0)
+    assert ranked.q.shape == (4, 29) and np.all(np.isfinite(ranked.q)) and np.all(np.diff(ranked.scores) <= 0)
+
+
 def test_cloud_files_with_and_without_normals(tmp_path, can):
     points, normals = can.points_O, can.normals_O
     read_points, read_normals = read_cloud_file(write_ply(tmp_path / "with.ply", points, normals))
@@ -55,6 +63,27 @@ def test_cloud_files_with_and_without_normals(tmp_path, can):
     _, toward = read_cloud_file(tmp_path / "cloud.npz")
     assert np.all(np.sum(toward * (np.array([0.0, 0.0, 1.0]) - points), axis=1) >= 0)
     assert np.allclose(np.linalg.norm(estimate_normals(points), axis=1), 1.0)
+
+
+def test_a_ply_seen_from_a_given_viewpoint_reads_as_the_npz_that_carries_it(tmp_path, can, capsys):
+    """``--viewpoint`` gives a PLY (bare points) the camera an NPZ carries: the same normals and
+    the same view; a file that carries one too is refused, and so is a viewpoint for a mesh."""
+    points, viewpoint = can.points_O, [0.0, 0.0, 1.0]
+    np.savez(tmp_path / "seen.npz", points=points, viewpoint=viewpoint)
+    carried = load_cloud_file(tmp_path / "seen.npz")
+    given = load_cloud_file(write_ply(tmp_path / "seen.ply", points), viewpoint=viewpoint)
+    assert np.allclose(given.points, carried.points, atol=1e-6) and np.allclose(given.viewpoint, viewpoint)
+    assert np.mean(np.sum(given.normals * carried.normals, axis=1) > 0.99) > 0.99
+    assert len(given.views) == 1 and np.allclose(given.views[0].depth, carried.views[0].depth, atol=1e-5)
+    assert load_cloud_file(tmp_path / "seen.ply").views == ()
+    with pytest.raises(ValueError, match=r"seen.npz': the file gives a viewpoint \[0.0, 0.0, 1.0\] and so does "
+                                         r"--viewpoint; give one"):
+        load_cloud_file(tmp_path / "seen.npz", viewpoint=viewpoint)
+    with pytest.raises(ValueError, match=r"seen.ply': viewpoint \[nan, 0.0, 1.0\] is not finite"):
+        load_cloud_file(tmp_path / "seen.ply", viewpoint=[np.nan, 0.0, 1.0])
+    assert main(["grasp", "--mesh", str(tmp_path / "can.stl"), "--viewpoint", "0", "0", "1",
+                 "--out", str(tmp_path / "out")]) == 2
+    assert "--viewpoint is the camera's position for --cloud; a mesh has no viewpoint" in capsys.readouterr().err
 
 
 def bad_file(folder, kind, points, normals):

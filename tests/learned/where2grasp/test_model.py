@@ -36,11 +36,21 @@ def test_scores_shape_and_range():
     (np.full((64, 3), np.nan), "non-finite"),
     (np.zeros((64, 2)), "expected shape"),
     (np.zeros(10), "expected shape"),
-    (np.zeros((4, 3)), "fewer than"),
 ])
 def test_bad_point_clouds(points, problem):
     with pytest.raises(ValueError, match=problem):
         tiny().predict(points)
+
+
+def test_a_cloud_smaller_than_the_encoder_groups_is_scored_with_its_points_repeated():
+    """10 points, 16 groups of 8: the model alone refuses them; ``predict`` scores them as the
+    cloud repeated to 16 points, where each copy scores alike."""
+    model, points = tiny(), cloud(10)
+    with pytest.raises(ValueError, match="points: 10 points, fewer than the 16 the encoder groups"):
+        model(points)
+    repeated = model(points[torch.arange(16) % 10][None])[0].detach().numpy()
+    assert np.allclose(repeated[:6], repeated[10:], atol=1e-6)
+    assert np.allclose(model.predict(points), repeated[:10], atol=1e-6)
 
 
 def test_save_and_from_pretrained_round_trip(tmp_path):
