@@ -10,12 +10,11 @@ Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgr
 --split unseen`` and `benchmarks/method_sr.py` take for the same seed, or ``report``, the first
 objects of the seen split's report holdout (or, to choose settings, its selection holdout;
 `diagrams.runs.objects.benchmark_objects`); ``--weights`` tries a diffusion method's candidate weights,
-on the selection holdout only. Views:
+on the selection holdout only. Views (`diagrams.runs.benchmark_clouds`):
 the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
-directions of a camera above a table (`diagrams.station.cameras.tabletop_directions`: the upper
-hemisphere of O, seeded per object and recorded with each grasp as ``view_directions_O``), 0.5 m
-away; one view is the first direction, two views fuse both. Each view's cloud is cropped, its
-normals estimated, 1024 points kept (`diagrams.station.cameras.capture_views`).
+directions of a camera above a table (the upper hemisphere of O, seeded per object and recorded
+with each grasp as ``view_directions_O``), 0.5 m away; one view is the first direction, two
+views fuse both. Each view's cloud is cropped, its normals estimated, 1024 points kept.
 Every cloud goes through the cloud-only path (`diagrams.runs.cloud_grasps.grasps_from_cloud`:
 the cloud frame K, no verifier, the cloud-based penetration stand-in; a view's cloud with its
 cameras' depth views, so the hand is kept out of the space they never saw; a method that
@@ -38,26 +37,15 @@ from diagrams.methods.diffusion import DiffusionMethod
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.protocol.verifier import GraspVerifier
+from diagrams.runs.benchmark_clouds import CLOUDS, benchmark_clouds
 from diagrams.runs.cloud_grasps import grasps_from_cloud
 from diagrams.runs.evaluation import method_error_record
 from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
-from diagrams.runs.objects import benchmark_objects, object_rng, worker_context
+from diagrams.runs.objects import benchmark_objects, worker_context
 from diagrams.runs.resumable import resume_object_records
-from diagrams.station.cameras import (
-    CAMERA_STATION,
-    VIEW_CENTRE_OFFSET,
-    VIEW_CROP_RADIUS,
-    VIEW_DISTANCE,
-    capture_views,
-    tabletop_directions,
-)
+from diagrams.station.cameras import VIEW_CENTRE_OFFSET
 from diagrams.station.config import load_station_config
-from diagrams.station.station import MakeGraspStation
-from learned.threads import torch_threads
-
-VIEWS = {"full": 0, "one view": 1, "two views": 2}
-CONDITIONS = tuple(VIEWS)
 
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
@@ -69,33 +57,22 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         if weights is not None:
             method.weights = Path(weights)
         asset = library.load(object_id)
-        camera_config = load_station_config(CAMERA_STATION)
-        station = MakeGraspStation(camera_config, hand, asset, tactile=False)
-        context = station.CreateDefaultContext()
-        rng = object_rng(seed, object_id)
-        directions = tabletop_directions(rng, 2)
-        with torch_threads(1):
-            views = [capture_views(station, context, camera_config.cameras, directions[:k], VIEW_DISTANCE,
-                                   VIEW_CROP_RADIUS)
-                     for k in (1, 2)]
+        clouds = benchmark_clouds(asset, hand, seed)
         runner = RolloutRunner(hand, asset, load_station_config())
         closes_hand = method.from_cloud_with_hand
         hand_closing = GraspVerifier(hand, asset, load_station_config()) if closes_hand else None
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
-    clouds = {"full": (asset.points_O, asset.normals_O, ()),
-              "one view": (views[0].points_O, views[0].normals_O, views[0].views),
-              "two views": (views[1].points_O, views[1].normals_O, views[1].views)}
     records = []
     for condition in conditions:
-        points, normals, depth_views = clouds[condition]
+        cloud = clouds[condition]
         common = {"object_id": object_id, "source": asset.source, "category": asset.category,
-                  "condition": condition, "cloud_points": len(points),
-                  "view_directions_O": directions[:VIEWS[condition]].tolist()}
+                  "condition": condition, "cloud_points": len(cloud.points_O),
+                  "view_directions_O": cloud.directions_O.tolist()}
         wall0, cpu0 = time.perf_counter(), time.process_time()
         try:
-            ranked = grasps_from_cloud(method, points, normals, hand, candidates, grasps, seed, object_id,
-                                       views=depth_views, verifier=hand_closing,
+            ranked = grasps_from_cloud(method, cloud.points_O, cloud.normals_O, hand, candidates, grasps, seed,
+                                       object_id, views=cloud.views, verifier=hand_closing,
                                        view_centre_offset=view_centre_offset)
         except ValueError as error:  # e.g. a degenerate cloud: G failed grasps
             failed = method_error_record(f"{type(error).__name__}: {error}", False, time.perf_counter() - wall0,
@@ -104,7 +81,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             continue
         records += [{**common, "grasp_index": i, **runner.run(q, disturbance=False).to_record()}
                     for i, q in enumerate(ranked.q)]
-    seconds = [views[0].seconds, views[1].seconds / 2]
+    seconds = [clouds["one view"].seconds_per_view, clouds["two views"].seconds_per_view]
     return object_id, [{**r, "view_seconds": seconds} for r in records], None
 
 
@@ -114,7 +91,7 @@ def main():
     parser.add_argument("--split", choices=("unseen", "report", "selection"), default="unseen",
                         help="unseen objects, or the seen split's report or selection holdout (choose settings on "
                              "the selection holdout only)")
-    parser.add_argument("--conditions", nargs="+", choices=CONDITIONS, default=list(CONDITIONS))
+    parser.add_argument("--conditions", nargs="+", choices=CLOUDS, default=list(CLOUDS))
     parser.add_argument("--view-centre-offset", type=float, default=VIEW_CENTRE_OFFSET,
                         help="how far behind a view's centroid the cloud frame K lies, in shadow depths")
     parser.add_argument("--weights", type=Path, default=None,

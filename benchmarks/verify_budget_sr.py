@@ -3,11 +3,14 @@ k = 1, 2, 4, 8, with the actor on and off, beside palm-diffusion from the same c
 proxy's ranking alone (k = 0), on the same objects, candidates and verifications.
 
     python benchmarks/verify_budget_sr.py [--split unseen] [--objects 100] [--grasps 8]
-        [--candidates 64] [--budgets 1 2 4 8] [--seed 0] [--workers N] [--out runs/verify_budget_sr]
-        [--compare results/tables/unseen/tactile-refined ...]
+        [--candidates 64] [--budgets 1 2 4 8] [--cloud full|"one view"|"two views"] [--seed 0]
+        [--workers N] [--out runs/verify_budget_sr] [--compare results/tables/unseen/tactile-refined ...]
 
 Per object: palm-diffusion proposes the candidate budget from the cloud alone (the object's
-whole surface cloud, as ``palmgrasp eval`` gives), the no-tactile critic orders those that pass
+whole surface cloud in O, as ``palmgrasp eval`` gives it, or with ``--cloud`` what one camera
+view or two fused views of it show, the views of `benchmarks/partial_view_sr.py`
+(`diagrams.runs.benchmark_clouds`), planned in the cloud frame K with the cameras' depth views as
+``palmgrasp pick`` plans; the hand closes on the true object), the no-tactile critic orders those that pass
 the cloud's pre-check (`diagrams.methods.budgeted.split_for_verification`), the hand settles and
 closes at the best max(k) once (`GraspVerifier`, protocol phases 1-3), and for each k the first k
 signatures are refined (`refine_split`; actor off: the tactile critic re-ranks them unmoved),
@@ -41,11 +44,14 @@ from diagrams.methods.budgeted import RANKING, RANKINGS, VerificationSplit, refi
 from diagrams.methods.refined import settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
+from diagrams.runs.benchmark_clouds import CLOUDS, benchmark_clouds
+from diagrams.runs.cloud_grasps import VerifierInCloudFrame
 from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import benchmark_objects, worker_context
 from diagrams.runs.propose import grasp_request
 from diagrams.runs.resumable import resume_object_records
+from diagrams.station.cameras import cloud_frame
 from diagrams.station.config import load_station_config
 from learned.threads import torch_threads
 
@@ -58,38 +64,46 @@ def condition_name(k: int, actor: bool, ranking: str = RANKING) -> str:
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     """(id, records of every condition, error) of one object, in a worker."""
-    object_id, grasps, candidates, budgets, seed = task
+    object_id, grasps, candidates, budgets, seed, cloud_name = task
     try:
         library, hand = worker_context()
         asset = library.load(object_id)
         config = load_station_config()
         method = make_method("palm-diffusion")
+        cloud = benchmark_clouds(asset, hand, seed, (cloud_name,))[cloud_name]
+        p_OK = cloud_frame(cloud.points_O, cloud.views).translation() if cloud.views else np.zeros(3)
+        points_K, normals, views_K = cloud.points_O - p_OK, cloud.normals_O, tuple(v.moved(p_OK) for v in cloud.views)
         request = grasp_request(method, asset, hand, config, candidates, grasps, seed)
+        request = dataclasses.replace(request, points_O=points_K, normals_O=normals, views=views_K)
+        hand_K = VerifierInCloudFrame(request.verifier, p_OK)
         runner = RolloutRunner(hand, asset, config)
         with torch_threads(1):
             cpu0 = time.process_time()
             base = method.propose(dataclasses.replace(request, verifier=None, num_grasps=candidates)).q
             cpu1 = time.process_time()
-            split = split_for_verification(base, asset.points_O, asset.normals_O, hand, max(budgets))
+            split = split_for_verification(base, points_K, normals, hand, max(budgets), views=views_K)
             cpu2 = time.process_time()
-            verified = [settle_close(request.verifier, q) for q in split.to_verify]
+            verified = [settle_close(hand_K, q) for q in split.to_verify]
             ranked = {BASE: (base[:grasps], 0.0), PROXY: (_proxy_order(split)[:grasps], 0.0)}
             for k, actor, ranking in itertools.product(budgets, (True, False), RANKINGS):
                 cpu3 = time.process_time()
-                refined, _ = refine_split(_first(split, k), verified[:k], asset.points_O, asset.normals_O, hand,
-                                          grasps, actor, ranking=ranking)
+                refined, _ = refine_split(_first(split, k), verified[:k], points_K, normals, hand, grasps, actor,
+                                          ranking=ranking, views=views_K)
                 ranked[condition_name(k, actor, ranking)] = (refined.q, time.process_time() - cpu3)
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
     closing = [np.nan if v is None or v.precheck_failure else v.closed_at for v in verified]
     rollouts: dict[bytes, dict] = {}
     records = []
-    for condition, (q_all, refine_cpu) in ranked.items():
+    for condition, (q_K, refine_cpu) in ranked.items():
         k = int(condition.split()[0][2:]) if condition.startswith("k=") else 0
         cost = {"base_cpu_s": cpu1 - cpu0, "proxy_cpu_s": cpu2 - cpu1 if condition != BASE else 0.0,
-                "refine_cpu_s": refine_cpu, "closing_sim_s": float(np.nansum(closing[:k])), "verified": k}
-        for i, q in enumerate(q_all):
-            key = np.asarray(q, dtype=float).tobytes()
+                "refine_cpu_s": refine_cpu, "closing_sim_s": float(np.nansum(closing[:k])), "verified": k,
+                "view_seconds": cloud.seconds_per_view * len(cloud.views)}
+        q_O = np.array(q_K, dtype=float)
+        q_O[:, :3] += p_OK  # K and O share their axes
+        for i, q in enumerate(q_O):
+            key = q.tobytes()
             if key not in rollouts:
                 rollouts[key] = runner.run(q, disturbance=False).to_record()
             records.append({"object_id": object_id, "source": asset.source, "category": asset.category,
@@ -137,6 +151,8 @@ def main():
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
     parser.add_argument("--budgets", type=int, nargs="+", default=[1, 2, 4, 8])
+    parser.add_argument("--cloud", choices=CLOUDS, default="full",
+                        help="plan from the whole surface cloud, or from one or two camera views")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/verify_budget_sr"))
@@ -149,9 +165,10 @@ def main():
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     records = resume_object_records(_object_records, ids, (args.grasps, args.candidates, sorted(args.budgets),
-                                                            args.seed), args.out, settings, args.workers)
+                                                            args.seed, args.cloud), args.out, settings, args.workers)
     print(f"{args.split}: {len({r['object_id'] for r in records})} objects, G = {args.grasps} of {args.candidates}, "
-          f"from the whole surface cloud ({time.perf_counter() - start:.0f} s this run; "
+          f"from {'the whole surface cloud' if args.cloud == 'full' else args.cloud} "
+          f"({time.perf_counter() - start:.0f} s this run; "
           f"{len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
     groups = {c: [r for r in records if r["condition"] == c] for c in dict.fromkeys(r["condition"] for r in records)}
     for condition, group in groups.items():

@@ -1,0 +1,69 @@
+"""The clouds a benchmark plans from: an object's whole surface cloud, and what the camera of
+``diagrams/station/camera_station.yaml`` sees of it from two fixed, seeded directions of a
+camera above a table (`diagrams.station.cameras.tabletop_directions`, the upper hemisphere of
+O, seeded per object), 0.5 m away: one view (the first direction) and two fused views, each
+cropped, normals estimated, 1024 points kept (`diagrams.station.cameras.capture_views`), with
+its cameras' depth views."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from diagrams.runs.objects import object_rng
+from diagrams.station.cameras import (
+    CAMERA_STATION,
+    VIEW_CROP_RADIUS,
+    VIEW_DISTANCE,
+    capture_views,
+    tabletop_directions,
+)
+from diagrams.station.config import load_station_config
+from diagrams.station.station import MakeGraspStation
+from hand_models import HandSpec
+from learned.points.free_space import DepthView
+from learned.threads import torch_threads
+from object_models import ObjectAsset
+
+VIEWS = {"full": 0, "one view": 1, "two views": 2}  # each cloud's number of camera views
+CLOUDS = tuple(VIEWS)
+
+
+@dataclasses.dataclass(frozen=True)
+class BenchmarkCloud:
+    """One cloud of an object in O: points and normals (N, 3), its cameras' depth views (none
+    for the whole surface), the directions they looked from (V, 3) and the seconds the camera
+    took per view (render, cloud, normals, depth view)."""
+
+    points_O: np.ndarray
+    normals_O: np.ndarray
+    views: tuple[DepthView, ...]
+    directions_O: np.ndarray
+    seconds_per_view: float
+
+
+def benchmark_clouds(asset: ObjectAsset, hand: HandSpec, seed: int, clouds=CLOUDS) -> dict[str, BenchmarkCloud]:
+    """``asset``'s clouds named in ``clouds`` (of `CLOUDS`), the directions seeded by ``seed``
+    and the object's id (`object_rng`), so every benchmark and resume sees the same views; a
+    view that sees too little of the object is `capture_views`' ValueError."""
+    unknown = sorted(set(clouds) - set(CLOUDS))
+    if unknown:
+        raise ValueError(f"clouds {unknown}: expected some of {list(CLOUDS)}")
+    directions = tabletop_directions(object_rng(seed, asset.id), max(VIEWS.values()))
+    out = {}
+    if "full" in clouds:
+        out["full"] = BenchmarkCloud(asset.points_O, asset.normals_O, (), directions[:0], 0.0)
+    if any(VIEWS[name] for name in clouds):
+        camera_config = load_station_config(CAMERA_STATION)
+        station = MakeGraspStation(camera_config, hand, asset, tactile=False)
+        context = station.CreateDefaultContext()
+        for name in clouds:
+            count = VIEWS[name]
+            if count:
+                with torch_threads(1):
+                    seen = capture_views(station, context, camera_config.cameras, directions[:count],
+                                         VIEW_DISTANCE, VIEW_CROP_RADIUS)
+                out[name] = BenchmarkCloud(seen.points_O, seen.normals_O, seen.views, directions[:count],
+                                           seen.seconds / count)
+    return out
