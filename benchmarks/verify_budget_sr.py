@@ -45,13 +45,12 @@ from diagrams.methods.refined import settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.benchmark_clouds import CLOUDS, benchmark_clouds
-from diagrams.runs.cloud_grasps import VerifierInCloudFrame
+from diagrams.runs.cloud_grasps import VerifierInCloudFrame, in_cloud_frame
 from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import benchmark_objects, worker_context
 from diagrams.runs.propose import grasp_request
 from diagrams.runs.resumable import resume_object_records
-from diagrams.station.cameras import cloud_frame
 from diagrams.station.config import load_station_config
 from learned.threads import torch_threads
 
@@ -71,8 +70,9 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         config = load_station_config()
         method = make_method("palm-diffusion")
         cloud = benchmark_clouds(asset, hand, seed, (cloud_name,))[cloud_name]
-        p_OK = cloud_frame(cloud.points_O, cloud.views).translation() if cloud.views else np.zeros(3)
-        points_K, normals, views_K = cloud.points_O - p_OK, cloud.normals_O, tuple(v.moved(p_OK) for v in cloud.views)
+        p_OK, points_K, views_K = (in_cloud_frame(cloud.points_O, cloud.views) if cloud.views
+                                   else (np.zeros(3), cloud.points_O, ()))  # the whole cloud: in O, as eval has it
+        normals = cloud.normals_O
         request = grasp_request(method, asset, hand, config, candidates, grasps, seed)
         request = dataclasses.replace(request, points_O=points_K, normals_O=normals, views=views_K)
         hand_K = VerifierInCloudFrame(request.verifier, p_OK)

@@ -105,6 +105,14 @@ class VerifierInCloudFrame:
         return dataclasses.replace(verified, q=q_K)
 
 
+def in_cloud_frame(points_F: np.ndarray, views: tuple[DepthView, ...] = (),
+                   view_centre_offset: float = VIEW_CENTRE_OFFSET) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """(p_FK, the points in K, the views in K) of a cloud in F: its cloud frame K (`cloud_frame`,
+    the same axes as F)."""
+    p_FK = cloud_frame(points_F, views, view_centre_offset).translation()
+    return p_FK, points_F - p_FK, tuple(view.moved(p_FK) for view in views)
+
+
 def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: HandSpec, candidates: int, grasps: int,
                       seed: int, name: str = "cloud", max_points: int = MAX_POINTS,
                       views: tuple[DepthView, ...] = (), verifier: GraspVerifier | None = None,
@@ -126,10 +134,10 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     check_cloud_extent(points_F, name, convert_remedy("the points"))
     keep = downsample_index(points_F, max_points, np.random.default_rng([seed, 1]))
     points_F, normals_F = points_F[keep], normals_F[keep]
-    p_FK = cloud_frame(points_F, views, view_centre_offset).translation()
+    p_FK, points_K, views_K = in_cloud_frame(points_F, views, view_centre_offset)
     hand_K = None if verifier is None else VerifierInCloudFrame(verifier, p_FK)
-    request = GraspRequest(points_F - p_FK, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
-                           verifier=hand_K, views=tuple(view.moved(p_FK) for view in views))
+    request = GraspRequest(points_K, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
+                           verifier=hand_K, views=views_K)
     ranked = checked_proposal(instance, request)
     q_F = ranked.q.copy()
     q_F[:, :3] += p_FK  # K and F share their axes
