@@ -32,7 +32,7 @@ from torch import nn
 from hand_models import GRASP_DIM, HandSpec, matrix_to_rotation_6d, rotation_6d_to_matrix
 from learned.diffusion import Denoiser, DenoiserConfig, NoiseSchedule, ScheduleConfig, sample, x0_loss
 from learned.points.cloud_checks import check_cloud
-from learned.points.ops import farthest_point_sample
+from learned.points.ops import farthest_point_sample, repeated_index
 from learned.points.pointnet2 import PointNet2Config, PointNet2Encoder
 from learned.pretrained import SHIPPED_WEIGHTS, PretrainedModel
 from learned.where2grasp.model import check_points, sample_anchors
@@ -247,7 +247,7 @@ class GraspDiffusion(PretrainedModel):
         (a small object far from the camera) every point, repeated in turn up to that number."""
         n = self.config.num_points
         if len(points) < n:
-            return torch.arange(n, device=points.device) % len(points)
+            return repeated_index(len(points), n, points.device)
         return farthest_point_sample(points[None], n)[0]
 
     def _subsample(self, points: torch.Tensor) -> torch.Tensor:

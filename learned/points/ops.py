@@ -1,4 +1,5 @@
-"""Batched point-cloud operations in plain torch (any device): FPS, KNN, ball query, grouping, 3-NN interpolation."""
+"""Batched point-cloud operations in plain torch (any device): FPS, KNN, ball query, grouping, 3-NN
+interpolation, and the repetition of a cloud too small for an encoder."""
 
 import torch
 
@@ -27,6 +28,13 @@ def farthest_point_sample(p: torch.Tensor, num: int, generator: torch.Generator 
         distance = torch.minimum(distance, d)
         current = distance.argmax(-1)
     return index
+
+
+def repeated_index(count: int, num: int, device=None) -> torch.Tensor:
+    """Indices (num,) of a cloud of ``count`` < ``num`` points, each point repeated in turn up to
+    ``num``: how the models see a cloud smaller than their encoder takes (a small object far
+    from the camera)."""
+    return torch.arange(num, device=device) % count
 
 
 def gather_points(p: torch.Tensor, index: torch.Tensor) -> torch.Tensor:

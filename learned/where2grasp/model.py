@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from learned.points.ops import gather_points, interpolate, knn
+from learned.points.ops import gather_points, interpolate, knn, repeated_index
 from learned.points.point_mae import PointMAEConfig, PointMAEEncoder
 from learned.pretrained import SHIPPED_WEIGHTS, PretrainedModel
 from learned.tensor_files import load_state_checked
@@ -90,13 +90,13 @@ class Where2Grasp(PretrainedModel):
     @torch.no_grad()
     def predict(self, points_O) -> np.ndarray:
         """Scores (N,) of one cloud (N, 3) (or (B, N) of a batch), in eval mode, as numpy. A cloud
-        of fewer than `min_points` (a small object far from the camera) is scored with its
-        points repeated in turn up to that number, as the diffusion model sees such a cloud; a
-        point's score reads only where it is, so each copy scores alike."""
+        of fewer than `min_points` is scored with its points repeated up to that number
+        (`repeated_index`, as the diffusion model sees it); a point's score reads only where it
+        is, so each copy scores alike."""
         points = check_points(points_O)
         count = points.shape[1]
         if count < self.min_points:
-            points = points[:, torch.arange(self.min_points) % count]
+            points = points[:, repeated_index(count, self.min_points, points.device)]
         was = self.training
         self.eval()
         try:
