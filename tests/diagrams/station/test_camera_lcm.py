@@ -158,21 +158,12 @@ def test_an_image_uncompressed_or_with_padded_rows_reads_as_the_packed_zlib_one(
                                                padding=pad, utime=utime).encode())
             images.append(wait_for_camera_image(simulator, station, "camera0").data[:, :, 0].copy())
         assert np.array_equal(images[0], images[1])
-    in_m_read = images[1]
-    assert np.array_equal(in_m_read, in_m)
+        if channel_type == lcmt_image.CHANNEL_TYPE_UINT16:  # m as Drake converts mm: 65535 too far, inf
+            assert np.isinf(images[1][:10, :10]).all() and np.isinf(images[1]).sum() == 100
+            assert np.all(images[1][10:] == np.float32(0.5))
+    assert np.array_equal(images[1], in_m)
     cloud = station.GetOutputPort("camera0.point_cloud").Eval(station.GetMyContextFromRoot(simulator.get_context()))
     assert np.allclose(np.sort(cloud.xyzs()[2]), np.sort(-1.0 - in_m.ravel()), atol=1e-6)
-
-
-def test_a_uint16_image_too_far_is_inf_as_drake_converts_it(config, hand):
-    simulator, station, _, bus = hardware_rig(config, hand)
-    in_mm = np.full((480, 640), 500, np.uint16)
-    in_mm[:10, :10] = np.iinfo(np.uint16).max
-    bus.Publish(CHANNEL, image_message(in_mm, channel_type=lcmt_image.CHANNEL_TYPE_UINT16, compress=False,
-                                       padding=8).encode())
-    depth = wait_for_camera_image(simulator, station, "camera0").data[:, :, 0]
-    assert np.isinf(depth[:10, :10]).all() and np.isinf(depth).sum() == 100
-    assert np.all(depth[10:] == np.float32(0.5))
 
 
 @pytest.mark.parametrize("message, problem", [
