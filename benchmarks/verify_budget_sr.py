@@ -57,13 +57,15 @@ from learned.threads import torch_threads
 BASE, PROXY = "palm-diffusion (cloud)", "proxy only (k=0)"
 
 
-def condition_name(k: int, actor: bool, ranking: str = RANKING) -> str:
-    return f"k={k}" + ("" if ranking == "verified-first" else f" {ranking}") + ("" if actor else " actor off")
+def condition_name(k: int, actor: bool, ranking: str = RANKING, margin: float = 0.0) -> str:
+    return (f"k={k}" + ("" if ranking == "verified-first" else f" {ranking}") + ("" if actor else " actor off")
+            + (f" margin {margin:g}" if margin else ""))
 
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     """(id, records of every condition, error) of one object, in a worker."""
-    object_id, grasps, candidates, budgets, seed, cloud_name = task
+    object_id, grasps, candidates, budgets, seed, cloud_name, margins = task
+    actors = [(True, 0.0), (False, 0.0), *((True, margin) for margin in margins)]
     try:
         library, hand = worker_context()
         asset = library.load(object_id)
@@ -85,11 +87,11 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             cpu2 = time.process_time()
             verified = [settle_close(hand_K, q) for q in split.to_verify]
             ranked = {BASE: (base[:grasps], 0.0), PROXY: (_proxy_order(split)[:grasps], 0.0)}
-            for k, actor, ranking in itertools.product(budgets, (True, False), RANKINGS):
+            for k, (actor, margin), ranking in itertools.product(budgets, actors, RANKINGS):
                 cpu3 = time.process_time()
                 refined, _ = refine_split(_first(split, k), verified[:k], points_K, normals, hand, grasps, actor,
-                                          ranking=ranking, views=views_K)
-                ranked[condition_name(k, actor, ranking)] = (refined.q, time.process_time() - cpu3)
+                                          ranking=ranking, views=views_K, min_gain=margin)
+                ranked[condition_name(k, actor, ranking, margin)] = (refined.q, time.process_time() - cpu3)
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
     closing = [np.nan if v is None or v.precheck_failure else v.closed_at for v in verified]
@@ -154,6 +156,8 @@ def main():
     parser.add_argument("--cloud", choices=CLOUDS, default="full",
                         help="plan from the whole surface cloud, or from one or two camera views")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--margins", type=float, nargs="*", default=[],
+                        help="the actor also with these acceptance margins (each > 0; `refine`'s min_gain)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/verify_budget_sr"))
     parser.add_argument("--compare", type=Path, nargs="*", default=[],
@@ -161,11 +165,15 @@ def main():
     args = parser.parse_args()
     if min(args.budgets) < 1 or max(args.budgets) > args.candidates:
         parser.error(f"--budgets {args.budgets}: each k must be 1 to --candidates {args.candidates}")
-    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")}
+    if any(margin <= 0 for margin in args.margins):
+        parser.error(f"--margins {args.margins}: each margin must be > 0 (0 is the actor on)")
+    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")
+                and (k != "margins" or args.margins)}  # records from before --margins stay comparable
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     records = resume_object_records(_object_records, ids, (args.grasps, args.candidates, sorted(args.budgets),
-                                                            args.seed, args.cloud), args.out, settings, args.workers)
+                                                            args.seed, args.cloud, tuple(args.margins)),
+                                     args.out, settings, args.workers)
     print(f"{args.split}: {len({r['object_id'] for r in records})} objects, G = {args.grasps} of {args.candidates}, "
           f"from {'the whole surface cloud' if args.cloud == 'full' else args.cloud} "
           f"({time.perf_counter() - start:.0f} s this run; "
@@ -178,10 +186,11 @@ def main():
               f"{_cost_line(group)}; reasons {summary['reasons']}")
         for source, rates in summary["by_source"].items():
             print(f"{'':<26}{source:<14} {format_rates(rates)}")
-    for k, ranking in itertools.product(sorted(args.budgets), RANKINGS):
-        on, off = groups.get(condition_name(k, True, ranking), []), groups.get(condition_name(k, False, ranking), [])
+    for k, ranking, margin in itertools.product(sorted(args.budgets), RANKINGS, [0.0, *args.margins]):
+        name = condition_name(k, True, ranking, margin)
+        on, off = groups.get(name, []), groups.get(condition_name(k, False, ranking), [])
         rank0 = [[r for r in group if r["grasp_index"] == 0] for group in (on, off)]
-        print(f"actor at {condition_name(k, True, ranking)}: on - off "
+        print(f"actor at {name}: on - off "
               f"{format_difference(paired_difference(on, off, args.seed))}; the executed grasp "
               f"{format_difference(paired_difference(*rank0, args.seed))}; a perfect actor: "
               f"{_ceiling(off, k, args.grasps)}")

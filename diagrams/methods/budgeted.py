@@ -81,12 +81,14 @@ def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals
 
 
 class BudgetedTactileRefined(TactileRefinedMethod):
-    """The module doc's method with budget ``verify`` (k) and the actor on or off."""
+    """The module doc's method with budget ``verify`` (k), the actor on or off, and the actor's
+    acceptance ``margin`` (`learned.refiner.model.refine`'s min_gain; 0: any strict gain)."""
 
     base, weights = "palm-diffusion", REFINER_WEIGHTS[0]
     from_cloud_with_hand = True
     verify: int
     actor: bool = True
+    margin: float = 0.0
 
     def load_weights(self):
         """The full pipeline's weights and the proxy's."""
@@ -108,20 +110,21 @@ class BudgetedTactileRefined(TactileRefinedMethod):
         verified = [settle_close(request.verifier, q) for q in split.to_verify]
         verify_s = time.perf_counter() - start - base_s
         ranked, self.stats = refine_split(split, verified, request.points_O, request.normals_O, request.hand,
-                                          request.num_grasps, self.actor, views=request.views)
+                                          request.num_grasps, self.actor, views=request.views, min_gain=self.margin)
         self.stats.base_s, self.stats.verify_s = base_s, verify_s
         return ranked
 
 
 def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
                  actor: bool = True, protocol: ProtocolConfig | None = None, ranking: str = RANKING,
-                 views: tuple[DepthView, ...] = ()) -> tuple[RankedGrasps, RefinementStats]:
+                 views: tuple[DepthView, ...] = (), min_gain: float = 0.0) -> tuple[RankedGrasps, RefinementStats]:
     """Step 3 of the module doc: ``verified`` holds the signature read at each of
     ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read); a refined grasp is
     kept where it passes the cloud's pre-check stand-in (with the ``views``). ``ranking``
     "verified-first" puts every verified candidate before the unverified ones; "merged" ranks
     both by their critic's lower confidence bound, the tactile critic's for a verified one and
-    the proxy's for the rest, so a verified candidate the hand found wanting gives way."""
+    the proxy's for the rest, so a verified candidate the hand found wanting gives way.
+    ``min_gain``: the actor's acceptance margin (`learned.refiner.model.refine`)."""
     if ranking not in RANKINGS:
         raise ValueError(f"refine_split: ranking '{ranking}': one of {RANKINGS}")
     protocol = protocol if protocol is not None else ProtocolConfig()
@@ -131,9 +134,11 @@ def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, 
     unverified, failed = split.unverified, np.concatenate([split.to_verify[~good], split.failed])
     if ranking == "verified-first":
         return refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand, num_grasps,
-                               precheck.passes, actor=actor, rest=np.concatenate([unverified, failed]))
+                               precheck.passes, actor=actor, rest=np.concatenate([unverified, failed]),
+                               min_gain=min_gain)
     ranked, stats = refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand,
-                                    int(good.sum()), precheck.passes, actor=actor, rest=np.zeros((0, 29)))
+                                    int(good.sum()), precheck.passes, actor=actor, rest=np.zeros((0, 29)),
+                                    min_gain=min_gain)
     proxy = split.proxy[len(split.to_verify):]
     score = np.concatenate([ranked.scores, proxy, np.full(len(failed), -np.inf)])
     order = np.argsort(-score[: len(score) - len(failed)], kind="stable")

@@ -151,12 +151,13 @@ def refine_passing(refiner: TactileRefiner, start: np.ndarray, z_t, cloud, hand:
 def refine_verified(refiner: TactileRefiner, encoder: TactileEncoder | None, candidates: np.ndarray,
                     verified: list[VerifiedGrasp | None], good: np.ndarray, points_O: np.ndarray, hand: HandSpec,
                     num_grasps: int, passes: Callable[[np.ndarray], np.ndarray], actor: bool = True,
-                    rest: np.ndarray | None = None) -> tuple[RankedGrasps, RefinementStats]:
+                    rest: np.ndarray | None = None, min_gain: float = 0.0) -> tuple[RankedGrasps, RefinementStats]:
     """Steps 2-4 of the module doc: the best ``num_grasps`` of candidates (n, 29) whose
     signatures ``verified`` (n; None where not read) were read where ``good`` (n, bool), then
     ``rest`` (m, 29; default: the candidates not ``good``, in their order) unscored.
     ``passes(q)`` is the pre-check a refined grasp must pass (else it falls back to its
-    candidate); ``actor=False`` keeps every candidate as it is (the critic re-ranks them)."""
+    candidate); ``actor=False`` keeps every candidate as it is (the critic re-ranks them);
+    ``min_gain`` is `refine`'s acceptance margin."""
     start_s = time.perf_counter()
     stats = RefinementStats(verified=int(good.sum()))
     rest = candidates[~good] if rest is None else rest
@@ -171,7 +172,8 @@ def refine_verified(refiner: TactileRefiner, encoder: TactileEncoder | None, can
             z_t = encoder(np.stack([verified[i].pressure for i in np.flatnonzero(good)]),
                           np.stack([verified[i].theta for i in np.flatnonzero(good)]))
     steps = (JOINT_STEPS, POSE_STEPS) if actor else (0, 0)
-    final, moved, refined = refine_passing(refiner, candidates[good], z_t, cloud, hand, passes, *steps)
+    final, moved, refined = refine_passing(refiner, candidates[good], z_t, cloud, hand, passes, *steps,
+                                           min_gain=min_gain)
     stats.fell_back = int((~refined.refused.numpy()).sum() - moved.sum())
     stats.moved = int(moved.sum())
     score, mean, std = critic_score(refiner, final, z_t, cloud)

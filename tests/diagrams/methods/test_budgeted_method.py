@@ -26,9 +26,11 @@ def test_k_candidates_are_settle_closed_and_the_model_is_never_pre_checked(hand,
     assert method_info(name).tactile and not method_info(name).from_cloud
 
 
-def test_the_actor_off_keeps_every_verified_candidate(hand, can):
+@pytest.mark.parametrize("setting", [{"actor": False}, {"margin": 1.0}])  # no critic gains more than 1
+def test_the_actor_off_or_a_margin_past_any_gain_keeps_every_verified_candidate(hand, can, setting):
     method = make_method("tactile-refined-k2")
-    method.actor = False
+    for name, value in setting.items():
+        setattr(method, name, value)
     request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
     ranked = checked_proposal(method, request)
     refined = ranked.details["refined"]
