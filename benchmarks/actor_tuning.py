@@ -70,7 +70,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         with torch_threads(1):
             base = method.propose(dataclasses.replace(request, verifier=None, num_grasps=candidates)).q
             split = split_for_verification(base, asset.points_O, asset.normals_O, hand, verify)
-            verified = [settle_close(request.verifier, q) for q in split.to_verify]
+            verified = [settle_close(request.verifier, q, precheck=False) for q in split.to_verify]
             good = np.array([v is not None and v.precheck_failure is None for v in verified], dtype=bool)
             start = split.to_verify[good]
             if not len(start):

@@ -85,7 +85,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             cpu1 = time.process_time()
             split = split_for_verification(base, points_K, normals, hand, max(budgets), views=views_K)
             cpu2 = time.process_time()
-            verified = [settle_close(hand_K, q) for q in split.to_verify]
+            verified = [settle_close(hand_K, q, precheck=False) for q in split.to_verify]
             ranked = {BASE: (base[:grasps], 0.0), PROXY: (_proxy_order(split)[:grasps], 0.0)}
             for k, (actor, margin), ranking in itertools.product(budgets, actors, RANKINGS):
                 cpu3 = time.process_time()

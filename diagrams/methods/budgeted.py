@@ -7,7 +7,8 @@ For one object, `BudgetedTactileRefined`
 2. scores every candidate that passes that stand-in with the stability proxy, the shipped
    critic without tactile input (``refined-no-tactile``'s ensemble: q and the cloud, no
    closing), and verifies the best k (`split_for_verification`): the hand settles and closes
-   at each through the request's verifier, which returns the joint angles and taxel pressures
+   at each through the request's verifier (``precheck=False``: wherever it is told, as a real
+   hand closes, never refused by the model's penetration test), which returns the joint angles and taxel pressures
    (in a diagram, `diagrams.pipeline.verification.GraspVerification` reads them from the
    hand's ports instead);
 3. refines the verified candidates on their signatures (`refine_verified`: the
@@ -107,7 +108,7 @@ class BudgetedTactileRefined(TactileRefinedMethod):
         split = split_for_verification(candidates, request.points_O, request.normals_O, request.hand, self.verify,
                                        views=request.views)
         base_s = time.perf_counter() - start
-        verified = [settle_close(request.verifier, q) for q in split.to_verify]
+        verified = [settle_close(request.verifier, q, precheck=False) for q in split.to_verify]
         verify_s = time.perf_counter() - start - base_s
         ranked, self.stats = refine_split(split, verified, request.points_O, request.normals_O, request.hand,
                                           request.num_grasps, self.actor, views=request.views, min_gain=self.margin)

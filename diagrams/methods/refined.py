@@ -196,13 +196,16 @@ def critic_score(refiner: TactileRefiner, q: np.ndarray, z_t, cloud) -> tuple[np
     return (mean - std if RANKING == "lcb" else mean), mean, std
 
 
-def settle_close(verifier: GraspVerifier, q):
-    """The verified grasp, or None where the simulation failed (it then ranks with the
-    candidates that failed the pre-check)."""
+def settle_close(verifier: GraspVerifier, q, precheck: bool = True):
+    """The verified grasp (`GraspVerifier.settle_close`'s ``precheck``), or None where the
+    simulation failed or diverged (joint angles or pressures not finite); it then ranks with the
+    candidates that failed the pre-check."""
     try:
-        return verifier.settle_close(q)
+        verified = verifier.settle_close(q, precheck)
     except (RuntimeError, ValueError):
         return None
+    read = [values for values in (verified.theta, verified.pressure) if values is not None]
+    return verified if all(np.all(np.isfinite(values)) for values in read) else None
 
 
 class TactileRefined(TactileRefinedMethod):

@@ -59,13 +59,18 @@ class PreCheck:
         """Whether each grasp q (B, 29) passes phase 1."""
         return passes_penetration(self.depths(q), self.protocol)
 
-    def check(self, q: np.ndarray) -> tuple[GraspOutcome | None, float]:
-        """(an `invalid` or `penetration` failure or None, the penetration depth in m)."""
+    def invalid(self, q: np.ndarray) -> GraspOutcome | None:
+        """An `invalid` failure where q's joints are outside their limits, else None (no model read)."""
         _, theta = grasp_to_rigid_transform(np.asarray(q, dtype=float))
         violated = self.violated_joints(theta)
-        if violated:
-            return GraspOutcome(False, INVALID, detail=f"joints outside their limits: {', '.join(violated)}"), \
-                float("nan")
+        return GraspOutcome(False, INVALID, detail=f"joints outside their limits: {', '.join(violated)}") \
+            if violated else None
+
+    def check(self, q: np.ndarray) -> tuple[GraspOutcome | None, float]:
+        """(an `invalid` or `penetration` failure or None, the penetration depth in m)."""
+        failed = self.invalid(q)
+        if failed is not None:
+            return failed, float("nan")
         depth = self.depth(q)
         if not passes_penetration(depth, self.protocol):
             return GraspOutcome(False, PENETRATION, detail=f"penetration {depth * 1e3:.1f} mm at q"), depth

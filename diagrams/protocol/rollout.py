@@ -252,12 +252,15 @@ class RolloutRunner:
                              wall_s=time.perf_counter() - wall0, cpu_s=time.process_time() - cpu0,
                              signature=signature, series=series)
 
-    def verify(self, q) -> SettledGrasp:
-        """Phases 1-3 only, as a method may run them at inference: the settled state, no outcome."""
+    def verify(self, q, precheck: bool = True) -> SettledGrasp:
+        """Phases 1-3 only, as a method may run them at inference: the settled state, no outcome.
+        ``precheck=False`` skips phase 1's penetration test, which reads the object model: the
+        hand closes wherever it is told, as a real hand (and the diagram's verification) does,
+        and ``penetration`` is NaN; joints outside their limits are still refused."""
         if not self.verification:
             raise RuntimeError("RolloutRunner.verify: build the runner with verification=True")
         q = np.asarray(q, dtype=float)
-        failed, penetration = self.precheck(q)
+        failed, penetration = self.precheck(q) if precheck else (self._precheck.invalid(q), float("nan"))
         if failed is not None:
             return SettledGrasp(q, penetration, None, None, float("nan"), failed.reason)
         X_OH, theta = grasp_to_rigid_transform(q)

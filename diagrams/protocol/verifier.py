@@ -41,9 +41,12 @@ class GraspVerifier:
     """Phases 1-3 on one object (the object model stays inside; a method sees none of it).
 
     ``penetration(q)``: the pre-check penetration (m) at each grasp q (B, 29), NaN where the
-    joints are outside their limits. ``settle_close(q)``: one grasp through phases 1-3.
+    joints are outside their limits. ``settle_close(q)``: one grasp through phases 1-3; with
+    ``precheck=False`` phase 1 refuses only joints outside their limits and never reads the
+    object model (the hand closes wherever it is told, as the deployable path's hand does).
     ``counts``: how many grasps each has been asked for, how many of the pre-checked ones
-    passed (``precheck_passed``: within the protocol's penetration bound and joint limits), and
+    passed (``precheck_passed``: within the protocol's penetration bound and joint limits), how
+    many settle-closes ran phase 1 on the model (``settle_close_precheck``), and
     ``cpu_s``, the core-seconds both spent (this process's CPU time, models built on first use).
     ``on_settle_close(1)`` is called after each settle-close (a run's progress report).
     """
@@ -54,7 +57,8 @@ class GraspVerifier:
         self.__on_settle_close = on_settle_close
         self.__precheck: PreCheck | None = None
         self.__runner: RolloutRunner | None = None
-        self.__counts = {"precheck": 0, "precheck_passed": 0, "settle_close": 0, "cpu_s": 0.0}
+        self.__counts = {"precheck": 0, "precheck_passed": 0, "settle_close": 0, "settle_close_precheck": 0,
+                         "cpu_s": 0.0}
 
     @property
     def counts(self) -> dict[str, int | float]:
@@ -75,12 +79,13 @@ class GraspVerifier:
         """Whether each pre-check penetration (from ``penetration``) is within the protocol's bound."""
         return passes_penetration(depths, self.__config.protocol)
 
-    def settle_close(self, q: np.ndarray) -> VerifiedGrasp:
+    def settle_close(self, q: np.ndarray, precheck: bool = True) -> VerifiedGrasp:
         cpu0 = time.process_time()
         if self.__runner is None:
             self.__runner = RolloutRunner(self.__hand, self.__asset, self.__config, verification=True)
         self.__counts["settle_close"] += 1
-        settled = self.__runner.verify(q)
+        self.__counts["settle_close_precheck"] += int(precheck)
+        settled = self.__runner.verify(q, precheck)
         self.__counts["cpu_s"] += time.process_time() - cpu0
         if self.__on_settle_close is not None:
             self.__on_settle_close(1)

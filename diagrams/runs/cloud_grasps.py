@@ -98,8 +98,8 @@ class VerifierInCloudFrame:
     def passes(self, depths: np.ndarray) -> np.ndarray:
         return self.verifier.passes(depths)
 
-    def settle_close(self, q_K: np.ndarray) -> VerifiedGrasp:
-        verified = self.verifier.settle_close(self._in_F(q_K))
+    def settle_close(self, q_K: np.ndarray, precheck: bool = True) -> VerifiedGrasp:
+        verified = self.verifier.settle_close(self._in_F(q_K), precheck)
         q_K = np.array(verified.q, dtype=float)
         q_K[..., :3] -= self.p_FK
         return dataclasses.replace(verified, q=q_K)

@@ -19,7 +19,8 @@ def test_k_candidates_are_settle_closed_and_the_model_is_never_pre_checked(hand,
     request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
     ranked = checked_proposal(method, request)
     counts = request.verifier.counts
-    assert counts["settle_close"] == k and counts["precheck"] == 0  # no model pre-check in this path
+    assert counts["settle_close"] == k  # and none of them, nor the ranking, read the model's pre-check:
+    assert counts["precheck"] == 0 and counts["settle_close_precheck"] == 0
     assert ranked.q.shape == (GRASPS, 29) and np.all(np.diff(ranked.scores) <= 0)
     verified = np.isfinite(ranked.details["critic_mean"])  # the tactile critic scored it; the proxy the others
     assert verified.sum() <= method.stats.verified <= k and np.all(np.isfinite(ranked.scores))

@@ -1,12 +1,14 @@
 """TactileRefinedMethod on a real verifier: every candidate verified once, exactly G back, a
 refined grasp that fails the pre-check falls back to its candidate."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
 
 from diagrams.methods.interface import GraspRequest
-from diagrams.methods.refined import TactileRefinedMethod, load_refiner
+from diagrams.methods.refined import TactileRefinedMethod, load_refiner, settle_close
 from diagrams.protocol.verifier import GraspVerifier
 from diagrams.runs.propose import checked_proposal
 from diagrams.station.config import load_station_config
@@ -62,3 +64,12 @@ def test_a_cloud_alone_cannot_be_refined(hand, can, weights):
     request = GraspRequest(can.points_O, can.normals_O, hand, 4, 2, np.random.default_rng(0), None)
     with pytest.raises(ValueError, match="needs a verifier"):
         Refined().propose(request)
+
+
+def test_a_signature_that_is_not_finite_is_no_reading(hand, can, power_grasp, monkeypatch):
+    verifier = GraspVerifier(hand, can, load_station_config())
+    read = settle_close(verifier, power_grasp)
+    assert read is not None and np.all(np.isfinite(read.pressure))
+    diverged = dataclasses.replace(read, pressure=np.full_like(read.pressure, np.nan))  # what a diverged close reads
+    monkeypatch.setattr(verifier, "settle_close", lambda q, precheck=True: diverged)
+    assert settle_close(verifier, power_grasp) is None

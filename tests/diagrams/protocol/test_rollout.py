@@ -89,3 +89,14 @@ def test_simulation_that_raises_is_recorded_as_sim_error(can_runner, power_grasp
     monkeypatch.setattr(HandCloser, "_advance_close", explode)
     result = can_runner.run(power_grasp)
     assert result.outcome.reason == "sim_error" and "converge" in result.outcome.detail
+
+
+def test_verification_without_the_pre_check_closes_wherever_it_is_told(hand, can, grasp_at, power_grasp):
+    runner = RolloutRunner(hand, can, verification=True)
+    inside = grasp_at([0.0, 0.0, 0.0])  # the model's pre-check refuses it (above)
+    assert runner.verify(inside).precheck_failure == PENETRATION
+    settled = runner.verify(inside, precheck=False)  # as a real hand: it closes, nothing reads the model
+    assert settled.precheck_failure is None and np.isnan(settled.penetration) and np.isfinite(settled.closed_at)
+    q = power_grasp.copy()
+    q[9 + 5] = hand.upper[5] + 0.01
+    assert runner.verify(q, precheck=False).precheck_failure == INVALID  # the hand's own limits still hold
