@@ -160,14 +160,24 @@ def cloud_projection(hand: HandSpec, points_O, normals_O, config: ProjectionConf
     return GraspProjection(hand, points, distance, config, probe_boxes=bool(views))
 
 
+STAND_IN_MARGIN = 0.003
+"""m: the cloud's stand-in passes a grasp by the protocol's penetration bound less this margin,
+since its depth is measured against a sampled cloud, not the object. Chosen on the selection
+holdout (palm-diffusion's 64 candidates on 39 objects, from the whole cloud): at the protocol's
+5 mm, 6 of the 1,607 grasps that pass the stand-in fail the model's pre-check (1 of the proxy's
+best 8 per object); at 2 mm none do, and 1.5% fewer grasps pass."""
+
+
 class CloudPreCheck:
     """Phase 1's stand-in where only a cloud is known: the deepest overlap of the hand with the
-    cloud's surface at q (`GraspProjection.deepest`), against the protocol's bound. It has
-    `diagrams.protocol.precheck.PreCheck`'s ``depths``, ``passes`` and ``protocol``, so a ranker
-    reads either."""
+    cloud's surface at q (`GraspProjection.deepest`), against the protocol's bound less
+    `STAND_IN_MARGIN`. It has `diagrams.protocol.precheck.PreCheck`'s ``depths``, ``passes`` and
+    ``protocol`` (here the protocol with the stand-in's bound), so a ranker reads either."""
 
     def __init__(self, projection: GraspProjection, protocol: ProtocolConfig):
-        self.projection, self.protocol = projection, protocol
+        self.projection = projection
+        self.protocol = dataclasses.replace(
+            protocol, max_penetration=max(0.0, protocol.max_penetration - STAND_IN_MARGIN))
 
     @classmethod
     def of_cloud(cls, hand: HandSpec, points_O, normals_O, protocol: ProtocolConfig,

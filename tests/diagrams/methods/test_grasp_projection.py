@@ -4,6 +4,7 @@ import torch
 from pydrake.math import RigidTransform, RotationMatrix
 
 from diagrams.methods.grasp_projection import (
+    STAND_IN_MARGIN,
     CloudDistance,
     CloudPreCheck,
     GraspProjection,
@@ -82,6 +83,19 @@ def can_seen_from_one_side(hand, can):
     station = MakeGraspStation(config, hand, can, tactile=False)
     direction = np.array([1.0, 0.0, 0.3]) / np.linalg.norm([1.0, 0.0, 0.3])
     return capture_views(station, station.CreateDefaultContext(), config.cameras, direction[None], 0.5, 0.25)
+
+
+def test_the_cloud_stand_in_passes_a_grasp_by_the_protocols_bound_less_its_margin(hand, can):
+    """Palms pushed ever deeper into the can (the stand-in 2.5-6 mm deep): those between 2 and
+    5 mm pass the protocol's bound but not the stand-in's."""
+    protocol = ProtocolConfig()
+    q = _palms_at_the_side(hand, can, np.zeros(8), np.linspace(0.01, 0.0135, 8))
+    precheck = CloudPreCheck.of_cloud(hand, can.points_O, can.normals_O, protocol)
+    depths = precheck.depths(q)
+    between = (depths > protocol.max_penetration - STAND_IN_MARGIN) & (depths <= protocol.max_penetration)
+    assert between.sum() >= 3 and (depths > 0.005).any()
+    assert np.array_equal(precheck.passes(q), depths <= protocol.max_penetration - STAND_IN_MARGIN)
+    assert protocol.max_penetration == 0.005  # the protocol itself is untouched
 
 
 def test_the_cameras_free_space_corrects_the_unseen_side_of_one_view(hand, can, can_seen_from_one_side):
