@@ -1,9 +1,11 @@
 """What a verification budget k buys: the deployable pipeline (``tactile-refined-k*``) for
-k = 1, 2, 4, 8, with the actor on and off, beside palm-diffusion from the same cloud and the
+k = 1, 2, 4, 8 (or any ``--budgets`` up to the candidate budget), with the actor off, on with
+the paper's strict acceptance rule, and on with each of ``--margins`` (default: the deployable
+path's `ACCEPT_MARGIN`, the rows named "margin 0.02"), beside palm-diffusion from the same cloud and the
 proxy's ranking alone (k = 0), on the same objects, candidates and verifications.
 
     python benchmarks/verify_budget_sr.py [--split unseen] [--objects 100] [--grasps 8]
-        [--candidates 64] [--budgets 1 2 4 8] [--cloud full|"one view"|"two views"] [--seed 0]
+        [--candidates 64] [--budgets 1 2 4 8] [--margins 0.02] [--cloud full|"one view"|"two views"] [--seed 0]
         [--workers N] [--out runs/verify_budget_sr] [--compare results/tables/unseen/tactile-refined ...]
 
 Per object: palm-diffusion proposes the candidate budget from the cloud alone (the object's
@@ -40,7 +42,14 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams.methods.budgeted import RANKING, RANKINGS, VerificationSplit, refine_split, split_for_verification
+from diagrams.methods.budgeted import (
+    ACCEPT_MARGIN,
+    RANKING,
+    RANKINGS,
+    VerificationSplit,
+    refine_split,
+    split_for_verification,
+)
 from diagrams.methods.refined import settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
@@ -156,8 +165,9 @@ def main():
     parser.add_argument("--cloud", choices=CLOUDS, default="full",
                         help="plan from the whole surface cloud, or from one or two camera views")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--margins", type=float, nargs="*", default=[],
-                        help="the actor also with these acceptance margins (each > 0; `refine`'s min_gain)")
+    parser.add_argument("--margins", type=float, nargs="*", default=[ACCEPT_MARGIN],
+                        help="the actor also with these acceptance margins (each > 0; `refine`'s min_gain; the "
+                             "default is the deployable path's, ACCEPT_MARGIN)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/verify_budget_sr"))
     parser.add_argument("--compare", type=Path, nargs="*", default=[],

@@ -12,7 +12,8 @@ For one object, `BudgetedTactileRefined`
    (in a diagram, `diagrams.pipeline.verification.GraspVerification` reads them from the
    hand's ports instead);
 3. refines the verified candidates on their signatures (`refine_verified`: the
-   ``tactile-refined`` refiner, ``actor`` on or off) and ranks them with the unverified ones
+   ``tactile-refined`` refiner, ``actor`` on or off, a step kept only where the critic rises by
+   more than `ACCEPT_MARGIN`) and ranks them with the unverified ones
    (`RANKING`, chosen on the selection holdout: "merged", every candidate by its critic's lower
    confidence bound, the tactile critic's where the hand closed and the proxy's elsewhere, so a
    candidate the hand found wanting gives way; "verified-first" puts the verified ones first),
@@ -49,6 +50,12 @@ from learned.refiner.model import REFINER_WEIGHTS
 PROXY_WEIGHTS = REFINER_WEIGHTS[1]  # the critic without tactile input
 RANKINGS = ("verified-first", "merged")
 RANKING = "merged"  # chosen on the selection holdout (benchmarks/verify_budget_sr.py --split selection)
+ACCEPT_MARGIN = 0.02
+"""The actor's acceptance margin here (`learned.refiner.model.refine`'s min_gain: a step is kept
+only where the ensemble's mean critic rises by more than this), chosen on the selection holdout
+(`benchmarks/actor_tuning.py`, the proxy's best 16 of 64 verified on 39 objects): any strict gain
+moved 584 of 622 verified candidates, fixed 6 and broke 7 (-0.1 points); 0.02 moved 24, fixed 3
+and broke none (+0.5). ``tactile-refined``, which verifies all 64, keeps the paper's strict rule."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,13 +90,13 @@ def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals
 
 class BudgetedTactileRefined(TactileRefinedMethod):
     """The module doc's method with budget ``verify`` (k), the actor on or off, and the actor's
-    acceptance ``margin`` (`learned.refiner.model.refine`'s min_gain; 0: any strict gain)."""
+    acceptance ``margin`` (`ACCEPT_MARGIN`; 0: any strict gain, the paper's rule)."""
 
     base, weights = "palm-diffusion", REFINER_WEIGHTS[0]
     from_cloud_with_hand = True
     verify: int
     actor: bool = True
-    margin: float = 0.0
+    margin: float = ACCEPT_MARGIN
 
     def load_weights(self):
         """The full pipeline's weights and the proxy's."""
@@ -118,7 +125,8 @@ class BudgetedTactileRefined(TactileRefinedMethod):
 
 def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
                  actor: bool = True, protocol: ProtocolConfig | None = None, ranking: str = RANKING,
-                 views: tuple[DepthView, ...] = (), min_gain: float = 0.0) -> tuple[RankedGrasps, RefinementStats]:
+                 views: tuple[DepthView, ...] = (),
+                 min_gain: float = ACCEPT_MARGIN) -> tuple[RankedGrasps, RefinementStats]:
     """Step 3 of the module doc: ``verified`` holds the signature read at each of
     ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read); a refined grasp is
     kept where it passes the cloud's pre-check stand-in (with the ``views``). ``ranking``
