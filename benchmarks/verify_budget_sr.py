@@ -1,8 +1,8 @@
 """What a verification budget k buys: the deployable pipeline (``tactile-refined-k*``) for
 k = 1, 2, 4, 8 (or any ``--budgets`` up to the candidate budget), with the actor off, on with
 the paper's strict acceptance rule, and on with each of ``--margins`` (default: the deployable
-path's `ACCEPT_MARGIN`, the rows named "margin 0.02"), beside palm-diffusion from the same cloud and the
-proxy's ranking alone (k = 0), on the same objects, candidates and verifications.
+path's `ACCEPT_MARGIN`, the rows named "margin 0.02"), beside palm-diffusion from the same
+cloud and the proxy's ranking alone (k = 0), on the same objects, candidates and verifications.
 
     python benchmarks/verify_budget_sr.py [--split unseen] [--objects 100] [--grasps 8]
         [--candidates 64] [--budgets 1 2 4 8] [--margins 0.02] [--cloud full|"one view"|"two views"] [--seed 0]

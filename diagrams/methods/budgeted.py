@@ -8,9 +8,9 @@ For one object, `BudgetedTactileRefined`
    critic without tactile input (``refined-no-tactile``'s ensemble: q and the cloud, no
    closing), and verifies the best k (`split_for_verification`): the hand settles and closes
    at each through the request's verifier (``precheck=False``: wherever it is told, as a real
-   hand closes, never refused by the model's penetration test), which returns the joint angles and taxel pressures
-   (in a diagram, `diagrams.pipeline.verification.GraspVerification` reads them from the
-   hand's ports instead);
+   hand closes, never refused by the model's penetration test), which returns the joint
+   angles and taxel pressures (in a diagram, `diagrams.pipeline.verification.GraspVerification`
+   reads them from the hand's ports instead);
 3. refines the verified candidates on their signatures (`refine_verified`: the
    ``tactile-refined`` refiner, ``actor`` on or off, a step kept only where the critic rises by
    more than `ACCEPT_MARGIN`) and ranks them with the unverified ones
