@@ -1,8 +1,9 @@
 """What a verification budget k buys: the deployable pipeline (``tactile-refined-k*``) for
 k = 1, 2, 4, 8 (or any ``--budgets`` up to the candidate budget), with the actor off, on with
-the paper's strict acceptance rule, and on with each of ``--margins`` (default: the deployable
-path's `ACCEPT_MARGIN`, the rows named "margin 0.02"), beside palm-diffusion from the same
-cloud and the proxy's ranking alone (k = 0), on the same objects, candidates and verifications.
+the paper's strict acceptance rule (the deployable path's from camera views, `accept_margin`), and
+on with each of ``--margins`` (default `ACCEPT_MARGIN`, the deployable path's from the whole cloud:
+the rows named "margin 0.02"), beside palm-diffusion from the same cloud and the proxy's ranking
+alone (k = 0), on the same objects, candidates and verifications.
 
     python benchmarks/verify_budget_sr.py [--split unseen] [--objects 100] [--grasps 8]
         [--candidates 64] [--budgets 1 2 4 8] [--margins 0.02] [--cloud full|"one view"|"two views"] [--seed 0]
@@ -167,7 +168,7 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--margins", type=float, nargs="*", default=[ACCEPT_MARGIN],
                         help="the actor also with these acceptance margins (each > 0; `refine`'s min_gain; the "
-                             "default is the deployable path's, ACCEPT_MARGIN)")
+                             "default is the deployable path's from a cloud without views, ACCEPT_MARGIN)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/verify_budget_sr"))
     parser.add_argument("--compare", type=Path, nargs="*", default=[],

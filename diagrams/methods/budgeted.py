@@ -13,11 +13,11 @@ For one object, `BudgetedTactileRefined`
    reads them from the hand's ports instead);
 3. refines the verified candidates on their signatures (`refine_verified`: the
    ``tactile-refined`` refiner, ``actor`` on or off, a step kept only where the critic rises by
-   more than `ACCEPT_MARGIN`) and ranks them with the unverified ones
-   (`RANKING`, chosen on the selection holdout: "merged", every candidate by its critic's lower
-   confidence bound, the tactile critic's where the hand closed and the proxy's elsewhere, so a
-   candidate the hand found wanting gives way; "verified-first" puts the verified ones first),
-   then those that failed.
+   more than `accept_margin`: 0.02 from a cloud without views, any gain with them) and ranks
+   them with the unverified ones (`RANKING`, chosen on the selection holdout: "merged", every
+   candidate by its critic's lower confidence bound, the tactile critic's where the hand closed
+   and the proxy's elsewhere, so a candidate the hand found wanting gives way; "verified-first"
+   puts the verified ones first), then those that failed.
 
 So with k = 64 it verifies what ``tactile-refined`` verifies, from the cloud's pre-check; with
 k < G, the executed grasps beyond the k verified ones are the proxy's best.
@@ -51,11 +51,24 @@ PROXY_WEIGHTS = REFINER_WEIGHTS[1]  # the critic without tactile input
 RANKINGS = ("verified-first", "merged")
 RANKING = "merged"  # chosen on the selection holdout (benchmarks/verify_budget_sr.py --split selection)
 ACCEPT_MARGIN = 0.02
-"""The actor's acceptance margin here (`learned.refiner.model.refine`'s min_gain: a step is kept
-only where the ensemble's mean critic rises by more than this), chosen on the selection holdout
-(`benchmarks/actor_tuning.py`, the proxy's best 16 of 64 verified on 39 objects): any strict gain
-moved 584 of 622 verified candidates, fixed 6 and broke 7 (-0.1 points); 0.02 moved 24, fixed 3
-and broke none (+0.5). ``tactile-refined``, which verifies all 64, keeps the paper's strict rule."""
+"""The actor's acceptance margin from a cloud without camera views (`learned.refiner.model.refine`'s
+min_gain: a step is kept only where the ensemble's mean critic rises by more than this), chosen on
+the selection holdout from the whole cloud (`benchmarks/actor_tuning.py`, the proxy's best 16 of
+64 verified on 39 objects: any strict gain moved 584 of 622 verified candidates, fixed 6 and
+broke 7, -0.1 points; 0.02 moved 24, fixed 3 and broke none, +0.5). See `accept_margin`."""
+
+
+def accept_margin(views: tuple[DepthView, ...]) -> float:
+    """The deployable path's acceptance margin for a cloud with the cameras' ``views`` (empty where
+    none are known): `ACCEPT_MARGIN` without views, 0 (any strict gain, the paper's rule) with them.
+    Chosen per cloud kind on the selection holdout (`benchmarks/verify_budget_sr.py --split
+    selection --objects 39 [--cloud ...]`, merged ranking, on - off at k = 1, 2, 4, 8 in points):
+    from one view the strict rule +0.3 / +1.0 / +1.6 / +1.3, the margin +0.0 / +0.3 / +0.3 / +0.0;
+    from two views strict +0.0 / +0.3 / +0.6 / +1.3, the margin +0.0 / +0.3 / +0.3 / +0.6 (from views
+    the hand closes at candidates that reach into the side the camera never saw, and the strict
+    actor moves some of them out); from the whole cloud strict +0.0 / +0.0 / +0.0 / -0.6, the
+    margin +0.0 at every k."""
+    return 0.0 if views else ACCEPT_MARGIN
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,13 +103,14 @@ def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals
 
 class BudgetedTactileRefined(TactileRefinedMethod):
     """The module doc's method with budget ``verify`` (k), the actor on or off, and the actor's
-    acceptance ``margin`` (`ACCEPT_MARGIN`; 0: any strict gain, the paper's rule)."""
+    acceptance ``margin`` (None: `accept_margin` of the request's views; 0: any strict gain, the
+    paper's rule)."""
 
     base, weights = "palm-diffusion", REFINER_WEIGHTS[0]
     from_cloud_with_hand = True
     verify: int
     actor: bool = True
-    margin: float = ACCEPT_MARGIN
+    margin: float | None = None
 
     def load_weights(self):
         """The full pipeline's weights and the proxy's."""
@@ -126,16 +140,18 @@ class BudgetedTactileRefined(TactileRefinedMethod):
 def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
                  actor: bool = True, protocol: ProtocolConfig | None = None, ranking: str = RANKING,
                  views: tuple[DepthView, ...] = (),
-                 min_gain: float = ACCEPT_MARGIN) -> tuple[RankedGrasps, RefinementStats]:
+                 min_gain: float | None = None) -> tuple[RankedGrasps, RefinementStats]:
     """Step 3 of the module doc: ``verified`` holds the signature read at each of
     ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read); a refined grasp is
     kept where it passes the cloud's pre-check stand-in (with the ``views``). ``ranking``
     "verified-first" puts every verified candidate before the unverified ones; "merged" ranks
     both by their critic's lower confidence bound, the tactile critic's for a verified one and
     the proxy's for the rest, so a verified candidate the hand found wanting gives way.
-    ``min_gain``: the actor's acceptance margin (`learned.refiner.model.refine`)."""
+    ``min_gain``: the actor's acceptance margin (`learned.refiner.model.refine`; None:
+    `accept_margin` of the ``views``)."""
     if ranking not in RANKINGS:
         raise ValueError(f"refine_split: ranking '{ranking}': one of {RANKINGS}")
+    min_gain = accept_margin(views) if min_gain is None else min_gain
     protocol = protocol if protocol is not None else ProtocolConfig()
     refiner, encoder = load_refiner(REFINER_WEIGHTS[0])
     good = np.array([v is not None and v.precheck_failure is None for v in verified], dtype=bool)

@@ -6,9 +6,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+from diagrams.methods.budgeted import ACCEPT_MARGIN, accept_margin
 from diagrams.methods.registry import make_method, method_info
 from diagrams.runs.propose import checked_proposal, grasp_request
 from diagrams.station.config import load_station_config
+from learned.points.free_space import DepthView
 
 CANDIDATES, GRASPS = 16, 4
 
@@ -36,6 +38,11 @@ def test_the_actor_off_or_a_margin_past_any_gain_keeps_every_verified_candidate(
     ranked = checked_proposal(method, request)
     refined = ranked.details["refined"]
     assert method.stats.moved == 0 and np.all(refined[np.isfinite(refined)] == 0)
+
+
+def test_the_actor_keeps_a_step_past_the_margin_from_a_bare_cloud_and_any_gain_from_a_camera():
+    view = DepthView(np.ones((4, 4)), (2.0, 2.0, 2.0, 2.0), np.eye(4), 0.05, np.zeros(3))
+    assert accept_margin(()) == ACCEPT_MARGIN > 0 and accept_margin((view,)) == 0.0
 
 
 @pytest.mark.parametrize("k, words", [(0, "k = 0"), (CANDIDATES + 1, f"budget {CANDIDATES}")])
