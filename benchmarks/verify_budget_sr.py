@@ -55,7 +55,7 @@ from diagrams.methods.refined import settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.benchmark_clouds import CLOUDS, benchmark_clouds
-from diagrams.runs.cloud_grasps import VerifierInCloudFrame, in_cloud_frame
+from diagrams.runs.cloud_grasps import VerifierInCloudFrame, moved_grasps
 from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import benchmark_objects, worker_context
@@ -82,8 +82,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         config = load_station_config()
         method = make_method("palm-diffusion")
         cloud = benchmark_clouds(asset, hand, seed, (cloud_name,))[cloud_name]
-        p_OK, points_K, views_K = (in_cloud_frame(cloud.points_O, cloud.views) if cloud.views
-                                   else (np.zeros(3), cloud.points_O, ()))  # the whole cloud: in O, as eval has it
+        p_OK, points_K, views_K = cloud.planning_frame()
         normals = cloud.normals_O
         request = grasp_request(method, asset, hand, config, candidates, grasps, seed)
         request = dataclasses.replace(request, points_O=points_K, normals_O=normals, views=views_K)
@@ -112,9 +111,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         cost = {"base_cpu_s": cpu1 - cpu0, "proxy_cpu_s": cpu2 - cpu1 if condition != BASE else 0.0,
                 "refine_cpu_s": refine_cpu, "closing_sim_s": float(np.nansum(closing[:k])), "verified": k,
                 "view_seconds": cloud.seconds_per_view * len(cloud.views)}
-        q_O = np.array(q_K, dtype=float)
-        q_O[:, :3] += p_OK  # K and O share their axes
-        for i, q in enumerate(q_O):
+        for i, q in enumerate(moved_grasps(q_K, p_OK)):
             key = q.tobytes()
             if key not in rollouts:
                 rollouts[key] = runner.run(q, disturbance=False).to_record()

@@ -11,6 +11,7 @@ import dataclasses
 
 import numpy as np
 
+from diagrams.runs.cloud_grasps import in_cloud_frame
 from diagrams.runs.objects import object_rng
 from diagrams.station.cameras import (
     CAMERA_STATION,
@@ -41,6 +42,14 @@ class BenchmarkCloud:
     views: tuple[DepthView, ...]
     directions_O: np.ndarray
     seconds_per_view: float
+
+    def planning_frame(self) -> tuple[np.ndarray, np.ndarray, tuple[DepthView, ...]]:
+        """(p_OK, the points in K, the views in K), K the frame the deployable path plans in: the
+        cloud frame (`in_cloud_frame`) of a camera's cloud, O itself for the whole surface (as
+        ``palmgrasp eval`` gives it). K shares O's axes, so the normals are the same in both."""
+        if not self.views:
+            return np.zeros(3), self.points_O, ()
+        return in_cloud_frame(self.points_O, self.views)
 
 
 def benchmark_clouds(asset: ObjectAsset, hand: HandSpec, seed: int, clouds=CLOUDS) -> dict[str, BenchmarkCloud]:

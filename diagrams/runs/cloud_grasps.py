@@ -87,22 +87,23 @@ class VerifierInCloudFrame:
     def counts(self) -> dict:
         return self.verifier.counts
 
-    def _in_F(self, q_K: np.ndarray) -> np.ndarray:
-        q_F = np.array(q_K, dtype=float)
-        q_F[..., :3] += self.p_FK
-        return q_F
-
     def penetration(self, q_K: np.ndarray) -> np.ndarray:
-        return self.verifier.penetration(self._in_F(q_K))
+        return self.verifier.penetration(moved_grasps(q_K, self.p_FK))
 
     def passes(self, depths: np.ndarray) -> np.ndarray:
         return self.verifier.passes(depths)
 
     def settle_close(self, q_K: np.ndarray, precheck: bool = True) -> VerifiedGrasp:
-        verified = self.verifier.settle_close(self._in_F(q_K), precheck)
-        q_K = np.array(verified.q, dtype=float)
-        q_K[..., :3] -= self.p_FK
-        return dataclasses.replace(verified, q=q_K)
+        verified = self.verifier.settle_close(moved_grasps(q_K, self.p_FK), precheck)
+        return dataclasses.replace(verified, q=moved_grasps(verified.q, -self.p_FK))
+
+
+def moved_grasps(q_K: np.ndarray, p_FK: np.ndarray) -> np.ndarray:
+    """Grasps q_K (..., 29) in a frame K as grasps in F, where K is F shifted to ``p_FK`` (3,)
+    with the same axes: their palm positions moved by ``p_FK`` (-p_FK for the way back)."""
+    q_F = np.array(q_K, dtype=float)
+    q_F[..., :3] += p_FK
+    return q_F
 
 
 def in_cloud_frame(points_F: np.ndarray, views: tuple[DepthView, ...] = (),
@@ -139,9 +140,7 @@ def grasps_from_cloud(method: str | GraspMethod, points_F, normals_F, hand: Hand
     request = GraspRequest(points_K, normals_F, hand, candidates, grasps, np.random.default_rng(seed),
                            verifier=hand_K, views=views_K)
     ranked = checked_proposal(instance, request)
-    q_F = ranked.q.copy()
-    q_F[:, :3] += p_FK  # K and F share their axes
-    return RankedGrasps(q_F, ranked.scores, ranked.details)
+    return RankedGrasps(moved_grasps(ranked.q, p_FK), ranked.scores, ranked.details)
 
 
 def check_cloud_extent(points: np.ndarray, name: str, remedy) -> None:
