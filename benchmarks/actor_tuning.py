@@ -10,9 +10,9 @@ budget from the whole surface cloud (or with ``--cloud`` from what one camera vi
 views show, planned in the cloud frame K with the cameras' depth views, as
 `benchmarks/verify_budget_sr.py` plans), the stability proxy orders those that pass the cloud's
 pre-check (`split_for_verification`), and the hand settles and closes at the best
-``--verify`` (`GraspVerifier`, protocol phases 1-3, wherever it is told). Each verified candidate is executed
-unmoved (protocol v1, no disturbance test), and each variant ``J,P,S,G`` refines all of them
-on their signatures (`learned.refiner.model.refine`: J joint steps, P pose steps, step scale S,
+``--verify`` (`GraspVerifier`, protocol phases 1-3, wherever it is told). Each verified
+candidate is executed unmoved (protocol v1, no disturbance test), and each variant ``J,P,S,G``
+refines all of them on their signatures (`learned.refiner.model.refine`: J joint steps, P pose steps, step scale S,
 acceptance margin G on the ensemble mean critic; a refined grasp that fails the cloud's
 pre-check falls back). Only the moved grasps are executed again. So every variant is paired
 with the unmoved candidates by construction.
