@@ -12,9 +12,9 @@ views show, planned in the cloud frame K with the cameras' depth views, as
 pre-check (`split_for_verification`), and the hand settles and closes at the best
 ``--verify`` (`GraspVerifier`, protocol phases 1-3, wherever it is told). Each verified
 candidate is executed unmoved (protocol v1, no disturbance test), and each variant ``J,P,S,G``
-refines all of them on their signatures (`learned.refiner.model.refine`: J joint steps, P pose steps, step scale S,
-acceptance margin G on the ensemble mean critic; a refined grasp that fails the cloud's
-pre-check falls back). Only the moved grasps are executed again. So every variant is paired
+refines all of them on their signatures (`learned.refiner.model.refine`: J joint steps, P pose
+steps, step scale S, acceptance margin G on the ensemble mean critic; a refined grasp that fails
+the cloud's pre-check falls back). Only the moved grasps are executed again. So every variant is paired
 with the unmoved candidates by construction.
 
 Printed per variant: the candidates moved, fixed (failed unmoved, held moved) and broken
