@@ -1,18 +1,25 @@
 """The pipeline diagram's own verification loop on the simulated station: SR of its executed
 grasp with the object restored between closes (the labelled simulation idealisation, under which
-each close reads what `GraspVerifier` reads) and without (the object stays where the last close
-left it, floating with gravity off), on the same objects and candidates.
+each close reads what `GraspVerifier` reads), without (the object stays where the last close
+left it, floating with gravity off), and tracked (left where it is, re-observed by a camera
+before every trial after the first and registered to the pipeline's cloud,
+`diagrams.pipeline.object_tracking.TrackedPalm`), on the same objects and candidates.
 
     python benchmarks/diagram_loop_sr.py [--objects 30] [--verify 4] [--candidates 64] [--seed 0]
         [--workers N] [--out runs/diagram_loop_sr]
 
 Per object: ``MakeGraspPipeline(..., verify=k)`` from the object's whole surface cloud, run by
 `RunVerifiedGrasp` with `SimulatedPalm` once per mode; the executed grasp (rank 0 of the refined
-ranking, as ``palmgrasp pick`` executes) is judged under protocol v1. Printed: SR (95% CI) per
-mode, the paired difference (the idealisation's cost), the object's drift from where the cloud
-showed it at each trial (median, 90th percentile), and the core-s and simulated s per object.
-Objects: the seeded choice of the unseen split ``palmgrasp eval`` makes. Resumable: an object's
-records are written once both modes are done; one command per ``--out`` at a time.
+ranking, as ``palmgrasp pick`` executes) is judged under protocol v1. The tracking camera is the
+partial-view benchmarks' (`diagrams.station.cameras.CAMERA_STATION`), fixed where it saw the
+object first from two seeded tabletop directions; it renders the object where it now lies, the
+hand out of its way (an arm would retract it). Printed: SR (95% CI) per mode, the paired
+differences, the object's drift from where the cloud showed it at each trial (median, 90th
+percentile), the tracking's surface error (the mean distance of the pipeline's cloud at the
+estimated pose to the same cloud at the true one: zero for a symmetric object's equivalent
+poses) and lost trials, and the core-s and simulated s per object. Objects: the seeded choice of
+the unseen split ``palmgrasp eval`` makes. Resumable: an object's records are written once all
+modes are done; one command per ``--out`` at a time.
 """
 
 import argparse
@@ -20,10 +27,14 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
+from scipy.spatial import cKDTree
 
 from diagrams.pipeline.diagram import MakeGraspPipeline
+from diagrams.pipeline.object_tracking import TrackedPalm
 from diagrams.pipeline.palm_placement import RunVerifiedGrasp, verification_end_time
+from diagrams.runs.benchmark_clouds import BenchmarkCamera
 from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import object_rng, select_objects, worker_context
@@ -34,7 +45,32 @@ from diagrams.systems.point_cloud import make_point_cloud
 from learned.threads import torch_threads
 from object_models import ObjectLibrary
 
-MODES = {"restored (idealisation)": True, "left where it is": False}
+RESTORED, LEFT, TRACKED = "restored (idealisation)", "left where it is", "tracked by a camera"
+MODES = (RESTORED, LEFT, TRACKED)
+
+
+def _palm(mode: str, pipeline, asset, camera: BenchmarkCamera) -> tuple[SimulatedPalm, object, list]:
+    """(the simulated palm, the palm mover of ``mode`` around it, (the true X_VO, the camera's
+    seconds) at each observation: filled by the tracked mode's camera)."""
+    simulated = SimulatedPalm(pipeline.GetSubsystemByName("station"), restore=mode == RESTORED)
+    if mode != TRACKED:
+        return simulated, simulated, []
+    truth = []
+
+    def observe(root_context) -> np.ndarray:
+        truth.append((simulated.object_pose(root_context), float("nan")))  # the simulated camera renders the truth
+        seen = camera.see(2, truth[-1][0])
+        truth[-1] = (truth[-1][0], seen.seconds)
+        return seen.points_O
+
+    return simulated, TrackedPalm(simulated, observe, asset.points_O, asset.normals_O), truth
+
+
+def _surface_error(points_O: np.ndarray, X_VO_true: RigidTransform, X_VO_estimated: np.ndarray) -> float:
+    """The mean distance (m) of the cloud at the estimated pose to the same cloud at the true one."""
+    X = X_VO_true.inverse().GetAsMatrix4() @ X_VO_estimated
+    distance, _ = cKDTree(points_O).query(points_O @ X[:3, :3].T + X[:3, 3])
+    return float(distance.mean())
 
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
@@ -47,23 +83,30 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
         torch_seed = int(object_rng(seed, object_id).integers(2**63 - 1))  # the seed palm-diffusion draws first
         pipeline = MakeGraspPipeline(config, hand, asset, num_candidates=candidates, num_grasps=8, seed=torch_seed,
                                      verify=verify)
+        camera = BenchmarkCamera(asset, hand, seed)
         records = []
-        for mode, restore in MODES.items():
+        for mode in MODES:
             cpu0 = time.process_time()
             simulator = Simulator(pipeline)
             context = simulator.get_mutable_context()
             pipeline.GetInputPort("object.cloud").FixValue(context, make_point_cloud(asset.points_O, asset.normals_O))
-            palm = SimulatedPalm(pipeline.GetSubsystemByName("station"), restore=restore)
+            simulated, palm, truth = _palm(mode, pipeline, asset, camera)
             with torch_threads(1):
                 run = RunVerifiedGrasp(simulator, pipeline, palm, verification_end_time(config, verify),
                                        config.protocol.control_period)
             executed = pipeline.GetOutputPort("palm.request").Eval(context)[1:]
-            records.append({"object_id": object_id, "source": asset.source, "category": asset.category,
-                            "condition": mode, "grasp_index": 0, "q": executed.tolist(), "penetration": None,
-                            "success": run.outcome.success,
-                            "reason": run.outcome.reason, "displacement": run.outcome.displacement,
-                            "trials": run.trials, "sim_s": run.sim_s, "cpu_s": time.process_time() - cpu0,
-                            "drift_m": [d.distance for d in palm.drift], "drift_rad": [d.angle for d in palm.drift]})
+            record = {"object_id": object_id, "source": asset.source, "category": asset.category,
+                      "condition": mode, "grasp_index": 0, "q": executed.tolist(), "penetration": None,
+                      "success": run.outcome.success,
+                      "reason": run.outcome.reason, "displacement": run.outcome.displacement,
+                      "trials": run.trials, "sim_s": run.sim_s, "cpu_s": time.process_time() - cpu0,
+                      "drift_m": [d.distance for d in simulated.drift], "drift_rad": [d.angle for d in simulated.drift]}
+            if mode == TRACKED:
+                tracks = palm.tracks[1:]
+                errors = [_surface_error(asset.points_O, X, t.X_VO) for (X, _), t in zip(truth, tracks, strict=True)]
+                record |= {"surface_error_m": errors, "lost": [t.lost for t in tracks],
+                           "camera_s": [seconds for _, seconds in truth], "tracking_s": [t.seconds for t in tracks]}
+            records.append(record)
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
     return object_id, records, None
@@ -97,9 +140,17 @@ def main():
         print(f"{'':<24} the object's drift at trials 2..{drift.shape[1]} (mm): median "
               f"{np.round(1e3 * np.median(drift[:, 1:], axis=0), 1).tolist()}, p90 "
               f"{np.round(1e3 * np.percentile(drift[:, 1:], 90, axis=0), 1).tolist()}")
-    names = list(MODES)
-    print(f"{names[1]} minus {names[0]}: {format_difference(paired_difference(groups[names[1]], groups[names[0]]))}")
-
+        if mode == TRACKED:
+            error = np.array([r["surface_error_m"] for r in group])
+            lost = sum(reason is not None for r in group for reason in r["lost"])
+            print(f"{'':<24} tracking surface error at trials 2..{drift.shape[1]} (mm): median "
+                  f"{np.round(1e3 * np.median(error, axis=0), 1).tolist()}, p90 "
+                  f"{np.round(1e3 * np.percentile(error, 90, axis=0), 1).tolist()}; {lost} of {error.size} lost; "
+                  f"{np.mean([s for r in group for s in r['tracking_s']]):.2f} s per observation, of which the "
+                  f"camera {np.nanmean([s for r in group for s in r['camera_s']]):.2f} s")
+    for mode in (LEFT, TRACKED):
+        print(f"{mode} minus {RESTORED}: {format_difference(paired_difference(groups[mode], groups[RESTORED]))}")
+    print(f"{TRACKED} minus {LEFT}: {format_difference(paired_difference(groups[TRACKED], groups[LEFT]))}")
 
 if __name__ == "__main__":
     main()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from pydrake.math import RigidTransform
 
 from diagrams.runs.cloud_grasps import in_cloud_frame
 from diagrams.runs.objects import object_rng
@@ -17,6 +18,7 @@ from diagrams.station.cameras import (
     CAMERA_STATION,
     VIEW_CROP_RADIUS,
     VIEW_DISTANCE,
+    PartialCloud,
     capture_views,
     tabletop_directions,
 )
@@ -52,27 +54,39 @@ class BenchmarkCloud:
         return in_cloud_frame(self.points_O, self.views)
 
 
+class BenchmarkCamera:
+    """The camera of `benchmark_clouds` for ``asset``, its directions seeded by ``seed`` and the
+    object's id (`object_rng`), so every benchmark and resume sees the same views."""
+
+    def __init__(self, asset: ObjectAsset, hand: HandSpec, seed: int):
+        self.directions_O = tabletop_directions(object_rng(seed, asset.id), max(VIEWS.values()))
+        self._config = load_station_config(CAMERA_STATION)
+        self._station = MakeGraspStation(self._config, hand, asset, tactile=False)
+        self._context = self._station.CreateDefaultContext()
+
+    def see(self, count: int, X_OM: RigidTransform | None = None) -> PartialCloud:
+        """The cloud of the first ``count`` views, in O; with ``X_OM``, of the object moved
+        there since (`capture_views`, whose ValueError a view that sees too little is)."""
+        with torch_threads(1):
+            return capture_views(self._station, self._context, self._config.cameras, self.directions_O[:count],
+                                 VIEW_DISTANCE, VIEW_CROP_RADIUS, X_OM=X_OM)
+
+
 def benchmark_clouds(asset: ObjectAsset, hand: HandSpec, seed: int, clouds=CLOUDS) -> dict[str, BenchmarkCloud]:
-    """``asset``'s clouds named in ``clouds`` (of `CLOUDS`), the directions seeded by ``seed``
-    and the object's id (`object_rng`), so every benchmark and resume sees the same views; a
+    """``asset``'s clouds named in ``clouds`` (of `CLOUDS`), seen by its `BenchmarkCamera`; a
     view that sees too little of the object is `capture_views`' ValueError."""
     unknown = sorted(set(clouds) - set(CLOUDS))
     if unknown:
         raise ValueError(f"clouds {unknown}: expected some of {list(CLOUDS)}")
-    directions = tabletop_directions(object_rng(seed, asset.id), max(VIEWS.values()))
     out = {}
     if "full" in clouds:
-        out["full"] = BenchmarkCloud(asset.points_O, asset.normals_O, (), directions[:0], 0.0)
+        out["full"] = BenchmarkCloud(asset.points_O, asset.normals_O, (), np.zeros((0, 3)), 0.0)
     if any(VIEWS[name] for name in clouds):
-        camera_config = load_station_config(CAMERA_STATION)
-        station = MakeGraspStation(camera_config, hand, asset, tactile=False)
-        context = station.CreateDefaultContext()
+        camera = BenchmarkCamera(asset, hand, seed)
         for name in clouds:
             count = VIEWS[name]
             if count:
-                with torch_threads(1):
-                    seen = capture_views(station, context, camera_config.cameras, directions[:count],
-                                         VIEW_DISTANCE, VIEW_CROP_RADIUS)
-                out[name] = BenchmarkCloud(seen.points_O, seen.normals_O, seen.views, directions[:count],
+                seen = camera.see(count)
+                out[name] = BenchmarkCloud(seen.points_O, seen.normals_O, seen.views, camera.directions_O[:count],
                                            seen.seconds / count)
     return out

@@ -200,12 +200,14 @@ class _Shot:
         return depth_view(self.camera, self.depth, self.X_OW, self.points_W, p_OS)
 
 
-def _shoot(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float) -> _Shot:
-    """The object posed at X_WO, rendered by ``camera`` and cropped (see the module doc)."""
+def _shoot(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_radius: float,
+           X_OM: RigidTransform) -> _Shot:
+    """The object presented at X_WO and moved from there by X_OM, rendered by ``camera``,
+    cropped around X_WO and expressed in O (see the module doc)."""
     start = time.perf_counter()
     plant = station.GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("object"), X_WO)
+    plant.SetFreeBodyPose(plant_context, plant.GetBodyByName("object"), X_WO @ X_OM)
     cloud_W = station.GetOutputPort(f"{camera.name}.point_cloud").Eval(context)
     points_W, normals_W = crop_cloud(cloud_W, camera.X_PB.GetDeterministicValue().translation(), X_WO.translation(),
                                      crop_radius)
@@ -217,17 +219,20 @@ def _shoot(station, context, camera: CameraConfig, X_WO: RigidTransform, crop_ra
 
 
 def capture_views(station, context, cameras: list[CameraConfig], directions_O: np.ndarray, distance: float,
-                  crop_radius: float, num_points: int = CLOUD_POINTS) -> PartialCloud:
+                  crop_radius: float, num_points: int = CLOUD_POINTS,
+                  X_OM: RigidTransform | None = None) -> PartialCloud:
     """The fused cloud of the object seen from each direction of ``directions_O`` (V, 3) in O,
     by the cameras in turn (camera ``i % len(cameras)`` takes view i), ``num_points`` kept by
     farthest-point sampling, with each view's `DepthView` (its ``p_FS`` the centroid of its own
-    sampled cloud: for one view, the cloud itself). A view that sees too little of the object
-    is a ValueError."""
+    sampled cloud: for one view, the cloud itself). With ``X_OM``, the object is seen moved
+    from where it is presented (O) to X_OM, the cloud still in O: what a fixed camera sees of
+    an object that has moved since. A view that sees too little of the object is a ValueError."""
     shots = []
+    X_OM = RigidTransform() if X_OM is None else X_OM
     for index, direction in enumerate(np.atleast_2d(directions_O)):
         camera = cameras[index % len(cameras)]
         X_WO = object_pose_for_view(camera.X_PB.GetDeterministicValue(), direction, distance)
-        shot = _shoot(station, context, camera, X_WO, crop_radius)
+        shot = _shoot(station, context, camera, X_WO, crop_radius, X_OM)
         if len(shot.points_O) < num_points // 4:
             raise ValueError(f"camera '{camera.name}': the view from {np.round(direction, 3)} sees "
                              f"{len(shot.points_O)} points of the object, too few for a cloud of {num_points}")

@@ -69,6 +69,10 @@ class LcmPalm:
 
     def place(self, root_context, trial: int, q: np.ndarray) -> None:
         X_KH, theta = grasp_to_rigid_transform(np.asarray(q, dtype=float))
+        return self.place_palm(root_context, trial, X_KH, theta)
+
+    def place_palm(self, root_context, trial: int, X_KH: RigidTransform, theta: np.ndarray) -> None:
+        """Asks for the palm at X_KH (in K) with the joints at ``theta`` and waits for the answer."""
         start = time.monotonic()
         message = palm_message(trial, self._X_WK @ X_KH, theta, int(root_context.get_time() * 1e6))
         self._lcm.Publish(PALM_REQUEST_CHANNEL, message.encode())

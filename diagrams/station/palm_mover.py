@@ -49,6 +49,15 @@ class SimulatedPalm:
         self._X_VH: RigidTransform | None = None  # the palm of the last trial, in V
         self.drift: list[Drift] = []
 
+    def object_pose(self, root_context) -> RigidTransform:
+        """X_VO: where the object is now in V (before the first trial: where it was seen), as
+        the next trial meets it unless ``restore``; what a camera would see (the simulated
+        truth, for the simulated camera only)."""
+        if self._X_VH is None:
+            return RigidTransform() if self._X_VO0 is None else self._X_VO0
+        return self._X_VH @ self._plant.GetFreeBodyPose(self._plant.GetMyContextFromRoot(root_context),
+                                                        self._object)  # X_WH = I
+
     def place(self, root_context, trial: int, q: np.ndarray) -> np.ndarray:
         """`place_palm` at grasp q (29): the palm pose X_VH and preshape it holds."""
         X_VH, theta = grasp_to_rigid_transform(np.asarray(q, dtype=float))
@@ -58,16 +67,12 @@ class SimulatedPalm:
         """Puts the palm at X_VH with the joints at ``theta`` (at rest) for ``trial``; returns
         the hold direction in W for the trial (-z of O as the object now lies)."""
         X_VO = self._X_VO0  # None: the object at V's origin, exactly
-        if self._X_VH is not None:
-            X_VO_now = self._X_VH @ self._plant.GetFreeBodyPose(self._plant.GetMyContextFromRoot(root_context),
-                                                                self._object)  # X_WH = I
-            X_O0O = X_VO_now if X_VO is None else X_VO.inverse() @ X_VO_now
-            angle = float(np.arccos(np.clip((np.trace(X_O0O.rotation().matrix()) - 1) / 2, -1.0, 1.0)))
-            self.drift.append(Drift(trial, float(np.linalg.norm(X_O0O.translation())), angle))
-            if not self.restore:
-                X_VO = X_VO_now
-        else:
-            self.drift.append(Drift(trial, 0.0, 0.0))
+        X_VO_now = self.object_pose(root_context)
+        X_O0O = X_VO_now if X_VO is None else X_VO.inverse() @ X_VO_now
+        angle = float(np.arccos(np.clip((np.trace(X_O0O.rotation().matrix()) - 1) / 2, -1.0, 1.0)))
+        self.drift.append(Drift(trial, float(np.linalg.norm(X_O0O.translation())), angle))
+        if not self.restore:
+            X_VO = X_VO_now
         # The plant's state beyond q and v (the last step's contact data, for its lagged contact
         # approximation and sampled outputs) is that of a world at rest, as at t = 0.
         plant_context = self._plant.GetMyMutableContextFromRoot(root_context)

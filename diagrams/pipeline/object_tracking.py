@@ -1,0 +1,81 @@
+"""A palm mover that follows the object between closes: re-observed, registered, met where it lies.
+
+A close nudges the object, so the next candidate is met off the pose it was planned at
+(`diagrams.station.palm_mover`). `TrackedPalm` wraps a palm mover with a camera: before every
+trial after the first it asks ``observe`` for a fresh cloud of the object in V (the frame the
+pipeline's cloud was seen in; the hand out of the camera's way, as an arm would retract it),
+registers that cloud to the pipeline's cloud (`learned.points.registration.register`, starting
+from the last estimate) and brings the palm to X_VO X_OH: the planned grasp X_OH on the object
+where it now lies. A camera that sees too little (``observe`` raises a ValueError) or a
+registration that fits badly (overlap under ``min_overlap``) keeps the last estimate, recorded
+as lost with its reason. It reads no object model: two clouds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from hand_models import grasp_to_rigid_transform
+from learned.points.registration import register
+
+MIN_OVERLAP = 0.6  # of the fresh cloud within `learned.points.registration.INLIER_DISTANCE` of the first
+
+
+@dataclasses.dataclass(frozen=True)
+class Track:
+    """The object's pose in V that trial ``trial`` met it at, X_VO (4, 4); the registration's
+    residual (m) and overlap (NaN for the first trial, which meets the object as seen); why
+    the pose was kept from the last trial (None: registered) and the seconds observing and
+    registering took."""
+
+    trial: int
+    X_VO: np.ndarray
+    residual: float
+    overlap: float
+    lost: str | None
+    seconds: float
+
+
+class TrackedPalm:
+    """The palm mover ``palm`` (one with ``place_palm(root_context, trial, X_VH, theta)``:
+    `diagrams.station.palm_mover.SimulatedPalm`, `diagrams.station.palm_lcm.LcmPalm`) made to
+    follow the object; ``observe(root_context)`` returns a fresh cloud of it in V (points
+    (N, 3)); ``points_O``, ``normals_O`` are the cloud the grasps were planned on.
+    ``place(root_context, trial, q)`` as `diagrams.pipeline.palm_placement.RunVerifiedGrasp`
+    calls it; ``tracks`` holds a `Track` per trial. See the module doc."""
+
+    def __init__(self, palm, observe: Callable, points_O: np.ndarray, normals_O: np.ndarray,
+                 min_overlap: float = MIN_OVERLAP):
+        self._palm, self._observe, self._min_overlap = palm, observe, min_overlap
+        self._points_O, self._normals_O = np.asarray(points_O, float), np.asarray(normals_O, float)
+        self.X_VO = RigidTransform()
+        self.tracks: list[Track] = []
+
+    def place(self, root_context, trial: int, q: np.ndarray):
+        X_OH, theta = grasp_to_rigid_transform(np.asarray(q, dtype=float))
+        if self.tracks:
+            self.tracks.append(self._track(root_context, trial))
+        else:
+            self.tracks.append(Track(trial, self.X_VO.GetAsMatrix4(), float("nan"), float("nan"), None, 0.0))
+        return self._palm.place_palm(root_context, trial, self.X_VO @ X_OH, theta)
+
+    def _track(self, root_context, trial: int) -> Track:
+        """Observes and registers; updates X_VO unless lost."""
+        start = time.perf_counter()
+        try:
+            points_V = self._observe(root_context)
+        except ValueError as error:
+            return Track(trial, self.X_VO.GetAsMatrix4(), float("nan"), float("nan"), f"camera: {error}",
+                         time.perf_counter() - start)
+        fit = register(points_V, self._points_O, self._normals_O, [self.X_VO.inverse().GetAsMatrix4()])
+        lost = None
+        if fit.overlap < self._min_overlap:
+            lost = f"registration overlap {fit.overlap:.2f} < {self._min_overlap:g}"
+        else:
+            self.X_VO = RigidTransform(fit.X_RS).inverse()
+        return Track(trial, self.X_VO.GetAsMatrix4(), fit.residual, fit.overlap, lost, time.perf_counter() - start)
