@@ -22,12 +22,15 @@ def world(hand, can):
     return station, station.CreateDefaultContext(), BenchmarkCamera(can, hand, seed=0)
 
 
-def _place_after_a_nudge(world, can, q, tracked: bool, nudge: RigidTransform = NUDGE):
-    """Trial 1 at q, the object nudged in the palm frame, trial 2 at q: (X_HO at trial 2, the palm mover)."""
+def _place_after_a_nudge(world, can, q, tracked: bool, nudge: RigidTransform = NUDGE, first_cloud=None):
+    """Trial 1 at q, the object nudged in the palm frame, trial 2 at q: (X_HO at trial 2, the
+    palm mover). The grasps were planned on ``first_cloud`` (points, normals; default: the
+    whole surface)."""
     station, context, camera = world
     simulated = SimulatedPalm(station)
-    palm = TrackedPalm(simulated, lambda root: camera.see(2, simulated.object_pose(root)).points_O, can.points_O,
-                       can.normals_O) if tracked else simulated
+    points_O, normals_O = first_cloud if first_cloud is not None else (can.points_O, can.normals_O)
+    palm = TrackedPalm(simulated, lambda root: camera.see(2, simulated.object_pose(root)).points_O, points_O,
+                       normals_O) if tracked else simulated
     plant = station.GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
     body = plant.GetBodyByName(OBJECT_INSTANCE)
@@ -56,6 +59,14 @@ def test_the_tracked_palm_meets_a_nudged_object_at_the_planned_grasp(world, can,
     X_HO_untracked, _ = _place_after_a_nudge(world, can, power_grasp, tracked=False)
     distance, angle = _offset(X_HO_untracked, X_HO_planned)
     assert distance > 2e-2 and angle > 20.0  # without tracking, met where the nudge left it
+
+
+def test_grasps_planned_on_two_views_follow_the_object_too(world, can, power_grasp):
+    seen = world[2].see(2)  # what the camera saw first: the reference is partial as well
+    X_HO, palm = _place_after_a_nudge(world, can, power_grasp, tracked=True,
+                                      first_cloud=(seen.points_O, seen.normals_O))
+    distance, angle = _offset(X_HO, grasp_to_rigid_transform(power_grasp)[0].inverse())
+    assert palm.tracks[1].lost is None and distance < 5e-3 and angle < 3.0
 
 
 def test_an_object_out_of_the_cameras_sight_keeps_the_last_pose(world, can, power_grasp):
