@@ -6,7 +6,9 @@ trial after the first it asks ``observe`` for a fresh cloud of the object in V (
 pipeline's cloud was seen in; the hand out of the camera's way, as an arm would retract it),
 registers that cloud to the pipeline's cloud (`learned.points.registration.register`, starting
 from the last estimate) and brings the palm to X_VO X_OH: the planned grasp X_OH on the object
-where it now lies. A camera that sees too little (``observe`` raises a ValueError) or a
+where it now lies (O: the frame the grasps were planned in, fixed to the object as the first
+cloud showed it; for a cloud planned in its cloud frame K, K at first sight). A camera that
+sees too little (``observe`` raises a ValueError, or returns a cloud `register` refuses) or a
 registration that fits badly (overlap under ``min_overlap``) keeps the last estimate, recorded
 as lost with its reason. It reads no object model: two clouds.
 """
@@ -69,10 +71,10 @@ class TrackedPalm:
         start = time.perf_counter()
         try:
             points_V = self._observe(root_context)
-        except ValueError as error:
+            fit = register(points_V, self._points_O, self._normals_O, [self.X_VO.inverse().GetAsMatrix4()])
+        except ValueError as error:  # the camera saw too little, or gave no usable cloud
             return Track(trial, self.X_VO.GetAsMatrix4(), float("nan"), float("nan"), f"camera: {error}",
                          time.perf_counter() - start)
-        fit = register(points_V, self._points_O, self._normals_O, [self.X_VO.inverse().GetAsMatrix4()])
         lost = None
         if fit.overlap < self._min_overlap:
             lost = f"registration overlap {fit.overlap:.2f} < {self._min_overlap:g}"
