@@ -65,12 +65,12 @@ def _palm(mode: str, pipeline, cloud: BenchmarkCloud, camera: BenchmarkCamera) -
         return simulated, simulated, []
     truth = []
 
-    def observe(root_context) -> np.ndarray:
+    def observe(root_context) -> tuple[np.ndarray, np.ndarray]:
         X_KO = simulated.object_pose(root_context)  # the simulated camera renders the truth
         truth.append((X_KO @ X_OK, None))  # None: it saw too little
         seen = camera.see(len(cloud.views) or 2, X_OK @ X_KO)  # the object moved from where it was first seen, O
         truth[-1] = (truth[-1][0], seen.seconds)
-        return seen.points_O - p_OK
+        return seen.points_O - p_OK, seen.normals_O
 
     return simulated, TrackedPalm(simulated, observe, points_K, cloud.normals_O), truth
 

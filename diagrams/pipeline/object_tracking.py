@@ -4,8 +4,9 @@ A close nudges the object, so the next candidate is met off the pose it was plan
 (`diagrams.station.palm_mover`). `TrackedPalm` wraps a palm mover with a camera: before every
 trial after the first it asks ``observe`` for a fresh cloud of the object in V (the frame the
 pipeline's cloud was seen in; the hand out of the camera's way, as an arm would retract it),
-registers that cloud to the pipeline's cloud (`learned.points.registration.register`, starting
-from the last estimate) and brings the palm to X_VO X_OH: the planned grasp X_OH on the object
+registers that cloud to the reference (`learned.points.registration.register`, starting from
+the last estimate: the pipeline's cloud, joined by every fresh cloud registered so far, so that a
+partial first view grows toward the whole object) and brings the palm to X_VO X_OH: the planned grasp X_OH on the object
 where it now lies (O: the frame the grasps were planned in, fixed to the object as the first
 cloud showed it; for a cloud planned in its cloud frame K, K at first sight). A camera that
 sees too little (``observe`` raises a ValueError, or returns a cloud `register` refuses) or a
@@ -25,7 +26,8 @@ from pydrake.math import RigidTransform
 from hand_models import grasp_to_rigid_transform
 from learned.points.registration import register
 
-MIN_OVERLAP = 0.6  # of the fresh cloud within `learned.points.registration.INLIER_DISTANCE` of the first
+MIN_OVERLAP = 0.6  # of the fresh cloud within `learned.points.registration.INLIER_DISTANCE` of the reference
+REFERENCE_POINTS = 2048  # the reference's points at most: a seeded choice of the clouds it joins
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,15 +48,16 @@ class Track:
 class TrackedPalm:
     """The palm mover ``palm`` (one with ``place_palm(root_context, trial, X_VH, theta)``:
     `diagrams.station.palm_mover.SimulatedPalm`, `diagrams.station.palm_lcm.LcmPalm`) made to
-    follow the object; ``observe(root_context)`` returns a fresh cloud of it in V (points
-    (N, 3)); ``points_O``, ``normals_O`` are the cloud the grasps were planned on.
+    follow the object; ``observe(root_context)`` returns a fresh cloud of it in V (points and
+    normals, each (N, 3)); ``points_O``, ``normals_O`` are the cloud the grasps were planned on.
     ``place(root_context, trial, q)`` as `diagrams.pipeline.palm_placement.RunVerifiedGrasp`
-    calls it; ``tracks`` holds a `Track` per trial. See the module doc."""
+    calls it; ``tracks`` holds a `Track` per trial, ``points_O`` and ``normals_O`` the reference
+    as it has grown. See the module doc."""
 
     def __init__(self, palm, observe: Callable, points_O: np.ndarray, normals_O: np.ndarray,
                  min_overlap: float = MIN_OVERLAP):
         self._palm, self._observe, self._min_overlap = palm, observe, min_overlap
-        self._points_O, self._normals_O = np.asarray(points_O, float), np.asarray(normals_O, float)
+        self.points_O, self.normals_O = np.asarray(points_O, float), np.asarray(normals_O, float)
         self.X_VO = RigidTransform()
         self.tracks: list[Track] = []
 
@@ -70,8 +73,8 @@ class TrackedPalm:
         """Observes and registers; updates X_VO unless lost."""
         start = time.perf_counter()
         try:
-            points_V = self._observe(root_context)
-            fit = register(points_V, self._points_O, self._normals_O, [self.X_VO.inverse().GetAsMatrix4()])
+            points_V, normals_V = self._observe(root_context)
+            fit = register(points_V, self.points_O, self.normals_O, [self.X_VO.inverse().GetAsMatrix4()])
         except ValueError as error:  # the camera saw too little, or gave no usable cloud
             return Track(trial, self.X_VO.GetAsMatrix4(), float("nan"), float("nan"), f"camera: {error}",
                          time.perf_counter() - start)
@@ -80,4 +83,14 @@ class TrackedPalm:
             lost = f"registration overlap {fit.overlap:.2f} < {self._min_overlap:g}"
         else:
             self.X_VO = RigidTransform(fit.X_RS).inverse()
+            self._join(points_V, normals_V, fit.X_RS, trial)
         return Track(trial, self.X_VO.GetAsMatrix4(), fit.residual, fit.overlap, lost, time.perf_counter() - start)
+
+    def _join(self, points_V: np.ndarray, normals_V: np.ndarray, X_OV: np.ndarray, trial: int) -> None:
+        """The registered cloud, in O, joins the reference (`REFERENCE_POINTS` of them kept)."""
+        points = np.concatenate([self.points_O, np.asarray(points_V, float) @ X_OV[:3, :3].T + X_OV[:3, 3]])
+        normals = np.concatenate([self.normals_O, np.asarray(normals_V, float) @ X_OV[:3, :3].T])
+        if len(points) > REFERENCE_POINTS:
+            keep = np.random.default_rng(trial).choice(len(points), REFERENCE_POINTS, replace=False)
+            points, normals = points[keep], normals[keep]
+        self.points_O, self.normals_O = points, normals

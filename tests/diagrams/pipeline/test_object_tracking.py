@@ -3,6 +3,7 @@ re-observes, so a moved object is met at the planned grasp."""
 
 import numpy as np
 import pytest
+import torch
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from diagrams.pipeline.object_tracking import TrackedPalm
@@ -11,6 +12,7 @@ from diagrams.station.config import load_station_config
 from diagrams.station.palm_mover import SimulatedPalm
 from diagrams.station.station import OBJECT_INSTANCE, MakeGraspStation
 from hand_models import grasp_to_rigid_transform
+from object_models.sdf_torch import TorchSdf
 
 # What a close might do to the object: turned by tens of degrees and pushed a few centimetres.
 NUDGE = RigidTransform(RollPitchYaw(0.5, -0.3, 0.6), [0.03, -0.02, 0.01])
@@ -29,8 +31,12 @@ def _place_after_a_nudge(world, can, q, tracked: bool, nudge: RigidTransform = N
     station, context, camera = world
     simulated = SimulatedPalm(station)
     points_O, normals_O = first_cloud if first_cloud is not None else (can.points_O, can.normals_O)
-    palm = TrackedPalm(simulated, lambda root: camera.see(2, simulated.object_pose(root)).points_O, points_O,
-                       normals_O) if tracked else simulated
+
+    def observe(root_context):
+        seen = camera.see(2, simulated.object_pose(root_context))
+        return seen.points_O, seen.normals_O
+
+    palm = TrackedPalm(simulated, observe, points_O, normals_O) if tracked else simulated
     plant = station.GetSubsystemByName("plant")
     plant_context = plant.GetMyMutableContextFromRoot(context)
     body = plant.GetBodyByName(OBJECT_INSTANCE)
@@ -67,6 +73,10 @@ def test_grasps_planned_on_two_views_follow_the_object_too(world, can, power_gra
                                       first_cloud=(seen.points_O, seen.normals_O))
     distance, angle = _offset(X_HO, grasp_to_rigid_transform(power_grasp)[0].inverse())
     assert palm.tracks[1].lost is None and distance < 5e-3 and angle < 3.0
+    # The registered view joined the reference, in O: on the can's surface.
+    joined = palm.points_O[len(seen.points_O):]
+    assert len(joined) == len(seen.points_O)
+    assert TorchSdf.from_grid(can.sdf, dtype=torch.float64).query(torch.as_tensor(joined)[None]).abs().max() < 3e-3
 
 
 def test_an_object_out_of_the_cameras_sight_keeps_the_last_pose(world, can, power_grasp):
@@ -80,7 +90,7 @@ def test_an_object_out_of_the_cameras_sight_keeps_the_last_pose(world, can, powe
 def test_a_camera_that_gives_no_points_is_a_lost_trial_not_a_crash(world, can, power_grasp):
     station, context, _ = world
     simulated = SimulatedPalm(station)
-    palm = TrackedPalm(simulated, lambda root: np.zeros((0, 3)), can.points_O, can.normals_O)
+    palm = TrackedPalm(simulated, lambda root: (np.zeros((0, 3)), np.zeros((0, 3))), can.points_O, can.normals_O)
     palm.place(context, 1, power_grasp)
     palm.place(context, 2, power_grasp)
     assert "the scan must be a non-empty" in palm.tracks[1].lost and simulated.drift[-1].trial == 2
