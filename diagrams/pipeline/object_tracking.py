@@ -74,6 +74,9 @@ class TrackedPalm:
         start = time.perf_counter()
         try:
             points_V, normals_V = self._observe(root_context)
+            if np.shape(normals_V) != np.shape(points_V):
+                raise ValueError(f"observe gave points of shape {np.shape(points_V)} and normals of shape "
+                                 f"{np.shape(normals_V)}")
             fit = register(points_V, self.points_O, self.normals_O, [self.X_VO.inverse().GetAsMatrix4()])
         except ValueError as error:  # the camera saw too little, or gave no usable cloud
             return Track(trial, self.X_VO.GetAsMatrix4(), float("nan"), float("nan"), f"camera: {error}",

@@ -87,10 +87,14 @@ def test_an_object_out_of_the_cameras_sight_keeps_the_last_pose(world, can, powe
     assert np.array_equal(lost.X_VO, np.eye(4))  # the pose trial 1 met it at
 
 
-def test_a_camera_that_gives_no_points_is_a_lost_trial_not_a_crash(world, can, power_grasp):
+@pytest.mark.parametrize("cloud, words", [
+    ((np.zeros((0, 3)), np.zeros((0, 3))), "the scan must be a non-empty"),
+    ((np.zeros((5, 3)), np.zeros((4, 3))), "points of shape (5, 3) and normals of shape (4, 3)"),
+])
+def test_a_camera_that_gives_no_usable_cloud_is_a_lost_trial_not_a_crash(world, can, power_grasp, cloud, words):
     station, context, _ = world
     simulated = SimulatedPalm(station)
-    palm = TrackedPalm(simulated, lambda root: (np.zeros((0, 3)), np.zeros((0, 3))), can.points_O, can.normals_O)
+    palm = TrackedPalm(simulated, lambda root: cloud, can.points_O, can.normals_O)
     palm.place(context, 1, power_grasp)
     palm.place(context, 2, power_grasp)
-    assert "the scan must be a non-empty" in palm.tracks[1].lost and simulated.drift[-1].trial == 2
+    assert words in palm.tracks[1].lost and simulated.drift[-1].trial == 2
