@@ -52,12 +52,13 @@ RESTORED, LEFT, TRACKED = "restored (idealisation)", "left where it is", "tracke
 MODES = (RESTORED, LEFT, TRACKED)
 
 
-def _palm(mode: str, pipeline, cloud: BenchmarkCloud, camera: BenchmarkCamera) -> tuple[SimulatedPalm, object, list]:
+def _palm(mode: str, pipeline, cloud: BenchmarkCloud, p_OK: np.ndarray, points_K: np.ndarray,
+          camera: BenchmarkCamera) -> tuple[SimulatedPalm, object, list]:
     """(the simulated palm, the palm mover of ``mode`` around it, (the true X_VR, the camera's
     seconds) at each observation: filled by the tracked mode's camera). V is the cloud frame K
-    of ``cloud`` (O itself for the whole surface), R the frame on the object that was at K when
-    the cloud was seen: the frame `TrackedPalm` estimates."""
-    p_OK, points_K, _ = cloud.planning_frame()
+    of ``cloud`` (at ``p_OK``, the cloud there ``points_K``; O itself for the whole surface), R
+    the frame on the object that was at K when the cloud was seen: the frame `TrackedPalm`
+    estimates."""
     X_OK = RigidTransform(p_OK)
     simulated = SimulatedPalm(pipeline.GetSubsystemByName("station"), restore=mode == RESTORED,
                               X_VO0=X_OK.inverse())
@@ -102,7 +103,7 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             context = simulator.get_mutable_context()
             pipeline.GetInputPort("object.cloud").FixValue(context, make_point_cloud(points_K, cloud.normals_O))
             pipeline.GetInputPort("object.views").FixValue(context, AbstractValue.Make(views_K))
-            simulated, palm, truth = _palm(mode, pipeline, cloud, camera)
+            simulated, palm, truth = _palm(mode, pipeline, cloud, p_OK, points_K, camera)
             with torch_threads(1):
                 run = RunVerifiedGrasp(simulator, pipeline, palm, verification_end_time(config, verify),
                                        config.protocol.control_period)
