@@ -144,8 +144,8 @@ def main():
     records = resume_object_records(_object_records, ids, task, args.out, settings, args.workers)
     objects = len({r["object_id"] for r in records})
     print(f"the diagram's loop, k = {args.verify} of {args.candidates}, from the {args.cloud} cloud, on {objects} "
-          f"unseen objects "
-          f"({time.perf_counter() - start:.0f} s this run; {len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
+          f"unseen objects ({time.perf_counter() - start:.0f} s this run; "
+          f"{len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")
     groups = {mode: [r for r in records if r["condition"] == mode] for mode in MODES}
     for mode, group in groups.items():
         if not group:
@@ -168,6 +168,7 @@ def main():
     for mode in (LEFT, TRACKED):
         print(f"{mode} minus {RESTORED}: {format_difference(paired_difference(groups[mode], groups[RESTORED]))}")
     print(f"{TRACKED} minus {LEFT}: {format_difference(paired_difference(groups[TRACKED], groups[LEFT]))}")
+
 
 if __name__ == "__main__":
     main()

@@ -4,12 +4,13 @@
 now, in the camera's or a world frame) onto a reference cloud R with normals (the cloud the
 object was first seen as). It is point-to-plane ICP (each step solves the linearised 6-DoF
 least squares of the scan's distances to the tangent planes of their closest reference
-points, over the closest ``trim`` fraction of the scan, thinned to `SCAN_POINTS`) from many starts: the given guesses
-and, about each, the 60 rotations of the icosahedral group with the scan's centroid put on the
-reference's. Every start takes a few coarse steps, the best few are refined, and the one whose
-scan lies closest to the reference wins. The many starts find an object that a close turned
-by tens of degrees; a symmetric object gives one of its equivalent poses, which for grasping
-from the reference cloud is as good. Nothing here knows an object model: both are clouds.
+points, over the closest ``trim`` fraction of the scan, thinned to `SCAN_POINTS`) from many
+starts: the given guesses and, about each, the 60 rotations of the icosahedral group with the
+scan's centroid put on the reference's. Every start takes a few coarse steps, the best few are
+refined, and the one whose scan lies closest to the reference wins. The many starts find an
+object that a close turned by tens of degrees; a symmetric object gives one of its equivalent
+poses, which for grasping from the reference cloud is as good. Nothing here knows an object
+model: both are clouds.
 """
 
 from __future__ import annotations
