@@ -13,8 +13,8 @@ as a real camera's cloud allows, and, where the request carries its cameras' dep
 the space they never saw (`learned.points.free_space`).
 
 depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
-which a method may run), or from a cloud alone the projection's stand-in
-(`GraspProjection.deepest`); a grasp the pre-check would reject ranks below every other.
+which a method may run), or from a cloud alone the pre-check's stand-in (`CloudPreCheck`, whose
+signed distance the winding number signs); a grasp the pre-check would reject ranks below every other.
 """
 
 from __future__ import annotations
@@ -111,7 +111,8 @@ class DiffusionMethod(GraspMethod):
             depth = request.verifier.penetration(candidates.q)
             passed = request.verifier.passes(depth)
         else:
-            precheck = CloudPreCheck(projection, ProtocolConfig())  # protocol v1's bound on the stand-in
+            precheck = CloudPreCheck.of_cloud(request.hand, request.points_O, request.normals_O, ProtocolConfig(),
+                                              request.views)  # protocol v1's bound on the stand-in
             depth = precheck.depths(candidates.q)
             passed = passes_penetration(depth, precheck.protocol)
         return rank_candidates(candidates, scores, depth, passed, request.num_grasps)

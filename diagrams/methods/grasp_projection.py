@@ -6,12 +6,14 @@ The energy per grasp is the force-closure optimiser's penetration term
 hand's primitives, plus the hand's capsule spheres inside the object) plus a proximity term
 w_prox ||(q' - q) / scale||^2, so a grasp that does not penetrate is left where it is.
 
-The object's signed distance comes from either
-- its SDF grid (`object_models.sdf_torch.TorchSdf`), where the object model is known, or
+The object's signed distance comes from one of
+- its SDF grid (`object_models.sdf_torch.TorchSdf`), where the object model is known;
 - `CloudDistance`, a proxy from the cloud alone (points and outward normals, what a camera
   gives): the distance to the nearest cloud point, negative where the point lies behind that
-  point's tangent plane.
-
+  point's tangent plane (the sampler's projection);
+- `WindingDistance`, the same distance signed, farther off, by the cloud's winding number (the
+  pre-check stand-in's, `CloudPreCheck`: the tangent plane calls points beside a bowl's rim
+  inside);
 - `ViewAwareDistance`, where the cameras that gave the cloud are known (their depth images,
   `learned.points.free_space`): inside the object where the free-space model says the space
   they never saw is occupied (negative, its depth there), outside (the cloud distance, positive)
@@ -52,6 +54,42 @@ class CloudDistance:
         offset = p_OQ - self.points_O[nearest]
         side = torch.sign((offset * self.normals_O[nearest]).sum(-1)).detach()
         return torch.where(side < 0, -1.0, 1.0) * offset.norm(dim=-1)
+
+
+WINDING_NEAR = 0.01
+"""m: nearer the cloud than this, `WindingDistance` keeps the nearest point's sign."""
+
+
+class WindingDistance(CloudDistance):
+    """The `CloudDistance` signed, farther than `WINDING_NEAR` from the cloud, by the oriented
+    cloud's winding number (Barill et al. 2018, "Fast winding numbers for soups and clouds"):
+    w(p) = sum_i a_i (c_i - p) . n_i / (4 pi |c_i - p|^3), about 1 inside the closed surface the
+    cloud samples and 0 outside, with a_i = pi d_i^2 / 8 each point's share of the surface (d_i
+    the distance to its 8th-nearest neighbour); inside where w > 1/2. The nearest point's
+    tangent plane is right near the surface and wrong farther off wherever the surface bends
+    away: beside a bowl's rim a point well outside lies behind the rim's tangent plane. The
+    winding number sums the whole surface, so it needs a cloud all round the object; nearer
+    than the point spacing it is noisy, which is where the tangent plane is right."""
+
+    NEIGHBOURS = 8
+
+    def __init__(self, points_O: torch.Tensor, normals_O: torch.Tensor):
+        super().__init__(points_O, normals_O)
+        spacing = torch.cdist(points_O, points_O).topk(self.NEIGHBOURS + 1, largest=False).values[:, -1]
+        self.area = np.pi * spacing**2 / self.NEIGHBOURS
+
+    def winding(self, p_OQ: torch.Tensor) -> torch.Tensor:
+        """w (M,) at points p_OQ (M, 3)."""
+        facing = (self.points_O * self.normals_O).sum(-1)[None] - p_OQ @ self.normals_O.T  # (c_i - p) . n_i
+        return (facing * self.area / (4 * np.pi * torch.cdist(p_OQ, self.points_O).clamp(min=1e-4) ** 3)).sum(-1)
+
+    def query(self, p_OQ: torch.Tensor) -> torch.Tensor:
+        """phi (B, N) at points p_OQ (B, N, 3)."""
+        phi = super().query(p_OQ)
+        with torch.no_grad():
+            inside = self.winding(p_OQ.reshape(-1, 3)).reshape(phi.shape) > 0.5
+        far = phi.detach().abs() > WINDING_NEAR
+        return torch.where(far, torch.where(inside, -1.0, 1.0) * phi.abs(), phi)
 
 
 class ViewAwareDistance:
@@ -149,14 +187,16 @@ class GraspProjection:
 
 def cloud_projection(hand: HandSpec, points_O, normals_O, config: ProjectionConfig | None = None,
                      dtype: torch.dtype = torch.float32, device=None,
-                     views: tuple[DepthView, ...] = ()) -> GraspProjection:
-    """A `GraspProjection` that knows only the cloud (`CloudDistance`) or, given the ``views``
-    (in O) of the cameras that gave it, the cloud and their free space (`ViewAwareDistance`)."""
+                     views: tuple[DepthView, ...] = (), winding: bool = False) -> GraspProjection:
+    """A `GraspProjection` that knows only the cloud (`CloudDistance`; with ``winding``,
+    `WindingDistance`) or, given the ``views`` (in O) of the cameras that gave it, the cloud and
+    their free space (`ViewAwareDistance`, which reads the cloud's distance only, not its sign)."""
     points = torch.as_tensor(np.asarray(points_O), dtype=dtype, device=device)
     normals = torch.as_tensor(np.asarray(normals_O), dtype=dtype, device=device)
-    distance = CloudDistance(points, normals)
     if views:
-        distance = ViewAwareDistance(distance, FreeSpace(tuple(views), dtype, device))
+        distance = ViewAwareDistance(CloudDistance(points, normals), FreeSpace(tuple(views), dtype, device))
+    else:
+        distance = (WindingDistance if winding else CloudDistance)(points, normals)
     return GraspProjection(hand, points, distance, config, probe_boxes=bool(views))
 
 
@@ -171,7 +211,8 @@ best 8 per object); at 2 mm none do, and 1.5% fewer grasps pass."""
 class CloudPreCheck:
     """Phase 1's stand-in where only a cloud is known: the deepest overlap of the hand with the
     cloud's surface at q (`GraspProjection.deepest`), against the protocol's bound less
-    `STAND_IN_MARGIN`. It has `diagrams.protocol.precheck.PreCheck`'s ``depths``, ``passes`` and
+    `STAND_IN_MARGIN`; `of_cloud` signs the cloud's distance by its winding number
+    (`WindingDistance`). It has `diagrams.protocol.precheck.PreCheck`'s ``depths``, ``passes`` and
     ``protocol`` (here the protocol with the stand-in's bound), so a ranker reads either."""
 
     def __init__(self, projection: GraspProjection, protocol: ProtocolConfig):
@@ -182,7 +223,7 @@ class CloudPreCheck:
     @classmethod
     def of_cloud(cls, hand: HandSpec, points_O, normals_O, protocol: ProtocolConfig,
                  views: tuple[DepthView, ...] = ()) -> CloudPreCheck:
-        return cls(cloud_projection(hand, points_O, normals_O, views=views), protocol)
+        return cls(cloud_projection(hand, points_O, normals_O, views=views, winding=True), protocol)
 
     def depths(self, q: np.ndarray) -> np.ndarray:
         """The stand-in penetration (m) at each grasp q (B, 29)."""

@@ -5,10 +5,12 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from diagrams.methods.grasp_projection import (
     STAND_IN_MARGIN,
+    WINDING_NEAR,
     CloudDistance,
     CloudPreCheck,
     GraspProjection,
     ProjectionConfig,
+    WindingDistance,
     cloud_projection,
 )
 from diagrams.protocol.precheck import PreCheck
@@ -31,6 +33,63 @@ def test_cloud_distance_is_signed_by_the_nearest_normal_and_near_the_sdf_at_the_
     for probe in (inside, outside):  # within 1 mm but near edges (where the offset meets another face)
         error = (distance.query(probe) - sdf.query(probe)).abs()
         assert error.median() < 1e-3 and error.quantile(0.9) < 1e-3
+
+
+def _bowl_cloud(radius=0.07, wall=0.005, count=1500):
+    """A thin hemispherical bowl's cloud (opening up, centred at O): the outer and inner surfaces
+    and the rim's annulus, sampled by area, with outward normals, and the bowl's inside test."""
+    rng = np.random.default_rng(0)
+    inner = radius - wall
+    areas = np.array([2 * np.pi * radius**2, 2 * np.pi * inner**2, np.pi * (radius**2 - inner**2)])
+    counts = rng.multinomial(count, areas / areas.sum())
+    points, normals = [], []
+    for r, sign, n in ((radius, 1.0, counts[0]), (inner, -1.0, counts[1])):
+        u = rng.normal(size=(n, 3))
+        u[:, 2] = -np.abs(u[:, 2])
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        points.append(r * u)
+        normals.append(sign * u)
+    angle = rng.uniform(0, 2 * np.pi, counts[2])
+    rho = np.sqrt(rng.uniform(inner**2, radius**2, counts[2]))
+    points.append(np.stack([rho * np.cos(angle), rho * np.sin(angle), np.zeros_like(rho)], 1))
+    normals.append(np.tile([0.0, 0.0, 1.0], (counts[2], 1)))
+
+    def inside(p):
+        norm = np.linalg.norm(p, axis=-1)
+        return (norm >= inner) & (norm <= radius) & (p[..., 2] <= 0)
+
+    return np.concatenate(points), np.concatenate(normals), inside
+
+
+def test_the_winding_number_signs_the_cloud_distance_beside_a_thin_bowls_rim():
+    """Around a bowl with a 5 mm wall, at points farther than `WINDING_NEAR` from its cloud (all
+    of them outside): the nearest point's tangent plane calls some of them inside, about the rim
+    (whose annulus faces up); the winding number a tenth as many or fewer; the distance is the same."""
+    points, normals, inside = _bowl_cloud()
+    cloud = [torch.as_tensor(a, dtype=torch.float64) for a in (points, normals)]
+    queries = np.random.default_rng(1).uniform([-0.12, -0.12, -0.1], [0.12, 0.12, 0.05], (20000, 3))
+    phi = CloudDistance(*cloud).query(torch.as_tensor(queries)[None])[0].numpy()
+    winding = WindingDistance(*cloud).query(torch.as_tensor(queries)[None])[0].numpy()
+    far = np.abs(phi) > WINDING_NEAR
+    assert far.sum() > 15000 and not inside(queries[far]).any()  # a 5 mm wall holds no point 1 cm from it
+    tangent_wrong, winding_wrong = queries[far & (phi < 0)], queries[far & (winding < 0)]
+    assert len(tangent_wrong) > 50 and len(winding_wrong) <= len(tangent_wrong) / 10
+    from_the_rim = np.hypot(np.linalg.norm(tangent_wrong[:, :2], axis=1) - 0.0675, tangent_wrong[:, 2])
+    assert np.median(from_the_rim) < 0.05
+    assert np.allclose(np.abs(winding), np.abs(phi))
+
+
+def test_the_winding_number_keeps_the_inside_of_a_solid_inside(can):
+    """On the can's whole cloud the winding sign agrees with the SDF's at the points 1-3 cm
+    from the surface, inside and out."""
+    cloud = [torch.as_tensor(a, dtype=torch.float64) for a in (can.points_O, can.normals_O)]
+    sdf = TorchSdf.from_grid(can.sdf, dtype=torch.float64)
+    lo, hi = can.points_O.min(0) - 0.03, can.points_O.max(0) + 0.03
+    queries = torch.as_tensor(np.random.default_rng(2).uniform(lo, hi, (5000, 3)))[None]
+    truth = sdf.query(queries)[0]
+    probe = queries[0][(truth.abs() > 0.01) & (truth.abs() < 0.03)][None]
+    assert (sdf.query(probe) < 0).sum() > 100
+    assert torch.equal(WindingDistance(*cloud).query(probe) < 0, sdf.query(probe) < 0)
 
 
 def _palms_at_the_side(hand, can, angles, depths):
@@ -99,20 +158,22 @@ def test_the_cloud_stand_in_passes_a_grasp_by_the_protocols_bound_less_its_margi
 
 
 def test_the_cameras_free_space_corrects_the_unseen_side_of_one_view(hand, can, can_seen_from_one_side):
-    """Palms touching the can all round it (the pre-check's true depth 0), seen from +x: the cloud
-    alone calls palms on the unseen side (-x) over 10 cm deep, since every point behind the seen
-    surface is "inside"; with the view's free space the stand-in is within 2 cm of the truth
-    everywhere. Projecting palms pushed 1.5 cm in leaves them more than 1 cm deep in the true can
-    with the cloud alone, and within the protocol's 5 mm with the free space."""
+    """Palms touching the can all round it (the pre-check's true depth 0), seen from +x: the
+    cloud's tangent planes alone call palms on the unseen side (-x) over 10 cm deep, since every
+    point behind the seen surface is "inside"; the stand-in (the winding sign) and the view's
+    free space put them within 2 cm of the truth everywhere. Projecting palms pushed 1.5 cm in
+    leaves them more than 1 cm deep in the true can with the cloud alone, and within the
+    protocol's 5 mm with the free space."""
     view = can_seen_from_one_side
     angles = np.linspace(-np.pi, np.pi, 9)[:-1]
     touching, pushed = (_palms_at_the_side(hand, can, angles, np.full(8, depth)) for depth in (0.0, 0.015))
     truth = PreCheck.of_object(hand, can)
     assert truth.depths(touching).max() < 1e-3 and truth.depths(pushed).min() > 0.0075
+    tangent = CloudPreCheck(cloud_projection(hand, view.points_O, view.normals_O), ProtocolConfig()).depths(touching)
     alone = CloudPreCheck.of_cloud(hand, view.points_O, view.normals_O, ProtocolConfig()).depths(touching)
     seeing = CloudPreCheck.of_cloud(hand, view.points_O, view.normals_O, ProtocolConfig(), view.views).depths(touching)
-    assert alone[np.cos(angles) < -0.9].min() > 0.1
-    assert seeing.max() < 0.02
+    assert tangent[np.cos(angles) < -0.9].min() > 0.1
+    assert alone.max() < 0.02 and seeing.max() < 0.02
     for views in ((), view.views):
         projection = cloud_projection(hand, view.points_O, view.normals_O, dtype=torch.float64, views=views)
         projected = truth.depths(projection(torch.as_tensor(pushed)).numpy())
