@@ -3,7 +3,7 @@ pre-check, with and without the penetration projection, overall and per object s
 the sampling speed (candidates per core-second, projection included, pre-check excluded).
 
     python benchmarks/candidate_precheck.py [--weights DIR ...] [--objects report|selection|unseen]
-        [--count 100] [--candidates 64] [--projection-steps 0 30] [--distance cloud sdf] [--seed 0]
+        [--count 100] [--candidates 64] [--projection-steps 0 30] [--distance cloud winding sdf] [--seed 0]
 
 Every (weights, projection steps, distance) combination samples the same objects with the same
 seeds. ``--objects``: a frozen seen holdout set (`object_models.holdout`) or a seeded pick of
@@ -40,11 +40,13 @@ def _object_ids(library: ObjectLibrary, which: str, count: int, seed: int) -> li
 
 
 def _projection(hand, asset, distance: str, config) -> GraspProjection | None:
-    """No projection ("none"), or one with the cloud proxy or the object's SDF grid."""
+    """No projection ("none"), or one with the cloud proxy (signed by the tangent plane, "cloud",
+    as the sampler projects, or by the winding number, "winding": `WindingDistance`) or the
+    object's SDF grid."""
     if distance == "none":
         return None
-    if distance == "cloud":
-        return cloud_projection(hand, asset.points_O, asset.normals_O, config)
+    if distance in ("cloud", "winding"):
+        return cloud_projection(hand, asset.points_O, asset.normals_O, config, winding=distance == "winding")
     points = torch.as_tensor(asset.points_O, dtype=torch.float32)
     return GraspProjection(hand, points, TorchSdf.from_grid(asset.sdf, name=asset.id), config)
 
@@ -56,7 +58,7 @@ def main():
     parser.add_argument("--count", type=int, default=100)
     parser.add_argument("--candidates", type=int, default=64)
     parser.add_argument("--projection-steps", nargs="+", type=int, default=[0, PROJECTION.steps])
-    parser.add_argument("--distance", nargs="+", choices=["cloud", "sdf"], default=["cloud"])
+    parser.add_argument("--distance", nargs="+", choices=["cloud", "winding", "sdf"], default=["cloud"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
@@ -90,7 +92,7 @@ def main():
                     row[1] += len(depth)
                 total = len(assets) * args.candidates
                 sources = ", ".join(f"{k} {100 * v[0] / v[1]:.1f}%" for k, v in sorted(by_source.items()))
-                print(f"{weights.name:<22} projection {steps:>3} steps ({distance:<5}): "
+                print(f"{weights.name:<22} projection {steps:>3} steps ({distance:<7}): "
                       f"pass {100 * passed / total:.1f}% ({sources}); {total / core:.1f} candidates per core-s")
 
 
