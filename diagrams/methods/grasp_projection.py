@@ -50,7 +50,12 @@ class CloudDistance:
     def query(self, p_OQ: torch.Tensor) -> torch.Tensor:
         """phi (B, N) at points p_OQ (B, N, 3)."""
         with torch.no_grad():
-            nearest = torch.cdist(p_OQ.reshape(-1, 3), self.points_O).argmin(dim=-1).reshape(p_OQ.shape[:-1])
+            distances = torch.cdist(p_OQ.reshape(-1, 3), self.points_O)
+        return self._signed(p_OQ, distances)
+
+    def _signed(self, p_OQ: torch.Tensor, distances: torch.Tensor) -> torch.Tensor:
+        """phi (B, N) at points p_OQ (B, N, 3), given their distances (B N, cloud) to the cloud."""
+        nearest = distances.argmin(dim=-1).reshape(p_OQ.shape[:-1])
         offset = p_OQ - self.points_O[nearest]
         side = torch.sign((offset * self.normals_O[nearest]).sum(-1)).detach()
         return torch.where(side < 0, -1.0, 1.0) * offset.norm(dim=-1)
@@ -78,16 +83,15 @@ class WindingDistance(CloudDistance):
         spacing = torch.cdist(points_O, points_O).topk(self.NEIGHBOURS + 1, largest=False).values[:, -1]
         self.area = np.pi * spacing**2 / self.NEIGHBOURS
 
-    def winding(self, p_OQ: torch.Tensor) -> torch.Tensor:
-        """w (M,) at points p_OQ (M, 3)."""
-        facing = (self.points_O * self.normals_O).sum(-1)[None] - p_OQ @ self.normals_O.T  # (c_i - p) . n_i
-        return (facing * self.area / (4 * np.pi * torch.cdist(p_OQ, self.points_O).clamp(min=1e-4) ** 3)).sum(-1)
-
     def query(self, p_OQ: torch.Tensor) -> torch.Tensor:
         """phi (B, N) at points p_OQ (B, N, 3)."""
-        phi = super().query(p_OQ)
         with torch.no_grad():
-            inside = self.winding(p_OQ.reshape(-1, 3)).reshape(phi.shape) > 0.5
+            points = p_OQ.reshape(-1, 3)
+            distances = torch.cdist(points, self.points_O)
+            facing = (self.points_O * self.normals_O).sum(-1)[None] - points @ self.normals_O.T  # (c_i - p) . n_i
+            winding = (facing * self.area / (4 * np.pi * distances.clamp(min=1e-4) ** 3)).sum(-1)
+        phi = self._signed(p_OQ, distances)
+        inside = winding.reshape(phi.shape) > 0.5
         far = phi.detach().abs() > WINDING_NEAR
         return torch.where(far, torch.where(inside, -1.0, 1.0) * phi.abs(), phi)
 
