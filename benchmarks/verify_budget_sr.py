@@ -24,7 +24,7 @@ rolled out once.
 
 Printed per condition: SR (95% CI) overall and per source, the SR of the executed grasp (rank
 0, what ``palmgrasp pick`` executes), the actor's paired effect at each k and its ceiling (the most
-a perfect actor could add: per object, min(k, the failures with the actor off)),
+a perfect actor could add, `_ceiling`: the k verified grasps all holding, the rest unmoved),
 paired differences to palm-diffusion (cloud) and to each ``--compare`` run (committed per-grasp
 records of the same objects and seed, e.g. ``tactile-refined``, which verifies all 64 with the
 model's pre-check), and the cost per object: compute core-s (proposal: anchors and sampling;
@@ -139,17 +139,24 @@ def _cost_line(records: list[dict]) -> str:
             f"refine {mean['refine_cpu_s']:.3f}); closing {mean['closing_sim_s']:.2f} simulated s")
 
 
-def _ceiling(off: list[dict], k: int, grasps: int) -> str:
-    """What a perfect actor could add at k to the G grasps with the actor off (``off``'s records):
-    it moves the k verified grasps only, and each one either holds where it failed or, ranked
-    anew, takes the place of one grasp; so per object it turns at most min(k, the failures among
-    the G) into holds."""
-    per_object = {}
-    for r in off:
-        per_object[r["object_id"]] = per_object.get(r["object_id"], 0) + (not r["success"])
-    gain = sum(min(k, failures) for failures in per_object.values())
-    share = 100 * gain / (grasps * len(per_object)) if per_object else float("nan")
-    return f"at most +{share:.1f} points over G ({gain} grasps on {len(per_object)} objects)"
+def _ceiling(proxy: list[dict], off: list[dict], k: int, grasps: int) -> str:
+    """What a perfect actor could add at k with the actor off (``off``'s records), over the G
+    grasps and on the executed one. It moves the k verified candidates only, the proxy's first k
+    (``proxy``: the proxy-only records): at best each of them holds and ranks first, and the
+    other G - k are the proxy's next ones, unmoved. So per object its G grasps hold at most
+    k + the holds among the proxy's ranks k to G - 1 (fewer where fewer than k pass the cloud's
+    pre-check: an upper bound), and its executed grasp always."""
+    holds: dict[str, dict[str, list[bool]]] = {}
+    for name, group in (("proxy", proxy), ("off", off)):
+        for r in group:
+            ranks = holds.setdefault(r["object_id"], {"proxy": [False] * grasps, "off": [False] * grasps})[name]
+            ranks[r["grasp_index"]] = bool(r["success"])
+    gain = [k + sum(h["proxy"][k:]) - sum(h["off"]) for h in holds.values()]
+    executed = [not h["off"][0] for h in holds.values()]
+    if not holds:
+        return "no records"
+    return (f"at most +{100 * sum(gain) / (grasps * len(holds)):.1f} points over G ({sum(gain)} grasps on "
+            f"{len(holds)} objects), the executed grasp +{100 * np.mean(executed):.1f}")
 
 
 def main():
@@ -201,7 +208,7 @@ def main():
         print(f"actor at {name}: on - off "
               f"{format_difference(paired_difference(on, off, args.seed))}; the executed grasp "
               f"{format_difference(paired_difference(*rank0, args.seed))}; a perfect actor: "
-              f"{_ceiling(off, k, args.grasps)}")
+              f"{_ceiling(groups.get(PROXY, []), off, k, args.grasps)}")
     others = {BASE: groups.get(BASE, [])}
     others.update({str(path): read_jsonl(path / "grasps.jsonl") for path in args.compare})
     for condition, group in groups.items():

@@ -25,3 +25,19 @@ def test_candidate_weights_are_tried_on_the_selection_holdout_only(argv, words, 
     with pytest.raises(SystemExit) as exit_:
         module.main()
     assert exit_.value.code == 2 and words in capsys.readouterr().err
+
+
+def test_a_perfect_actor_can_only_make_the_verified_grasps_hold(load_benchmark):
+    """At k = 1 of G = 4 only the proxy's first grasp is verified: a perfect actor makes it hold
+    and leaves the proxy's next three as they are, whatever else fails among the four."""
+    module = load_benchmark("verify_budget_sr.py")
+
+    def records(holds: dict[str, list[bool]]) -> list[dict]:
+        return [{"object_id": object_id, "grasp_index": i, "success": success}
+                for object_id, ranks in holds.items() for i, success in enumerate(ranks)]
+
+    proxy = records({"a": [False, True, True, False], "b": [True, True, True, True], "c": [True, False, False, True]})
+    off = records({"a": [True, True, False, False], "b": [True, True, True, True], "c": [False, True, False, False]})
+    # a: 1 + 2 - 2; b: 1 + 3 - 4; c: 1 + 1 - 1 (two failures among c's four, but one verified grasp)
+    assert module._ceiling(proxy, off, 1, 4) == ("at most +16.7 points over G (2 grasps on 3 objects), "
+                                                 "the executed grasp +33.3")
