@@ -318,7 +318,8 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
     and the real-time rate reached. Between steps of 0.02 s it answers palm requests
     (`diagrams.station.palm_lcm.HandSimPalm`: the simulated world moves the object for the
     welded palm, the object staying where the last close left it, floating; ``restore`` puts it
-    back where it started before each trial, a labelled simulation idealisation).
+    back where it started before each trial, a labelled simulation idealisation). It serves one
+    pick: a second pick's first request is not answered, and it prints why.
 
     A ValueError (one line, naming the option) before anything is built where ``duration`` is
     not a positive number of seconds (NaN, 0 or negative; inf runs until Ctrl-C) or where
@@ -375,11 +376,17 @@ def run_hand_sim(object_id: str | None = None, lcm_url: str | None = None, durat
     start = time.monotonic()
     try:
         end = math.inf if duration is None else float(duration)
+        refused_shown = 0
         while not stop["now"] and simulator.get_context().get_time() < end - 1e-9:
             simulator.AdvanceTo(min(end, simulator.get_context().get_time() + 0.02))
             if palm.answer(simulator.get_mutable_context()):
                 out(f"hand-sim: palm at trial {palm.palm.drift[-1].trial} (the object had moved "
                     f"{1e3 * palm.palm.drift[-1].distance:.1f} mm)", flush=True)
+            while len(palm.refused) > refused_shown:
+                out(f"hand-sim: not answering trial {palm.refused[refused_shown]} after trial {palm.answered}: a "
+                    f"hand-sim serves one pick (its object is where that pick left it); restart it for the next",
+                    flush=True)
+                refused_shown += 1
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -91,7 +91,10 @@ class HandSimPalm:
     ``hand_sim`` (`MakeHandSim`) whose object was seen at ``X_WO0``: `answer` applies the latest
     request to its simulated world in ``root_context`` and publishes the answer. Requests are
     only collected by the bus's subscription handling; with ``context`` given, each is answered
-    at once (one process driving both sides, between simulation steps)."""
+    at once (one process driving both sides, between simulation steps). A hand-sim serves one
+    pick: a request for a trial it has answered already (a second pick starts again at trial 1)
+    is not answered and goes to ``refused`` (the trial numbers), since its world is where the
+    last pick left it and its cameras saw that."""
 
     def __init__(self, hand_sim, lcm, X_WO0: RigidTransform, num_joints: int, restore: bool = False, context=None):
         self._hand_sim, self._lcm, self._n, self.context = hand_sim, lcm, num_joints, context
@@ -99,14 +102,22 @@ class HandSimPalm:
         self._receiver = hand_sim.GetSubsystemByName("command_receiver")
         self._pending: lcmt_palmhand_palm | None = None
         self._answered = 0
+        self.refused: list[int] = []
         lcm.Subscribe(PALM_REQUEST_CHANNEL, self._on_request)
+
+    @property
+    def answered(self) -> int:
+        """The last trial answered (0 before the first)."""
+        return self._answered
 
     def _on_request(self, data: bytes) -> None:
         message = lcmt_palmhand_palm.decode(data)
-        if message.trial > self._answered:
-            self._pending = message
-            if self.context is not None:
-                self.answer(self.context)
+        if message.trial <= self._answered:
+            self.refused.append(message.trial)
+            return
+        self._pending = message
+        if self.context is not None:
+            self.answer(self.context)
 
     def answer(self, root_context) -> bool:
         """Moves the palm for the pending request, if any, and answers it; whether it did."""

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from drake import lcmt_allegro_status
 from pydrake.lcm import DrakeLcm, DrakeLcmParams
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem
@@ -19,7 +20,7 @@ from diagrams.runs.pick import PICK_STATION, AddPickPipeline, PickSettings, pick
 from diagrams.station.config import load_station_config
 from diagrams.station.hand_sim import MakeHandSim, object_pose_at
 from diagrams.station.hardware import lcm_url_problem
-from diagrams.station.palm_lcm import HandSimPalm
+from diagrams.station.palm_lcm import PALM_REQUEST_CHANNEL, HandSimPalm, palm_message
 
 SETTINGS = PickSettings(verify=2, candidates=16, grasps=4)
 
@@ -44,11 +45,11 @@ def picked(hand, can, tmp_path_factory):
     config, lcm, simulator, pipeline, palm = _rig(hand, can)
     out_dir = tmp_path_factory.mktemp("pick")
     report = pick(simulator, pipeline, lcm, config, SETTINGS, out_dir, out=lambda *a, **k: None)
-    return report, out_dir, palm
+    return report, out_dir, palm, lcm
 
 
 def test_pick_verifies_k_candidates_and_executes_one_over_memq(picked):
-    report, out_dir, palm = picked
+    report, out_dir, palm, _ = picked
     assert len(report["signatures"]) == SETTINGS.verify and report["executed"]["trial"] == SETTINGS.verify + 1
     assert [d.trial for d in palm.palm.drift] == [1, 2, 3]  # the hand-sim moved the palm for every trial
     pressures = np.array([s["pressure"] for s in report["signatures"]])
@@ -60,7 +61,7 @@ def test_pick_verifies_k_candidates_and_executes_one_over_memq(picked):
 
 def test_the_cloud_is_the_cameras_view_of_the_object(picked, can):
     """K is at the centroid of what the camera saw: the can's visible side, within its extent."""
-    report, out_dir, _ = picked
+    report, out_dir, _, _ = picked
     p_WK = np.array(report["p_WK"])
     extent = np.ptp(can.points_O, axis=0).max()
     assert np.linalg.norm(p_WK - np.array(SETTINGS.crop_center_W)) < extent
@@ -70,13 +71,24 @@ def test_the_cloud_is_the_cameras_view_of_the_object(picked, can):
 def test_the_cameras_depth_image_is_the_plans_free_space(picked, can):
     """The pipeline's object.views holds the camera's view in K: at the camera's place, its whole
     image, and the can's assumed thickness no more than its largest extent."""
-    report, _, _ = picked
+    report, _, _, _ = picked
     free_space = report["free_space"]
     camera = load_station_config(PICK_STATION).cameras[0]
     p_WC = camera.X_PB.GetDeterministicValue().translation()
     np.testing.assert_allclose(np.array(free_space["p_KC"]) + report["p_WK"], p_WC, atol=1e-9)
     assert free_space["image"] == [camera.height, camera.width]
     assert 0.02 < free_space["shadow_depth"] <= np.ptp(can.points_O, axis=0).max()
+
+
+def test_a_hand_sim_serves_one_pick_and_refuses_a_second_ones_first_trial(picked, hand):
+    """A second pick starts again at trial 1; the hand-sim's world is where the first left it,
+    so it answers nothing and records the trial (``palmgrasp hand-sim`` prints why)."""
+    report, _, palm, lcm = picked
+    X_WH = RigidTransform(np.array(report["p_WK"]))
+    lcm.Publish(PALM_REQUEST_CHANNEL, palm_message(1, X_WH, np.zeros(hand.num_joints)).encode())
+    lcm.HandleSubscriptions(0)
+    assert palm.refused == [1] and palm.answered == SETTINGS.verify + 1
+    assert [d.trial for d in palm.palm.drift] == [1, 2, 3]  # the world was not moved again
 
 
 def test_the_watchdog_trip_stops_a_pick_whose_hand_stops_answering(hand, can, tmp_path):
