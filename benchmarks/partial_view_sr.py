@@ -4,12 +4,14 @@ with the camera's render + cloud time per view.
 
     python benchmarks/partial_view_sr.py [--method palm-diffusion] [--split unseen] [--objects 100]
         [--grasps 8] [--candidates 64] [--seed 0] [--conditions full "one view" "two views"]
-        [--view-centre-offset X] [--weights DIR] [--workers N] [--out runs/partial_view_sr] [--compare DIR]
+        [--view-centre-offset X] [--weights DIR] [--contact-weight W] [--workers N] [--out runs/partial_view_sr]
+        [--compare DIR]
 
 Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgrasp eval
 --split unseen`` and `benchmarks/method_sr.py` take for the same seed, or ``report``, the first
 objects of the seen split's report holdout (or, to choose settings, its selection holdout;
 `diagrams.runs.objects.benchmark_objects`); ``--weights`` tries a diffusion method's candidate weights,
+and ``--contact-weight`` its ranking with the contact-coverage term (`DiffusionMethod.contact_weight`),
 on the selection holdout only. Views (`diagrams.runs.benchmark_clouds`):
 the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
 directions of a camera above a table (the upper hemisphere of O, seeded per object and recorded
@@ -50,12 +52,14 @@ from diagrams.station.config import load_station_config
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     """(id, records of every condition with the seconds per view, error) of one object, in a worker."""
-    object_id, method, weights, grasps, candidates, seed, conditions, view_centre_offset = task
+    object_id, method, weights, contact_weight, grasps, candidates, seed, conditions, view_centre_offset = task
     try:
         library, hand = worker_context()
         method = make_method(method)
         if weights is not None:
             method.weights = Path(weights)
+        if contact_weight is not None:
+            method.contact_weight = contact_weight
         asset = library.load(object_id)
         clouds = benchmark_clouds(asset, hand, seed)
         runner = RolloutRunner(hand, asset, load_station_config())
@@ -97,6 +101,9 @@ def main():
     parser.add_argument("--weights", type=Path, default=None,
                         help="a diffusion method's weights to try instead of its shipped ones; with --split "
                              "selection only (weights are chosen there, never on unseen or report objects)")
+    parser.add_argument("--contact-weight", type=float, default=None,
+                        help="a diffusion method ranked with this weight on the contact-coverage term; with "
+                             "--split selection only")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
@@ -106,21 +113,24 @@ def main():
     parser.add_argument("--compare", type=Path, default=None,
                         help="another run's --out (e.g. before a change): paired differences per cloud")
     args = parser.parse_args()
-    if args.weights is not None:
-        if args.split != "selection":
-            parser.error("--weights: candidate weights are tried on --split selection only")
-        if not isinstance(make_method(args.method), DiffusionMethod):
-            parser.error(f"--weights: {args.method} is not a diffusion method")
+    for option, value in (("--weights", args.weights), ("--contact-weight", args.contact_weight)):
+        if value is not None and args.split != "selection":
+            parser.error(f"{option}: a candidate is tried on --split selection only")
+        if value is not None and not isinstance(make_method(args.method), DiffusionMethod):
+            parser.error(f"{option}: {args.method} is not a diffusion method")
     # the object count is not a setting: each object's records are its own, so a run can grow
-    settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare", "weights", "objects")}
-    if args.weights is not None:  # runs with the shipped weights keep their settings as they were
+    settings = {k: v for k, v in vars(args).items()
+                if k not in ("workers", "out", "compare", "weights", "contact_weight", "objects")}
+    if args.weights is not None:  # runs with the shipped weights and ranking keep their settings as they were
         settings["weights"] = str(args.weights)
+    if args.contact_weight is not None:
+        settings["contact_weight"] = args.contact_weight
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     weights = None if args.weights is None else str(args.weights)
-    records = resume_object_records(_object_records, ids, (args.method, weights, args.grasps, args.candidates,
-                                                           args.seed, tuple(args.conditions), args.view_centre_offset),
-                                    args.out, settings, args.workers)
+    task = (args.method, weights, args.contact_weight, args.grasps, args.candidates, args.seed,
+            tuple(args.conditions), args.view_centre_offset)
+    records = resume_object_records(_object_records, ids, task, args.out, settings, args.workers)
     print(f"{args.method} on {len({r['object_id'] for r in records})} {args.split} objects, G = {args.grasps} of "
           f"{args.candidates}, from a cloud alone ({time.perf_counter() - start:.0f} s this run; "
           f"{len(read_jsonl(args.out / 'errors.jsonl'))} object errors)")

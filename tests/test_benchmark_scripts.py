@@ -15,11 +15,13 @@ def test_every_benchmark_script_imports_and_has_a_main(script, load_benchmark):
 
 @pytest.mark.parametrize("argv, words", [
     (["--weights", "learned/weights/palm_diffusion"],
-     "--weights: candidate weights are tried on --split selection only"),
+     "--weights: a candidate is tried on --split selection only"),
     (["--weights", "learned/weights/palm_diffusion", "--split", "selection", "--method", "heuristic"],
      "--weights: heuristic is not a diffusion method"),
+    (["--contact-weight", "0.05", "--split", "report"],
+     "--contact-weight: a candidate is tried on --split selection only"),
 ])
-def test_candidate_weights_are_tried_on_the_selection_holdout_only(argv, words, load_benchmark, monkeypatch, capsys):
+def test_candidates_are_tried_on_the_selection_holdout_only(argv, words, load_benchmark, monkeypatch, capsys):
     module = load_benchmark("partial_view_sr.py")
     monkeypatch.setattr("sys.argv", ["partial_view_sr.py", *argv])
     with pytest.raises(SystemExit) as exit_:

@@ -71,14 +71,18 @@ def sample_candidates(model: GraspDiffusion, points_O, normals_O, scores, num_ca
 
 
 def rank_candidates(candidates: GraspCandidates, scores, depth: np.ndarray, passed: np.ndarray,
-                    num_grasps: int) -> RankedGrasps:
+                    num_grasps: int, coverage: np.ndarray | None = None, contact_weight: float = 0.0) -> RankedGrasps:
     """The best ``num_grasps`` by score = s_anchor - w_pen depth - [not passed] (anchored;
-    ``scores`` None: the same without s_anchor), stable among equal scores; ``passed`` says
-    which depths are within the pre-check's bound (`diagrams.protocol.precheck`)."""
-    rank = -PENETRATION_WEIGHT * depth - ~np.asarray(passed, dtype=bool)
+    ``scores`` None: the same without s_anchor), plus ``contact_weight`` times the ``coverage``
+    where given (`CloudPreCheck.coverage`), those that pass first, stable among equal scores;
+    ``passed`` says which depths are within the pre-check's bound (`diagrams.protocol.precheck`)."""
+    passed = np.asarray(passed, dtype=bool)
+    rank = -PENETRATION_WEIGHT * depth - ~passed
     if scores is not None:
         rank = rank + np.asarray(scores)[candidates.anchor_index]
-    order = np.argsort(-rank, kind="stable")[:num_grasps]
+    if coverage is not None:
+        rank = rank + contact_weight * np.asarray(coverage)
+    order = np.lexsort((-rank, ~passed))[:num_grasps]
     return RankedGrasps(candidates.q[order], rank[order])
 
 
@@ -94,6 +98,9 @@ class DiffusionMethod(GraspMethod):
     from_cloud = True
 
     weights: Path
+    contact_weight: float = 0.0
+    """The contact-coverage term's weight in `rank_candidates`: 0 in the shipped methods; a
+    candidate rule tried on the selection holdout (`benchmarks/partial_view_sr.py --contact-weight`)."""
 
     def load_weights(self) -> tuple[Path, ...]:
         model = _model(self.weights)
@@ -107,15 +114,18 @@ class DiffusionMethod(GraspMethod):
                                       views=request.views)
         candidates = sample_candidates(model, request.points_O, request.normals_O, scores, request.num_candidates,
                                        generator, projection)
+        precheck = None
+        if request.verifier is None or self.contact_weight:
+            precheck = CloudPreCheck.of_cloud(request.hand, request.points_O, request.normals_O, ProtocolConfig(),
+                                              request.views)  # protocol v1's bound on the stand-in
         if request.verifier is not None:
             depth = request.verifier.penetration(candidates.q)
             passed = request.verifier.passes(depth)
         else:
-            precheck = CloudPreCheck.of_cloud(request.hand, request.points_O, request.normals_O, ProtocolConfig(),
-                                              request.views)  # protocol v1's bound on the stand-in
             depth = precheck.depths(candidates.q)
             passed = passes_penetration(depth, precheck.protocol)
-        return rank_candidates(candidates, scores, depth, passed, request.num_grasps)
+        coverage = precheck.coverage(candidates.q) if self.contact_weight else None
+        return rank_candidates(candidates, scores, depth, passed, request.num_grasps, coverage, self.contact_weight)
 
 
 class PalmDiffusionMethod(DiffusionMethod):

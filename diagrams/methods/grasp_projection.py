@@ -162,6 +162,14 @@ class GraspProjection:
         deepest = torch.maximum(self.geometry.penetration(X_OL, points, deepest=True), spheres.amax(-1).clamp(min=0.0))
         return torch.maximum(deepest, self._box_depths(X_OL).amax(-1)) if self.probe_boxes else deepest
 
+    @torch.no_grad()
+    def spheres_near(self, q: torch.Tensor, gap: float) -> torch.Tensor:
+        """How many of the hand's capsule spheres (B,) come within ``gap`` (m) of the surface, or
+        into it, at grasps q (B, 29), by the signed distance: how much of the hand wraps the object."""
+        X_OL, _ = self._link_poses_and_points(q)
+        gaps = self.distance.query(self.geometry.sphere_centres(X_OL)) - self.geometry.sphere_radius.to(q)
+        return (gaps < gap).sum(-1)
+
     def _box_depths(self, X_OL: torch.Tensor) -> torch.Tensor:
         """The depth (B, 27 per box) of the box probe points inside the object, by the signed distance."""
         return (-self.distance.query(self.geometry.box_probe_points(X_OL))).clamp(min=0.0)
@@ -212,6 +220,11 @@ holdout (palm-diffusion's 64 candidates on 39 objects, from the whole cloud): at
 best 8 per object); at 2 mm none do, and 1.5% fewer grasps pass."""
 
 
+CONTACT_GAP = 0.01
+"""m: a capsule sphere this near the cloud's surface counts toward a grasp's contact coverage
+(`CloudPreCheck.coverage`)."""
+
+
 class CloudPreCheck:
     """Phase 1's stand-in where only a cloud is known: the deepest overlap of the hand with the
     cloud's surface at q (`GraspProjection.deepest`), against the protocol's bound less
@@ -237,3 +250,9 @@ class CloudPreCheck:
     def passes(self, q: np.ndarray) -> np.ndarray:
         """Whether each grasp q (B, 29) is within the protocol's penetration bound."""
         return passes_penetration(self.depths(q), self.protocol)
+
+    def coverage(self, q: np.ndarray) -> np.ndarray:
+        """How many of the hand's capsule spheres come within `CONTACT_GAP` of the cloud's
+        surface at each grasp q (B, 29) (`GraspProjection.spheres_near`)."""
+        q = torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)
+        return self.projection.spheres_near(q, CONTACT_GAP).cpu().numpy()

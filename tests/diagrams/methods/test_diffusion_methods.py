@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from diagrams.methods.diffusion import DiffusionMethod
+from diagrams.methods.diffusion import DiffusionMethod, GraspCandidates, rank_candidates
 from diagrams.methods.registry import method_names
 from diagrams.runs.propose import grasp_request
 from diagrams.station.config import load_station_config
@@ -27,3 +27,15 @@ def test_method_ranks_its_budget_and_returns_g_valid_grasps(hand, can, tmp_path,
 
 def test_both_diffusion_methods_are_registered():
     assert {"palm-diffusion", "diffusion-unanchored"} <= set(method_names())
+
+
+def test_the_contact_coverage_reorders_the_passing_grasps_and_never_lifts_a_failing_one():
+    """Four grasps: 0 and 1 pass with anchor scores 0.9 and 0.5; 2 fails the pre-check with the
+    best anchor and the most coverage. Without the term 0 leads; with it 1, which wraps more."""
+    candidates = GraspCandidates(np.arange(4.0)[:, None] * np.ones((4, 29)), np.arange(4))
+    scores, depth = np.array([0.9, 0.5, 1.0, 0.0]), np.array([0.0, 0.0, 0.01, 0.0])
+    passed, coverage = np.array([True, True, False, True]), np.array([2, 20, 40, 0])
+    first = [int(q[0]) for q in rank_candidates(candidates, scores, depth, passed, 4).q]
+    assert first == [0, 1, 3, 2]
+    ranked = rank_candidates(candidates, scores, depth, passed, 4, coverage, contact_weight=0.05)
+    assert [int(q[0]) for q in ranked.q] == [1, 0, 3, 2]

@@ -178,3 +178,16 @@ def test_the_cameras_free_space_corrects_the_unseen_side_of_one_view(hand, can, 
         projection = cloud_projection(hand, view.points_O, view.normals_O, dtype=torch.float64, views=views)
         projected = truth.depths(projection(torch.as_tensor(pushed)).numpy())
         assert projected.max() > 0.01 if not views else projected.max() < 0.005
+
+
+def test_the_contact_coverage_counts_the_spheres_that_wrap_the_object(hand, can, power_grasp):
+    """The power grasp with its fingers part-closed round the can (still clear of it) brings
+    spheres within the gap, where the open hand at the same pose and the hand half a metre
+    away bring none."""
+    precheck = CloudPreCheck.of_cloud(hand, can.points_O, can.normals_O, ProtocolConfig())
+    wrapped = power_grasp.copy()
+    wrapped[9:] = np.clip(hand.open_pose + 0.3 * np.asarray(hand.closing_direction), hand.lower, hand.upper)
+    far = rigid_transform_to_grasp(RigidTransform([0.0, 0.0, 0.5]), hand.open_pose)
+    grasps = np.stack([power_grasp, wrapped, far])
+    assert precheck.coverage(grasps).tolist()[::2] == [0, 0] and precheck.coverage(grasps)[1] >= 5
+    assert precheck.depths(wrapped)[0] == 0.0
