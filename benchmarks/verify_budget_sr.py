@@ -144,14 +144,15 @@ def _ceiling(proxy: list[dict], off: list[dict], k: int, grasps: int) -> str:
     grasps and on the executed one. It moves the k verified candidates only, the proxy's first k
     (``proxy``: the proxy-only records): at best each of them holds and ranks first, and the
     other G - k are the proxy's next ones, unmoved. So per object its G grasps hold at most
-    k + the holds among the proxy's ranks k to G - 1 (fewer where fewer than k pass the cloud's
-    pre-check: an upper bound), and its executed grasp always."""
+    k + the holds among the proxy's ranks k to G - 1 (all G where k >= G; fewer where fewer than
+    k pass the cloud's pre-check: an upper bound), and its executed grasp always."""
     holds: dict[str, dict[str, list[bool]]] = {}
     for name, group in (("proxy", proxy), ("off", off)):
         for r in group:
             ranks = holds.setdefault(r["object_id"], {"proxy": [False] * grasps, "off": [False] * grasps})[name]
             ranks[r["grasp_index"]] = bool(r["success"])
-    gain = [k + sum(h["proxy"][k:]) - sum(h["off"]) for h in holds.values()]
+    verified = min(k, grasps)
+    gain = [verified + sum(h["proxy"][verified:]) - sum(h["off"]) for h in holds.values()]
     executed = [not h["off"][0] for h in holds.values()]
     if not holds:
         return "no records"

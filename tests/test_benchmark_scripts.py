@@ -43,3 +43,5 @@ def test_a_perfect_actor_can_only_make_the_verified_grasps_hold(load_benchmark):
     # a: 1 + 2 - 2; b: 1 + 3 - 4; c: 1 + 1 - 1 (two failures among c's four, but one verified grasp)
     assert module._ceiling(proxy, off, 1, 4) == ("at most +16.7 points over G (2 grasps on 3 objects), "
                                                  "the executed grasp +33.3")
+    # k >= G: every grasp may be a verified one, so all of them could hold
+    assert module._ceiling(proxy, off, 64, 4).startswith("at most +41.7 points over G (5 grasps")
