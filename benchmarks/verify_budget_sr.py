@@ -151,11 +151,11 @@ def _ceiling(proxy: list[dict], off: list[dict], k: int, grasps: int) -> str:
         for r in group:
             ranks = holds.setdefault(r["object_id"], {"proxy": [False] * grasps, "off": [False] * grasps})[name]
             ranks[r["grasp_index"]] = bool(r["success"])
+    if not holds:
+        return "no records"
     verified = min(k, grasps)
     gain = [verified + sum(h["proxy"][verified:]) - sum(h["off"]) for h in holds.values()]
     executed = [not h["off"][0] for h in holds.values()]
-    if not holds:
-        return "no records"
     return (f"at most +{100 * sum(gain) / (grasps * len(holds)):.1f} points over G ({sum(gain)} grasps on "
             f"{len(holds)} objects), the executed grasp +{100 * np.mean(executed):.1f}")
 

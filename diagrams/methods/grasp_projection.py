@@ -244,8 +244,7 @@ class CloudPreCheck:
 
     def depths(self, q: np.ndarray) -> np.ndarray:
         """The stand-in penetration (m) at each grasp q (B, 29)."""
-        q = torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)
-        return self.projection.deepest(q).double().cpu().numpy()
+        return self.projection.deepest(self._grasps(q)).double().cpu().numpy()
 
     def passes(self, q: np.ndarray) -> np.ndarray:
         """Whether each grasp q (B, 29) is within the protocol's penetration bound."""
@@ -254,5 +253,7 @@ class CloudPreCheck:
     def coverage(self, q: np.ndarray) -> np.ndarray:
         """How many of the hand's capsule spheres come within `CONTACT_GAP` of the cloud's
         surface at each grasp q (B, 29) (`GraspProjection.spheres_near`)."""
-        q = torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)
-        return self.projection.spheres_near(q, CONTACT_GAP).cpu().numpy()
+        return self.projection.spheres_near(self._grasps(q), CONTACT_GAP).cpu().numpy()
+
+    def _grasps(self, q: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)
