@@ -158,7 +158,7 @@ class GraspProjection:
         """The deepest penetration (B,) of each grasp q (B, 29) by the same two measures, in m: a
         cloud-based stand-in for the pre-check's penetration where no object model is known."""
         X_OL, points = self._link_poses_and_points(q)
-        spheres = self.geometry.sphere_radius.to(q) - self.distance.query(self.geometry.sphere_centres(X_OL))
+        spheres = -self._sphere_gaps(X_OL)
         deepest = torch.maximum(self.geometry.penetration(X_OL, points, deepest=True), spheres.amax(-1).clamp(min=0.0))
         return torch.maximum(deepest, self._box_depths(X_OL).amax(-1)) if self.probe_boxes else deepest
 
@@ -167,8 +167,11 @@ class GraspProjection:
         """How many of the hand's capsule spheres (B,) come within ``gap`` (m) of the surface, or
         into it, at grasps q (B, 29), by the signed distance: how much of the hand wraps the object."""
         X_OL, _ = self._link_poses_and_points(q)
-        gaps = self.distance.query(self.geometry.sphere_centres(X_OL)) - self.geometry.sphere_radius.to(q)
-        return (gaps < gap).sum(-1)
+        return (self._sphere_gaps(X_OL) < gap).sum(-1)
+
+    def _sphere_gaps(self, X_OL: torch.Tensor) -> torch.Tensor:
+        """The gap (B, S) between each capsule sphere and the surface by the signed distance (< 0: inside)."""
+        return self.distance.query(self.geometry.sphere_centres(X_OL)) - self.geometry.sphere_radius.to(X_OL)
 
     def _box_depths(self, X_OL: torch.Tensor) -> torch.Tensor:
         """The depth (B, 27 per box) of the box probe points inside the object, by the signed distance."""
