@@ -10,9 +10,11 @@ with the camera's render + cloud time per view.
 Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgrasp eval
 --split unseen`` and `benchmarks/method_sr.py` take for the same seed, or ``report``, the first
 objects of the seen split's report holdout (or, to choose settings, its selection holdout;
-`diagrams.runs.objects.benchmark_objects`); ``--weights`` tries a diffusion method's candidate weights,
-and ``--contact-weight`` its ranking with the contact-coverage term (`DiffusionMethod.contact_weight`),
-on the selection holdout only. Views (`diagrams.runs.benchmark_clouds`):
+`diagrams.runs.objects.benchmark_objects`); ``--weights`` tries a diffusion method's candidate weights
+on the selection holdout only, and ``--contact-weight`` its ranking with another weight on the
+contact-coverage term (`DiffusionMethod.contact_weight`): 0, the ranking before the term, on any
+split (its runs carry no weight in their settings), another weight than the shipped
+`CONTACT_WEIGHT` on the selection holdout only. Views (`diagrams.runs.benchmark_clouds`):
 the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
 directions of a camera above a table (the upper hemisphere of O, seeded per object and recorded
 with each grasp as ``view_directions_O``), 0.5 m away; one view is the first direction, two
@@ -35,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams.methods.diffusion import DiffusionMethod
+from diagrams.methods.diffusion import CONTACT_WEIGHT, DiffusionMethod
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.protocol.verifier import GraspVerifier
@@ -102,8 +104,8 @@ def main():
                         help="a diffusion method's weights to try instead of its shipped ones; with --split "
                              "selection only (weights are chosen there, never on unseen or report objects)")
     parser.add_argument("--contact-weight", type=float, default=None,
-                        help="a diffusion method ranked with this weight on the contact-coverage term; with "
-                             "--split selection only")
+                        help="a diffusion method ranked with this weight on the contact-coverage term (0: "
+                             "without it); a weight other than 0 and the shipped one with --split selection only")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
@@ -113,8 +115,10 @@ def main():
     parser.add_argument("--compare", type=Path, default=None,
                         help="another run's --out (e.g. before a change): paired differences per cloud")
     args = parser.parse_args()
-    for option, value in (("--weights", args.weights), ("--contact-weight", args.contact_weight)):
-        if value is not None and args.split != "selection":
+    candidate_weight = args.contact_weight not in (None, 0.0, CONTACT_WEIGHT)
+    for option, value, candidate in (("--weights", args.weights, args.weights is not None),
+                                     ("--contact-weight", args.contact_weight, candidate_weight)):
+        if candidate and args.split != "selection":
             parser.error(f"{option}: a candidate is tried on --split selection only")
         if value is not None and not isinstance(make_method(args.method), DiffusionMethod):
             parser.error(f"{option}: {args.method} is not a diffusion method")
@@ -123,8 +127,10 @@ def main():
                 if k not in ("workers", "out", "compare", "weights", "contact_weight", "objects")}
     if args.weights is not None:  # runs with the shipped weights and ranking keep their settings as they were
         settings["weights"] = str(args.weights)
-    if args.contact_weight is not None:
-        settings["contact_weight"] = args.contact_weight
+    if isinstance(make_method(args.method), DiffusionMethod):  # runs ranked without the term carry no weight
+        contact_weight = CONTACT_WEIGHT if args.contact_weight is None else args.contact_weight
+        if contact_weight:
+            settings["contact_weight"] = contact_weight
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     weights = None if args.weights is None else str(args.weights)

@@ -18,8 +18,10 @@ def test_every_benchmark_script_imports_and_has_a_main(script, load_benchmark):
      "--weights: a candidate is tried on --split selection only"),
     (["--weights", "learned/weights/palm_diffusion", "--split", "selection", "--method", "heuristic"],
      "--weights: heuristic is not a diffusion method"),
-    (["--contact-weight", "0.05", "--split", "report"],
+    (["--contact-weight", "0.2", "--split", "report"],
      "--contact-weight: a candidate is tried on --split selection only"),
+    (["--contact-weight", "0", "--method", "heuristic"],
+     "--contact-weight: heuristic is not a diffusion method"),
 ])
 def test_candidates_are_tried_on_the_selection_holdout_only(argv, words, load_benchmark, monkeypatch, capsys):
     module = load_benchmark("partial_view_sr.py")

@@ -2,9 +2,10 @@
 
 - ``palm-diffusion``: the palm-anchored hierarchical generator (paper II-C; the "w/o Tactile
   Refine" row): Where2Grasp scores the cloud, K = ceil(budget / M) anchors are drawn by
-  softmax(beta s), M grasps each; score = s_anchor - w_pen depth - [depth > 5 mm].
+  softmax(beta s), M grasps each; score = s_anchor - w_pen depth + w_c coverage for a grasp
+  that passes the pre-check, s_anchor - w_pen depth - 1 for one that does not.
 - ``diffusion-unanchored``: the same denoiser with neither anchor conditioning nor hierarchy
-  (DexDiffuser-like); score = -w_pen depth - [depth > 5 mm].
+  (DexDiffuser-like); the same score without s_anchor.
 
 Both project every sampled grasp out of the object before ranking it
 (`diagrams.methods.grasp_projection`, `PROJECTION`): a few gradient steps on the penetration of the
@@ -15,6 +16,9 @@ the space they never saw (`learned.points.free_space`).
 depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
 which a method may run), or from a cloud alone the pre-check's stand-in (`CloudPreCheck`, whose
 signed distance the winding number signs); a grasp the pre-check would reject ranks below every other.
+coverage is how many of the hand's capsule spheres come near the cloud's surface
+(`CloudPreCheck.coverage`, from the cloud, also where the verifier gives the depth): how much of
+the hand wraps the object (`CONTACT_WEIGHT`).
 """
 
 from __future__ import annotations
@@ -37,6 +41,13 @@ from learned.where2grasp.model import Where2Grasp
 GRASPS_PER_ANCHOR = 8  # M
 PENETRATION_WEIGHT = 10.0  # per metre
 PROJECTION = ProjectionConfig()
+CONTACT_WEIGHT = 0.05
+"""w_c, per capsule sphere near the cloud (anchor scores lie in [0, 1]). Chosen on the selection
+holdout: of palm-diffusion's 64 candidates from one view, every one rolled out, those passing the
+stand-in held 57% with fewer than 4 such spheres and 82% with 12 or more; w_c from 0.02 to 1.0
+gave the same SR within a point, and 0.05 lifted palm-diffusion's best 8 by 12.2 / 8.3 / 11.2
+points (whole cloud / one view / two views; `benchmarks/partial_view_sr.py --split selection
+--contact-weight`, docs/results.md)."""
 
 
 @functools.lru_cache(maxsize=4)
@@ -74,14 +85,16 @@ def rank_candidates(candidates: GraspCandidates, scores, depth: np.ndarray, pass
                     num_grasps: int, coverage: np.ndarray | None = None, contact_weight: float = 0.0) -> RankedGrasps:
     """The best ``num_grasps`` by score = s_anchor - w_pen depth - [not passed] (anchored;
     ``scores`` None: the same without s_anchor), plus ``contact_weight`` times the ``coverage``
-    where given (`CloudPreCheck.coverage`), those that pass first, stable among equal scores;
-    ``passed`` says which depths are within the pre-check's bound (`diagrams.protocol.precheck`)."""
+    (`CloudPreCheck.coverage`) of those that pass, where given; those that pass first, stable
+    among equal scores. ``passed`` says which depths are within the pre-check's bound
+    (`diagrams.protocol.precheck`). The coverage leaves the order of those that do not as it
+    was, so a ranking that re-sorts the passing ones (the proxy's) sees the same rest."""
     passed = np.asarray(passed, dtype=bool)
     rank = -PENETRATION_WEIGHT * depth - ~passed
     if scores is not None:
         rank = rank + np.asarray(scores)[candidates.anchor_index]
     if coverage is not None:
-        rank = rank + contact_weight * np.asarray(coverage)
+        rank = rank + contact_weight * np.where(passed, np.asarray(coverage), 0)
     order = np.lexsort((-rank, ~passed))[:num_grasps]
     return RankedGrasps(candidates.q[order], rank[order])
 
@@ -98,9 +111,9 @@ class DiffusionMethod(GraspMethod):
     from_cloud = True
 
     weights: Path
-    contact_weight: float = 0.0
-    """The contact-coverage term's weight in `rank_candidates`: 0 in the shipped methods; a
-    candidate rule tried on the selection holdout (`benchmarks/partial_view_sr.py --contact-weight`)."""
+    contact_weight: float = CONTACT_WEIGHT
+    """The contact-coverage term's weight in `rank_candidates` (0: the ranking before it, as
+    `benchmarks/partial_view_sr.py --contact-weight 0` measures it)."""
 
     def load_weights(self) -> tuple[Path, ...]:
         model = _model(self.weights)

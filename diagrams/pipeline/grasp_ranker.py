@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.perception import PointCloud
 from pydrake.systems.framework import LeafSystem
 
-from diagrams.methods.diffusion import GraspCandidates, rank_candidates
+from diagrams.methods.diffusion import CONTACT_WEIGHT, GraspCandidates, rank_candidates
 from diagrams.methods.grasp_projection import CloudPreCheck
 from diagrams.methods.interface import RankedGrasps
 from diagrams.protocol.precheck import PreCheck, passes_penetration
@@ -18,7 +18,8 @@ from hand_models import GRASP_DIM, HandSpec
 
 class GraspRanker(LeafSystem):
     """The best ``num_grasps`` candidates by the score of the diffusion methods
-    (`rank_candidates`: anchor score, pre-check penetration).
+    (`rank_candidates`: anchor score, pre-check penetration, ``contact_weight`` times the contact
+    coverage on the cloud).
 
     .. pydrake_system::
 
@@ -26,8 +27,8 @@ class GraspRanker(LeafSystem):
         input_ports:
         - grasp.candidates
         - object.anchor_scores (optional: unconnected for the unanchored model)
-        - object.cloud (read without a ``precheck``)
-        - object.views (optional, read without a ``precheck``)
+        - object.cloud
+        - object.views (optional)
         output_ports:
         - grasp.ranked
 
@@ -36,14 +37,17 @@ class GraspRanker(LeafSystem):
     it) or, None where no model is known, the pre-check's stand-in from ``object.cloud`` (a Drake
     ``PointCloud`` with normals in O, and the cameras' ``object.views`` where known;
     `CloudPreCheck`, bound by ``protocol``), as palm-diffusion ranks from a cloud alone. The
-    output depends on the inputs only.
+    coverage is the stand-in's (`CloudPreCheck.coverage`) with either ``precheck``, as the
+    methods rank. The output depends on the inputs only.
     """
 
-    def __init__(self, precheck: PreCheck | None, num_grasps: int, hand: HandSpec, protocol: ProtocolConfig):
+    def __init__(self, precheck: PreCheck | None, num_grasps: int, hand: HandSpec, protocol: ProtocolConfig,
+                 contact_weight: float = CONTACT_WEIGHT):
         super().__init__()
         if num_grasps <= 0:
             raise ValueError(f"GraspRanker: num_grasps must be positive, got {num_grasps}")
         self._precheck, self._num_grasps, self._hand, self._protocol = precheck, int(num_grasps), hand, protocol
+        self._contact_weight = float(contact_weight)
         empty = GraspCandidates(np.zeros((0, GRASP_DIM)), np.zeros(0, dtype=np.int64))
         self.DeclareAbstractInputPort("grasp.candidates", AbstractValue.Make(empty))
         self.DeclareAbstractInputPort("object.anchor_scores", AbstractValue.Make(np.zeros(0)))
@@ -57,15 +61,17 @@ class GraspRanker(LeafSystem):
         candidates = self.GetInputPort("grasp.candidates").Eval(context)
         scores_port = self.GetInputPort("object.anchor_scores")
         scores = scores_port.Eval(context) if scores_port.HasValue(context) else None
-        precheck = self._precheck
-        if precheck is None:
+        stand_in = None
+        if self._precheck is None or self._contact_weight:
             cloud = self.GetInputPort("object.cloud").Eval(context)
             points_O, normals_O = cloud_arrays(cloud, "GraspRanker object.cloud")
-            precheck = CloudPreCheck.of_cloud(self._hand, points_O, normals_O, self._protocol,
+            stand_in = CloudPreCheck.of_cloud(self._hand, points_O, normals_O, self._protocol,
                                               views_input(self, context))
+        precheck = self._precheck if self._precheck is not None else stand_in
         depth = precheck.depths(candidates.q)
+        coverage = stand_in.coverage(candidates.q) if self._contact_weight else None
         output.set_value(rank_candidates(candidates, scores, depth, passes_penetration(depth, precheck.protocol),
-                                         self._num_grasps))
+                                         self._num_grasps, coverage, self._contact_weight))
 
 
 class GraspSelector(LeafSystem):

@@ -29,13 +29,14 @@ def test_both_diffusion_methods_are_registered():
     assert {"palm-diffusion", "diffusion-unanchored"} <= set(method_names())
 
 
-def test_the_contact_coverage_reorders_the_passing_grasps_and_never_lifts_a_failing_one():
-    """Four grasps: 0 and 1 pass with anchor scores 0.9 and 0.5; 2 fails the pre-check with the
-    best anchor and the most coverage. Without the term 0 leads; with it 1, which wraps more."""
-    candidates = GraspCandidates(np.arange(4.0)[:, None] * np.ones((4, 29)), np.arange(4))
-    scores, depth = np.array([0.9, 0.5, 1.0, 0.0]), np.array([0.0, 0.0, 0.01, 0.0])
-    passed, coverage = np.array([True, True, False, True]), np.array([2, 20, 40, 0])
-    first = [int(q[0]) for q in rank_candidates(candidates, scores, depth, passed, 4).q]
-    assert first == [0, 1, 3, 2]
-    ranked = rank_candidates(candidates, scores, depth, passed, 4, coverage, contact_weight=0.05)
-    assert [int(q[0]) for q in ranked.q] == [1, 0, 3, 2]
+def test_the_contact_coverage_reorders_the_passing_grasps_and_never_the_failing_ones():
+    """Five grasps: 0 and 1 pass with anchor scores 0.9 and 0.5; 2 and 4 fail the pre-check,
+    2 with the best anchor and the most coverage. Without the term 0 leads; with it 1, which
+    wraps more, while the failing ones stay last and in their order (2 before 4 by anchor)."""
+    candidates = GraspCandidates(np.arange(5.0)[:, None] * np.ones((5, 29)), np.arange(5))
+    scores, depth = np.array([0.9, 0.5, 1.0, 0.0, 0.8]), np.array([0.0, 0.0, 0.01, 0.0, 0.01])
+    passed, coverage = np.array([True, True, False, True, False]), np.array([2, 20, 0, 0, 40])
+    first = [int(q[0]) for q in rank_candidates(candidates, scores, depth, passed, 5).q]
+    assert first == [0, 1, 3, 2, 4]
+    ranked = rank_candidates(candidates, scores, depth, passed, 5, coverage, contact_weight=0.05)
+    assert [int(q[0]) for q in ranked.q] == [1, 0, 3, 2, 4]
