@@ -59,3 +59,21 @@ def test_a_cloud_alone_cannot_verify(hand, can):
     request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
     with pytest.raises(ValueError, match="palmgrasp pick"):
         method.propose(dataclasses.replace(request, verifier=None))
+
+
+def test_the_contact_ranking_of_the_base_changes_nothing_the_deployable_path_executes(hand, can, monkeypatch):
+    """The coverage term reorders only the candidates that pass the stand-in, which the proxy
+    re-sorts anyway: with the term and without it the base ranks differently and the path
+    proposes the same grasps."""
+    from diagrams.methods.diffusion import PalmDiffusionMethod
+
+    def proposed(name: str, contact_weight: float) -> np.ndarray:
+        monkeypatch.setattr(PalmDiffusionMethod, "contact_weight", contact_weight)
+        method = make_method(name)
+        request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
+        return checked_proposal(method, dataclasses.replace(request, verifier=None) if name == "palm-diffusion"
+                                else request).q
+
+    weight = PalmDiffusionMethod.contact_weight
+    assert weight > 0 and not np.array_equal(proposed("palm-diffusion", weight), proposed("palm-diffusion", 0.0))
+    np.testing.assert_array_equal(proposed("tactile-refined-k1", weight), proposed("tactile-refined-k1", 0.0))
