@@ -45,7 +45,7 @@ CONTACT_WEIGHT = 0.05
 """w_c, per capsule sphere near the cloud (anchor scores lie in [0, 1]). Chosen on the selection
 holdout: of palm-diffusion's 64 candidates from one view, every one rolled out, those passing the
 stand-in held 57% with fewer than 4 such spheres and 82% with 12 or more; w_c from 0.02 to 1.0
-gave the same SR within a point, and 0.05 lifted palm-diffusion's best 8 by 12.2 / 8.3 / 11.2
+gave the same SR within a point, and 0.05 lifted palm-diffusion's best 8 by 12.2 / 8.3 / 11.5
 points (whole cloud / one view / two views; `benchmarks/partial_view_sr.py --split selection
 --contact-weight`, docs/results.md)."""
 
