@@ -142,7 +142,8 @@ class DiffusionMethod(GraspMethod):
 
 
 class PalmDiffusionMethod(DiffusionMethod):
-    description = "Where2Grasp palm anchors, then palm and hand diffusion; ranked by the pre-check's depth"
+    description = ("Where2Grasp palm anchors, then palm and hand diffusion; ranked by anchor score, pre-check "
+                   "depth and contact coverage")
     weights = ANCHORED_WEIGHTS
 
 
