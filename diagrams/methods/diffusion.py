@@ -131,13 +131,15 @@ class DiffusionMethod(GraspMethod):
         if request.verifier is None or self.contact_weight:
             precheck = CloudPreCheck.of_cloud(request.hand, request.points_O, request.normals_O, ProtocolConfig(),
                                               request.views)  # protocol v1's bound on the stand-in
+        coverage = None
         if request.verifier is not None:
             depth = request.verifier.penetration(candidates.q)
             passed = request.verifier.passes(depth)
+            if self.contact_weight:
+                coverage = precheck.coverage(candidates.q)
         else:
-            depth = precheck.depths(candidates.q)
+            depth, coverage = precheck.depths_and_coverage(candidates.q)
             passed = passes_penetration(depth, precheck.protocol)
-        coverage = precheck.coverage(candidates.q) if self.contact_weight else None
         return rank_candidates(candidates, scores, depth, passed, request.num_grasps, coverage, self.contact_weight)
 
 

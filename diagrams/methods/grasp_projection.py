@@ -158,9 +158,7 @@ class GraspProjection:
         """The deepest penetration (B,) of each grasp q (B, 29) by the same two measures, in m: a
         cloud-based stand-in for the pre-check's penetration where no object model is known."""
         X_OL, points = self._link_poses_and_points(q)
-        spheres = -self._sphere_gaps(X_OL)
-        deepest = torch.maximum(self.geometry.penetration(X_OL, points, deepest=True), spheres.amax(-1).clamp(min=0.0))
-        return torch.maximum(deepest, self._box_depths(X_OL).amax(-1)) if self.probe_boxes else deepest
+        return self._deepest(X_OL, points, self._sphere_gaps(X_OL))
 
     @torch.no_grad()
     def spheres_near(self, q: torch.Tensor, gap: float) -> torch.Tensor:
@@ -168,6 +166,18 @@ class GraspProjection:
         into it, at grasps q (B, 29), by the signed distance: how much of the hand wraps the object."""
         X_OL, _ = self._link_poses_and_points(q)
         return (self._sphere_gaps(X_OL) < gap).sum(-1)
+
+    @torch.no_grad()
+    def deepest_and_near(self, q: torch.Tensor, gap: float) -> tuple[torch.Tensor, torch.Tensor]:
+        """`deepest` and `spheres_near` of grasps q (B, 29), the hand posed and the distances queried once."""
+        X_OL, points = self._link_poses_and_points(q)
+        gaps = self._sphere_gaps(X_OL)
+        return self._deepest(X_OL, points, gaps), (gaps < gap).sum(-1)
+
+    def _deepest(self, X_OL: torch.Tensor, points: torch.Tensor, sphere_gaps: torch.Tensor) -> torch.Tensor:
+        deepest = torch.maximum(self.geometry.penetration(X_OL, points, deepest=True),
+                                (-sphere_gaps).amax(-1).clamp(min=0.0))
+        return torch.maximum(deepest, self._box_depths(X_OL).amax(-1)) if self.probe_boxes else deepest
 
     def _sphere_gaps(self, X_OL: torch.Tensor) -> torch.Tensor:
         """The gap (B, S) between each capsule sphere and the surface by the signed distance (< 0: inside)."""
@@ -257,6 +267,11 @@ class CloudPreCheck:
         """How many of the hand's capsule spheres come within `CONTACT_GAP` of the cloud's
         surface at each grasp q (B, 29) (`GraspProjection.spheres_near`)."""
         return self.projection.spheres_near(self._grasps(q), CONTACT_GAP).cpu().numpy()
+
+    def depths_and_coverage(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`depths` and `coverage` at grasps q (B, 29), in one pass."""
+        depths, near = self.projection.deepest_and_near(self._grasps(q), CONTACT_GAP)
+        return depths.double().cpu().numpy(), near.cpu().numpy()
 
     def _grasps(self, q: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)

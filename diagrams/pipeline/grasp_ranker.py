@@ -67,9 +67,11 @@ class GraspRanker(LeafSystem):
             points_O, normals_O = cloud_arrays(cloud, "GraspRanker object.cloud")
             stand_in = CloudPreCheck.of_cloud(self._hand, points_O, normals_O, self._protocol,
                                               views_input(self, context))
-        precheck = self._precheck if self._precheck is not None else stand_in
-        depth = precheck.depths(candidates.q)
-        coverage = stand_in.coverage(candidates.q) if self._contact_weight else None
+        if self._precheck is not None:
+            precheck, depth = self._precheck, self._precheck.depths(candidates.q)
+            coverage = stand_in.coverage(candidates.q) if self._contact_weight else None
+        else:
+            precheck, (depth, coverage) = stand_in, stand_in.depths_and_coverage(candidates.q)
         output.set_value(rank_candidates(candidates, scores, depth, passes_penetration(depth, precheck.protocol),
                                          self._num_grasps, coverage, self._contact_weight))
 

@@ -191,3 +191,21 @@ def test_the_contact_coverage_counts_the_spheres_that_wrap_the_object(hand, can,
     grasps = np.stack([power_grasp, wrapped, far])
     assert precheck.coverage(grasps).tolist()[::2] == [0, 0] and precheck.coverage(grasps)[1] >= 5
     assert precheck.depths(wrapped)[0] == 0.0
+
+
+@pytest.mark.parametrize("seen", [False, True])
+def test_one_pass_gives_the_stand_ins_depths_and_coverage(hand, can, can_seen_from_one_side, power_grasp, seen):
+    """`depths_and_coverage` poses the hand once and gives what `depths` and `coverage` give
+    apart: grasps round the can, part-closed, pushed into it and far off."""
+    view = can_seen_from_one_side
+    points, normals, views = (view.points_O, view.normals_O, view.views) if seen else (can.points_O, can.normals_O, ())
+    precheck = CloudPreCheck.of_cloud(hand, points, normals, ProtocolConfig(), views)
+    wrapped, pushed = power_grasp.copy(), power_grasp.copy()
+    wrapped[9:] = np.clip(hand.open_pose + 0.3 * np.asarray(hand.closing_direction), hand.lower, hand.upper)
+    pushed[:3] = 0.0  # the palm at the can's centre
+    grasps = np.stack([power_grasp, wrapped, pushed, rigid_transform_to_grasp(RigidTransform([0.0, 0.0, 0.5]),
+                                                                              hand.open_pose)])
+    depths, coverage = precheck.depths_and_coverage(grasps)
+    np.testing.assert_array_equal(depths, precheck.depths(grasps))
+    np.testing.assert_array_equal(coverage, precheck.coverage(grasps))
+    assert depths[2] > depths[0] and coverage[1] > 0 and coverage[3] == 0
