@@ -7,7 +7,8 @@ alone (k = 0), on the same objects, candidates and verifications.
 
     python benchmarks/verify_budget_sr.py [--split unseen] [--objects 100] [--grasps 8]
         [--candidates 64] [--budgets 1 2 4 8] [--margins 0.02] [--cloud full|"one view"|"two views"] [--seed 0]
-        [--workers N] [--out runs/verify_budget_sr] [--compare results/tables/unseen/tactile-refined ...]
+        [--contact-weight W] [--workers N] [--out runs/verify_budget_sr]
+        [--compare results/tables/unseen/tactile-refined ...]
 
 Per object: palm-diffusion proposes the candidate budget from the cloud alone (the object's
 whole surface cloud in O, as ``palmgrasp eval`` gives it, or with ``--cloud`` what one camera
@@ -31,7 +32,9 @@ model's pre-check), and the cost per object: compute core-s (proposal: anchors a
 proxy; refinement at k) and the hand's simulated seconds of closing at k (what a real hand would
 spend). Objects: the seeded choice ``palmgrasp eval`` makes (the first ``--objects`` of the
 seen split's report or selection holdout for ``--split report`` or ``selection``: choose a
-variant on the selection holdout, never on unseen or report objects). Resumable: an object's
+variant on the selection holdout, never on unseen or report objects; ``--contact-weight`` is
+one: the critics' scores plus W times the contact coverage, `BudgetedTactileRefined.contact_weight`,
+0 as shipped). Resumable: an object's
 records are written once all its conditions are done; one command per ``--out`` at a time.
 """
 
@@ -74,7 +77,7 @@ def condition_name(k: int, actor: bool, ranking: str = RANKING, margin: float = 
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     """(id, records of every condition, error) of one object, in a worker."""
-    object_id, grasps, candidates, budgets, seed, cloud_name, margins = task
+    object_id, grasps, candidates, budgets, seed, cloud_name, margins, contact_weight = task
     actors = [(True, 0.0), (False, 0.0), *((True, margin) for margin in margins)]
     try:
         library, hand = worker_context()
@@ -92,14 +95,16 @@ def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
             cpu0 = time.process_time()
             base = method.propose(dataclasses.replace(request, verifier=None, num_grasps=candidates)).q
             cpu1 = time.process_time()
-            split = split_for_verification(base, points_K, normals, hand, max(budgets), views=views_K)
+            split = split_for_verification(base, points_K, normals, hand, max(budgets), views=views_K,
+                                           contact_weight=contact_weight)
             cpu2 = time.process_time()
             verified = [settle_close(hand_K, q, precheck=False) for q in split.to_verify]
             ranked = {BASE: (base[:grasps], 0.0), PROXY: (_proxy_order(split)[:grasps], 0.0)}
             for k, (actor, margin), ranking in itertools.product(budgets, actors, RANKINGS):
                 cpu3 = time.process_time()
                 refined, _ = refine_split(_first(split, k), verified[:k], points_K, normals, hand, grasps, actor,
-                                          ranking=ranking, views=views_K, min_gain=margin)
+                                          ranking=ranking, views=views_K, min_gain=margin,
+                                          contact_weight=contact_weight)
                 ranked[condition_name(k, actor, ranking, margin)] = (refined.q, time.process_time() - cpu3)
     except Exception as error:  # one bad object is recorded and the benchmark goes on
         return object_id, [], f"{type(error).__name__}: {error}"
@@ -174,6 +179,9 @@ def main():
     parser.add_argument("--margins", type=float, nargs="*", default=[ACCEPT_MARGIN],
                         help="the actor also with these acceptance margins (each > 0; `refine`'s min_gain; the "
                              "default is the deployable path's from a cloud without views, ACCEPT_MARGIN)")
+    parser.add_argument("--contact-weight", type=float, default=0.0,
+                        help="a candidate weight on the contact-coverage term of the critics' scores (0 as "
+                             "shipped); with --split selection only")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/verify_budget_sr"))
     parser.add_argument("--compare", type=Path, nargs="*", default=[],
@@ -183,12 +191,16 @@ def main():
         parser.error(f"--budgets {args.budgets}: each k must be 1 to --candidates {args.candidates}")
     if any(margin <= 0 for margin in args.margins):
         parser.error(f"--margins {args.margins}: each margin must be > 0 (0 is the actor on)")
+    if args.contact_weight and args.split != "selection":
+        parser.error("--contact-weight: a candidate is tried on --split selection only")
     settings = {k: v for k, v in vars(args).items() if k not in ("workers", "out", "compare")
-                and (k != "margins" or args.margins)}  # records from before --margins stay comparable
+                and (k != "margins" or args.margins)  # records from before --margins stay comparable
+                and (k != "contact_weight" or args.contact_weight)}  # and those from before --contact-weight
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     records = resume_object_records(_object_records, ids, (args.grasps, args.candidates, sorted(args.budgets),
-                                                            args.seed, args.cloud, tuple(args.margins)),
+                                                            args.seed, args.cloud, tuple(args.margins),
+                                                            args.contact_weight),
                                      args.out, settings, args.workers)
     print(f"{args.split}: {len({r['object_id'] for r in records})} objects, G = {args.grasps} of {args.candidates}, "
           f"from {'the whole surface cloud' if args.cloud == 'full' else args.cloud} "

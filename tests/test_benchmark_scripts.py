@@ -24,8 +24,18 @@ def test_every_benchmark_script_imports_and_has_a_main(script, load_benchmark):
      "--contact-weight: heuristic is not a diffusion method"),
 ])
 def test_candidates_are_tried_on_the_selection_holdout_only(argv, words, load_benchmark, monkeypatch, capsys):
-    module = load_benchmark("partial_view_sr.py")
-    monkeypatch.setattr("sys.argv", ["partial_view_sr.py", *argv])
+    _refused("partial_view_sr.py", argv, words, load_benchmark, monkeypatch, capsys)
+
+
+def test_the_deployable_paths_contact_weight_is_a_candidate_tried_on_the_selection_holdout_only(
+        load_benchmark, monkeypatch, capsys):
+    _refused("verify_budget_sr.py", ["--contact-weight", "0.01", "--split", "unseen"],
+             "--contact-weight: a candidate is tried on --split selection only", load_benchmark, monkeypatch, capsys)
+
+
+def _refused(script: str, argv: list[str], words: str, load_benchmark, monkeypatch, capsys) -> None:
+    module = load_benchmark(script)
+    monkeypatch.setattr("sys.argv", [script, *argv])
     with pytest.raises(SystemExit) as exit_:
         module.main()
     assert exit_.value.code == 2 and words in capsys.readouterr().err

@@ -42,6 +42,7 @@ from diagrams.methods.refined import (
     settle_close,
 )
 from diagrams.methods.registry import make_method
+from diagrams.protocol.precheck import passes_penetration
 from diagrams.station.config import ProtocolConfig
 from hand_models import HandSpec
 from learned.points.free_space import DepthView
@@ -86,16 +87,21 @@ class VerificationSplit:
 
 def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals_O: np.ndarray, hand: HandSpec,
                            budget: int, protocol: ProtocolConfig | None = None,
-                           views: tuple[DepthView, ...] = ()) -> VerificationSplit:
+                           views: tuple[DepthView, ...] = (), contact_weight: float = 0.0) -> VerificationSplit:
     """Step 2 of the module doc for candidates (n, 29) in the base order; ``budget`` is k;
-    ``views`` the cameras' depth views in O, where known (the pre-check stand-in reads them)."""
+    ``views`` the cameras' depth views in O, where known (the pre-check stand-in reads them);
+    ``contact_weight`` adds that times each passing candidate's contact coverage
+    (`CloudPreCheck.coverage`) to its proxy score (0 as shipped, `BudgetedTactileRefined`)."""
     if budget < 1:
         raise ValueError(f"verification budget k = {budget}: verify at least one candidate")
     protocol = protocol if protocol is not None else ProtocolConfig()
-    passed = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views).passes(candidates)
+    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views)
+    depths, coverage = precheck.depths_and_coverage(candidates)
+    passed = passes_penetration(depths, precheck.protocol)
     proxy, _ = load_refiner(PROXY_WEIGHTS)
     cloud = shipped_model(anchored=False).object_feature(points_O)
     score = critic_score(proxy, candidates[passed], None, cloud)[0] if passed.any() else np.zeros(0)
+    score = score + contact_weight * coverage[passed]
     order = np.argsort(-score, kind="stable")
     passing = candidates[passed][order]
     return VerificationSplit(passing[:budget], passing[budget:], candidates[~passed], score[order])
@@ -111,6 +117,10 @@ class BudgetedTactileRefined(TactileRefinedMethod):
     verify: int
     actor: bool = True
     margin: float | None = None
+    contact_weight: float = 0.0
+    """The contact-coverage term's weight on the critics' scores (`split_for_verification`,
+    `refine_split`); 0 as shipped, another weight a candidate (`benchmarks/verify_budget_sr.py
+    --contact-weight`, on the selection holdout)."""
 
     def load_weights(self):
         """The full pipeline's weights and the proxy's."""
@@ -127,20 +137,21 @@ class BudgetedTactileRefined(TactileRefinedMethod):
         from_cloud = dataclasses.replace(request, verifier=None, num_grasps=request.num_candidates)
         candidates = make_method(self.base).propose(from_cloud).q
         split = split_for_verification(candidates, request.points_O, request.normals_O, request.hand, self.verify,
-                                       views=request.views)
+                                       views=request.views, contact_weight=self.contact_weight)
         base_s = time.perf_counter() - start
         verified = [settle_close(request.verifier, q, precheck=False) for q in split.to_verify]
         verify_s = time.perf_counter() - start - base_s
         ranked, self.stats = refine_split(split, verified, request.points_O, request.normals_O, request.hand,
-                                          request.num_grasps, self.actor, views=request.views, min_gain=self.margin)
+                                          request.num_grasps, self.actor, views=request.views, min_gain=self.margin,
+                                          contact_weight=self.contact_weight)
         self.stats.base_s, self.stats.verify_s = base_s, verify_s
         return ranked
 
 
 def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
                  actor: bool = True, protocol: ProtocolConfig | None = None, ranking: str = RANKING,
-                 views: tuple[DepthView, ...] = (),
-                 min_gain: float | None = None) -> tuple[RankedGrasps, RefinementStats]:
+                 views: tuple[DepthView, ...] = (), min_gain: float | None = None,
+                 contact_weight: float = 0.0) -> tuple[RankedGrasps, RefinementStats]:
     """Step 3 of the module doc: ``verified`` holds the signature read at each of
     ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read); a refined grasp is
     kept where it passes the cloud's pre-check stand-in (with the ``views``). ``ranking``
@@ -148,7 +159,9 @@ def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, 
     both by their critic's lower confidence bound, the tactile critic's for a verified one and
     the proxy's for the rest, so a verified candidate the hand found wanting gives way.
     ``min_gain``: the actor's acceptance margin (`learned.refiner.model.refine`; None:
-    `accept_margin` of the ``views``)."""
+    `accept_margin` of the ``views``). ``contact_weight``: the split's (its proxy scores carry
+    the term), added to the merged ranking's tactile scores at each verified grasp as it
+    stands after refinement."""
     if ranking not in RANKINGS:
         raise ValueError(f"refine_split: ranking '{ranking}': one of {RANKINGS}")
     min_gain = accept_margin(views) if min_gain is None else min_gain
@@ -165,7 +178,8 @@ def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, 
                                     int(good.sum()), precheck.passes, actor=actor, rest=np.zeros((0, 29)),
                                     min_gain=min_gain)
     proxy = split.proxy[len(split.to_verify):]
-    score = np.concatenate([ranked.scores, proxy, np.full(len(failed), -np.inf)])
+    tactile = ranked.scores + (contact_weight * precheck.coverage(ranked.q) if contact_weight and len(ranked.q) else 0)
+    score = np.concatenate([tactile, proxy, np.full(len(failed), -np.inf)])
     order = np.argsort(-score[: len(score) - len(failed)], kind="stable")
     order = np.concatenate([order, np.arange(len(order), len(score))])[:num_grasps]  # the failed ones last
     q_all = np.concatenate([ranked.q, unverified, failed])[order]

@@ -77,3 +77,24 @@ def test_the_contact_ranking_of_the_base_changes_nothing_the_deployable_path_exe
     weight = PalmDiffusionMethod.contact_weight
     assert weight > 0 and not np.array_equal(proposed("palm-diffusion", weight), proposed("palm-diffusion", 0.0))
     np.testing.assert_array_equal(proposed("tactile-refined-k1", weight), proposed("tactile-refined-k1", 0.0))
+
+
+def test_the_deployable_contact_term_adds_its_weight_times_the_coverage_to_the_proxy(hand, can):
+    """`split_for_verification` with a contact weight scores each passing candidate by the proxy
+    plus the weight times its coverage, and verifies the best of those; without it, the proxy alone."""
+    from diagrams.methods.budgeted import split_for_verification
+    from diagrams.methods.grasp_projection import CloudPreCheck
+    from diagrams.station.config import ProtocolConfig
+
+    method = make_method("palm-diffusion")
+    request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, CANDIDATES, seed=0)
+    candidates = checked_proposal(method, dataclasses.replace(request, verifier=None)).q
+    plain, weighted = (split_for_verification(candidates, can.points_O, can.normals_O, hand, 2, contact_weight=w)
+                       for w in (0.0, 0.5))
+    passing = np.concatenate([plain.to_verify, plain.unverified])
+    coverage = CloudPreCheck.of_cloud(hand, can.points_O, can.normals_O, ProtocolConfig()).coverage(passing)
+    assert len(passing) > 2 and coverage.max() > coverage.min()  # so the term can reorder them
+    by_q = {q.tobytes(): score + 0.5 * c for q, score, c in zip(passing, plain.proxy, coverage)}
+    weighted_passing = np.concatenate([weighted.to_verify, weighted.unverified])
+    np.testing.assert_allclose(weighted.proxy, [by_q[q.tobytes()] for q in weighted_passing])
+    assert np.all(np.diff(weighted.proxy) <= 0) and np.all(np.diff(plain.proxy) <= 0)
