@@ -98,3 +98,21 @@ def test_the_deployable_contact_term_adds_its_weight_times_the_coverage_to_the_p
     weighted_passing = np.concatenate([weighted.to_verify, weighted.unverified])
     np.testing.assert_allclose(weighted.proxy, [by_q[q.tobytes()] for q in weighted_passing])
     assert np.all(np.diff(weighted.proxy) <= 0) and np.all(np.diff(plain.proxy) <= 0)
+
+
+def test_the_merged_ranking_adds_the_contact_term_to_each_verified_grasp_as_refined(hand, can):
+    """With a contact weight the deployable path's score of a verified grasp is its tactile
+    critic's lower bound plus the weight times the coverage at the grasp it executes."""
+    from diagrams.methods.grasp_projection import CloudPreCheck
+    from diagrams.station.config import ProtocolConfig
+
+    method = make_method("tactile-refined-k2")
+    method.contact_weight = 0.5
+    request = grasp_request(method, can, hand, load_station_config(), CANDIDATES, GRASPS, seed=0)
+    ranked = checked_proposal(method, request)
+    verified = np.isfinite(ranked.details["critic_mean"])
+    assert verified.any()
+    coverage = CloudPreCheck.of_cloud(hand, can.points_O, can.normals_O, ProtocolConfig()).coverage(ranked.q[verified])
+    lower_bound = ranked.details["critic_mean"][verified] - ranked.details["critic_std"][verified]
+    np.testing.assert_allclose(ranked.scores[verified], lower_bound + 0.5 * coverage, atol=1e-6)
+    assert coverage.max() > 0  # so the term is there to see
