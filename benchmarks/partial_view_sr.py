@@ -4,8 +4,8 @@ with the camera's render + cloud time per view.
 
     python benchmarks/partial_view_sr.py [--method palm-diffusion] [--split unseen] [--objects 100]
         [--grasps 8] [--candidates 64] [--seed 0] [--conditions full "one view" "two views"]
-        [--view-centre-offset X] [--weights DIR] [--contact-weight W] [--workers N] [--out runs/partial_view_sr]
-        [--compare DIR]
+        [--view-centre-offset X] [--weights DIR] [--contact-weight W] [--completion-allowance A | --no-completion]
+        [--workers N] [--out runs/partial_view_sr] [--compare DIR]
 
 Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgrasp eval
 --split unseen`` and `benchmarks/method_sr.py` take for the same seed, or ``report``, the first
@@ -14,7 +14,12 @@ objects of the seen split's report holdout (or, to choose settings, its selectio
 on the selection holdout only, and ``--contact-weight`` its ranking with another weight on the
 contact-coverage term (`DiffusionMethod.contact_weight`): 0, the ranking before the term, on any
 split (its runs carry no weight in their settings), another weight than the shipped
-`CONTACT_WEIGHT` on the selection holdout only. Views (`diagrams.runs.benchmark_clouds`):
+`CONTACT_WEIGHT` on the selection holdout only. From views the stand-in reads the learned
+view completion (`diagrams.methods.grasp_projection.CloudPreCheck`; its weights' digest and
+allowance are in the run's settings): ``--completion-allowance`` tries a diffusion method's
+stand-in with another allowance on the selection holdout only, ``--no-completion`` without the
+completion on any split, also for a method that proposes with one (its runs, from
+before it, carry none). Views (`diagrams.runs.benchmark_clouds`):
 the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
 directions of a camera above a table (the upper hemisphere of O, seeded per object and recorded
 with each grasp as ``view_directions_O``), 0.5 m away; one view is the first direction, two
@@ -38,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from diagrams.methods.diffusion import CONTACT_WEIGHT, DiffusionMethod
+from diagrams.methods.grasp_projection import COMPLETION_ALLOWANCE
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.protocol.verifier import GraspVerifier
@@ -50,18 +56,19 @@ from diagrams.runs.objects import benchmark_objects, worker_context
 from diagrams.runs.resumable import resume_object_records
 from diagrams.station.cameras import VIEW_CENTRE_OFFSET
 from diagrams.station.config import load_station_config
+from learned.completion.model import DEFAULT_WEIGHTS as COMPLETION_WEIGHTS
+from learned.pretrained import WEIGHTS_FILE
+from learned.tensor_files import file_sha256
 
 
 def _object_records(task: tuple) -> tuple[str, list[dict], str | None]:
     """(id, records of every condition with the seconds per view, error) of one object, in a worker."""
-    object_id, method, weights, contact_weight, grasps, candidates, seed, conditions, view_centre_offset = task
+    object_id, method, overrides, grasps, candidates, seed, conditions, view_centre_offset = task
     try:
         library, hand = worker_context()
         method = make_method(method)
-        if weights is not None:
-            method.weights = Path(weights)
-        if contact_weight is not None:
-            method.contact_weight = contact_weight
+        for name, value in overrides.items():  # the diffusion method's candidate settings
+            setattr(method, name, Path(value) if name == "weights" else value)
         asset = library.load(object_id)
         clouds = benchmark_clouds(asset, hand, seed)
         runner = RolloutRunner(hand, asset, load_station_config())
@@ -106,6 +113,13 @@ def main():
     parser.add_argument("--contact-weight", type=float, default=None,
                         help="a diffusion method ranked with this weight on the contact-coverage term (0: "
                              "without it); a weight other than 0 and the shipped one with --split selection only")
+    parser.add_argument("--completion-allowance", type=float, default=None,
+                        help="a diffusion method's pre-check stand-in from views with this allowance (m) on the "
+                             "learned completion's depth (`CloudPreCheck`); another than the shipped one with "
+                             "--split selection only")
+    parser.add_argument("--no-completion", action="store_true",
+                        help="a diffusion method's stand-in from views (or a method's that proposes with one) without "
+                             "the learned completion (the runs before it)")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
@@ -116,26 +130,42 @@ def main():
                         help="another run's --out (e.g. before a change): paired differences per cloud")
     args = parser.parse_args()
     candidate_weight = args.contact_weight not in (None, 0.0, CONTACT_WEIGHT)
+    candidate_allowance = args.completion_allowance not in (None, COMPLETION_ALLOWANCE)
+    if args.no_completion and args.completion_allowance is not None:
+        parser.error("--no-completion: not with --completion-allowance")
     for option, value, candidate in (("--weights", args.weights, args.weights is not None),
-                                     ("--contact-weight", args.contact_weight, candidate_weight)):
+                                     ("--contact-weight", args.contact_weight, candidate_weight),
+                                     ("--completion-allowance", args.completion_allowance, candidate_allowance),
+                                     ("--no-completion", args.no_completion or None, False)):
         if candidate and args.split != "selection":
             parser.error(f"{option}: a candidate is tried on --split selection only")
-        if value is not None and not isinstance(make_method(args.method), DiffusionMethod):
-            parser.error(f"{option}: {args.method} is not a diffusion method")
+        allowed = hasattr(make_method(args.method), "completion_allowance") if option == "--no-completion" else \
+            isinstance(make_method(args.method), DiffusionMethod)
+        if value is not None and not allowed:
+            parser.error(f"{option}: {args.method} is not a diffusion method" +
+                         (" or one that proposes with it" if option == "--no-completion" else ""))
     # the object count is not a setting: each object's records are its own, so a run can grow
     settings = {k: v for k, v in vars(args).items()
-                if k not in ("workers", "out", "compare", "weights", "contact_weight", "objects")}
+                if k not in ("workers", "out", "compare", "weights", "contact_weight", "objects",
+                             "completion_allowance", "no_completion")}
     if args.weights is not None:  # runs with the shipped weights and ranking keep their settings as they were
         settings["weights"] = str(args.weights)
     if isinstance(make_method(args.method), DiffusionMethod):  # runs ranked without the term carry no weight
         contact_weight = CONTACT_WEIGHT if args.contact_weight is None else args.contact_weight
         if contact_weight:
             settings["contact_weight"] = contact_weight
+    given = (("weights", None if args.weights is None else str(args.weights)), ("contact_weight", args.contact_weight),
+             ("completion_allowance", args.completion_allowance))
+    overrides = {name: value for name, value in given if value is not None}
+    if args.no_completion:
+        overrides["completion_allowance"] = None
+    if set(args.conditions) - {"full"} and not args.no_completion:  # runs from views before the completion carry none
+        settings["view_completion"] = {"weights_sha256": file_sha256(COMPLETION_WEIGHTS / WEIGHTS_FILE),
+                                       "allowance": overrides.get("completion_allowance", COMPLETION_ALLOWANCE)}
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
-    weights = None if args.weights is None else str(args.weights)
-    task = (args.method, weights, args.contact_weight, args.grasps, args.candidates, args.seed,
-            tuple(args.conditions), args.view_centre_offset)
+    task = (args.method, overrides, args.grasps, args.candidates, args.seed, tuple(args.conditions),
+            args.view_centre_offset)
     records = resume_object_records(_object_records, ids, task, args.out, settings, args.workers)
     print(f"{args.method} on {len({r['object_id'] for r in records})} {args.split} objects, G = {args.grasps} of "
           f"{args.candidates}, from a cloud alone ({time.perf_counter() - start:.0f} s this run; "

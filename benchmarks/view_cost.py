@@ -1,7 +1,9 @@
 """Prints what a camera view costs and what its free space adds to planning, per object: the
 render + cloud (crop, Drake normals, farthest-point sampling, the depth view), the free-space test
 alone (`FreeSpace.occupied_depth` at the capsule spheres and box probes of the candidate budget),
-and palm-diffusion's proposal from the view's cloud without and with the view (core-s; without
+the pre-check stand-in of those candidates without and with the learned view completion
+(`CloudPreCheck`: building it, the completion's encoding of the cloud, the depths), and
+palm-diffusion's proposal from the view's cloud without and with the view (core-s; without
 is the cloud-only path as it was before the free space).
 
     python benchmarks/view_cost.py [--objects 10] [--candidates 64] [--seed 0]
@@ -18,10 +20,11 @@ import numpy as np
 import torch
 
 from diagrams.methods.force_closure.hand_geometry import HandGeometry
+from diagrams.methods.grasp_projection import COMPLETION_ALLOWANCE, CloudPreCheck
 from diagrams.runs.cloud_grasps import grasps_from_cloud
 from diagrams.runs.objects import benchmark_objects, object_rng, worker_context
 from diagrams.station.cameras import CAMERA_STATION, VIEW_CROP_RADIUS, VIEW_DISTANCE, capture_views, tabletop_directions
-from diagrams.station.config import load_station_config
+from diagrams.station.config import ProtocolConfig, load_station_config
 from diagrams.station.station import MakeGraspStation
 from hand_models import HandKinematics, grasp_to_transform
 from learned.points.free_space import FreeSpace
@@ -65,13 +68,18 @@ def main():
             space = FreeSpace(view.views, torch.float64)
             _, test_s = _cpu(lambda: (space.occupied_depth(geometry.sphere_centres(X_OL), geometry.sphere_radius),
                                       space.occupied_depth(geometry.box_probe_points(X_OL))))
-            rows.append((view_s, test_s, plans["without"][1], plans["with"][1]))
-            print(f"{object_id:<28} view {view_s:.3f} s, free-space test {1e3 * test_s:.1f} ms, plan without / with "
+            stand_in_s = [_cpu(lambda: CloudPreCheck.of_cloud(hand, view.points_O, view.normals_O, ProtocolConfig(),
+                                                             view.views, allowance).depths(q.numpy()))[1]
+                          for allowance in (None, COMPLETION_ALLOWANCE)]
+            rows.append((view_s, test_s, *stand_in_s, plans["without"][1], plans["with"][1]))
+            print(f"{object_id:<28} view {view_s:.3f} s, free-space test {1e3 * test_s:.1f} ms, stand-in without / "
+                  f"with the completion {1e3 * stand_in_s[0]:.0f} / {1e3 * stand_in_s[1]:.0f} ms, plan without / with "
                   f"the view {plans['without'][1]:.2f} / {plans['with'][1]:.2f} core-s", flush=True)
     median = np.median(np.array(rows), axis=0)
     print(f"median over {len(rows)} objects: view (render, cloud, normals, depth view) {median[0]:.3f} core-s; "
-          f"free-space test of {args.candidates} candidates {1e3 * median[1]:.1f} ms; palm-diffusion's proposal "
-          f"{median[2]:.2f} core-s without the view, {median[3]:.2f} with it")
+          f"free-space test of {args.candidates} candidates {1e3 * median[1]:.1f} ms; their stand-in "
+          f"{1e3 * median[2]:.0f} ms without the completion, {1e3 * median[3]:.0f} ms with it; palm-diffusion's "
+          f"proposal {median[4]:.2f} core-s without the view, {median[5]:.2f} with it")
 
 
 if __name__ == "__main__":

@@ -14,7 +14,8 @@ from pathlib import Path
 
 # ``palmgrasp train MODEL``: the module whose ``main(argv)`` trains it.
 TRAINERS = {"where2grasp": "learned.training.where2grasp", "diffusion": "learned.training.diffusion",
-            "tactile-encoder": "learned.training.tactile_encoder", "refiner": "learned.training.refiner"}
+            "tactile-encoder": "learned.training.tactile_encoder", "refiner": "learned.training.refiner",
+            "completion": "learned.training.completion"}
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from learned.completion.model import ViewCompletion
 from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.provenance import Provenance, check_held_out
 from learned.refiner.model import REFINER_WEIGHTS, TactileRefiner
@@ -12,9 +13,10 @@ from object_models.holdout import seen_holdout
 
 def shipped_provenances() -> list[Provenance | None]:
     """The provenance of every shipped model: palm-diffusion, diffusion-unanchored, Where2Grasp,
-    the tactile encoders and the refiners."""
+    the tactile encoders, the view completion and the refiners."""
     models = [GraspDiffusion.from_pretrained(ANCHORED_WEIGHTS), GraspDiffusion.from_pretrained(UNANCHORED_WEIGHTS),
               Where2Grasp.from_pretrained(), GraphTactileEncoder.from_pretrained(), MlpTactileEncoder.from_pretrained(),
+              ViewCompletion.from_pretrained(),
               *(TactileRefiner.from_pretrained(d) for d in REFINER_WEIGHTS)]
     return [m.provenance for m in models]
 

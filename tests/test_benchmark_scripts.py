@@ -22,6 +22,12 @@ def test_every_benchmark_script_imports_and_has_a_main(script, load_benchmark):
      "--contact-weight: a candidate is tried on --split selection only"),
     (["--contact-weight", "0", "--method", "heuristic"],
      "--contact-weight: heuristic is not a diffusion method"),
+    (["--completion-allowance", "0.006", "--split", "unseen"],
+     "--completion-allowance: a candidate is tried on --split selection only"),
+    (["--no-completion", "--method", "heuristic"],
+     "--no-completion: heuristic is not a diffusion method or one that proposes with it"),
+    (["--no-completion", "--completion-allowance", "0.004"],
+     "--no-completion: not with --completion-allowance"),
 ])
 def test_candidates_are_tried_on_the_selection_holdout_only(argv, words, load_benchmark, monkeypatch, capsys):
     _refused("partial_view_sr.py", argv, words, load_benchmark, monkeypatch, capsys)

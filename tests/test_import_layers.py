@@ -15,8 +15,8 @@ MUJOCO_JUDGE_FROM_DIAGRAMS = ("diagrams.station.config", "diagrams.protocol.outc
 # Floors inside a package, lowest first; a module not listed lies in the floor of its subpackage.
 FLOORS = {
     "learned": [("config_io", "tensor_files", "threads", "classifier_metrics", "provenance"), ("pretrained",),
-                ("points", "datasets"), ("where2grasp", "tactile"), ("diffusion",), ("refiner",), ("shipped",),
-                ("training",)],
+                ("points", "datasets"), ("where2grasp", "tactile", "completion"), ("diffusion",), ("refiner",),
+                ("shipped",), ("training",)],
     "diagrams": [("systems", "figures"), ("station",), ("protocol",), ("methods",), ("pipeline",), ("runs",),
                  ("demo",), ("cli",)],
 }

@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from diagrams.methods.diffusion import shipped_model
-from diagrams.methods.grasp_projection import CloudPreCheck
+from diagrams.methods.grasp_projection import COMPLETION_ALLOWANCE, CloudPreCheck
 from diagrams.methods.interface import GraspRequest, RankedGrasps
 from diagrams.methods.refined import (
     RefinementStats,
@@ -87,15 +87,17 @@ class VerificationSplit:
 
 def split_for_verification(candidates: np.ndarray, points_O: np.ndarray, normals_O: np.ndarray, hand: HandSpec,
                            budget: int, protocol: ProtocolConfig | None = None,
-                           views: tuple[DepthView, ...] = (), contact_weight: float = 0.0) -> VerificationSplit:
+                           views: tuple[DepthView, ...] = (), contact_weight: float = 0.0,
+                           completion_allowance: float | None = COMPLETION_ALLOWANCE) -> VerificationSplit:
     """Step 2 of the module doc for candidates (n, 29) in the base order; ``budget`` is k;
     ``views`` the cameras' depth views in O, where known (the pre-check stand-in reads them);
     ``contact_weight`` adds that times each passing candidate's contact coverage
-    (`CloudPreCheck.coverage`) to its proxy score (0 as shipped, `BudgetedTactileRefined`)."""
+    (`CloudPreCheck.coverage`) to its proxy score (0 as shipped, `BudgetedTactileRefined`);
+    ``completion_allowance`` is the stand-in's (`CloudPreCheck.of_cloud`)."""
     if budget < 1:
         raise ValueError(f"verification budget k = {budget}: verify at least one candidate")
     protocol = protocol if protocol is not None else ProtocolConfig()
-    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views)
+    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views, completion_allowance)
     depths, coverage = precheck.depths_and_coverage(candidates)
     passed = passes_penetration(depths, precheck.protocol)
     proxy, _ = load_refiner(PROXY_WEIGHTS)
@@ -121,6 +123,9 @@ class BudgetedTactileRefined(TactileRefinedMethod):
     """The contact-coverage term's weight on the critics' scores (`split_for_verification`,
     `refine_split`); 0 as shipped, another weight a candidate (`benchmarks/verify_budget_sr.py
     --contact-weight`, on the selection holdout)."""
+    completion_allowance: float | None = COMPLETION_ALLOWANCE
+    """The pre-check stand-in's allowance on the learned completion from views, for the base
+    method's ranking, the split and the refined grasps (`CloudPreCheck`; None: without it)."""
 
     def load_weights(self):
         """The full pipeline's weights and the proxy's."""
@@ -135,15 +140,19 @@ class BudgetedTactileRefined(TactileRefinedMethod):
                              f"budget {request.num_candidates}")
         start = time.perf_counter()
         from_cloud = dataclasses.replace(request, verifier=None, num_grasps=request.num_candidates)
-        candidates = make_method(self.base).propose(from_cloud).q
+        base = make_method(self.base)
+        base.completion_allowance = self.completion_allowance
+        candidates = base.propose(from_cloud).q
         split = split_for_verification(candidates, request.points_O, request.normals_O, request.hand, self.verify,
-                                       views=request.views, contact_weight=self.contact_weight)
+                                       views=request.views, contact_weight=self.contact_weight,
+                                       completion_allowance=self.completion_allowance)
         base_s = time.perf_counter() - start
         verified = [settle_close(request.verifier, q, precheck=False) for q in split.to_verify]
         verify_s = time.perf_counter() - start - base_s
         ranked, self.stats = refine_split(split, verified, request.points_O, request.normals_O, request.hand,
                                           request.num_grasps, self.actor, views=request.views, min_gain=self.margin,
-                                          contact_weight=self.contact_weight)
+                                          contact_weight=self.contact_weight,
+                                          completion_allowance=self.completion_allowance)
         self.stats.base_s, self.stats.verify_s = base_s, verify_s
         return ranked
 
@@ -151,7 +160,8 @@ class BudgetedTactileRefined(TactileRefinedMethod):
 def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, hand: HandSpec, num_grasps: int,
                  actor: bool = True, protocol: ProtocolConfig | None = None, ranking: str = RANKING,
                  views: tuple[DepthView, ...] = (), min_gain: float | None = None,
-                 contact_weight: float = 0.0) -> tuple[RankedGrasps, RefinementStats]:
+                 contact_weight: float = 0.0, completion_allowance: float | None = COMPLETION_ALLOWANCE
+                 ) -> tuple[RankedGrasps, RefinementStats]:
     """Step 3 of the module doc: ``verified`` holds the signature read at each of
     ``split.to_verify`` (a `VerifiedGrasp`, or None where none was read); a refined grasp is
     kept where it passes the cloud's pre-check stand-in (with the ``views``). ``ranking``
@@ -161,14 +171,14 @@ def refine_split(split: VerificationSplit, verified: list, points_O, normals_O, 
     ``min_gain``: the actor's acceptance margin (`learned.refiner.model.refine`; None:
     `accept_margin` of the ``views``). ``contact_weight``: the split's (its proxy scores carry
     the term), added to the merged ranking's tactile scores at each verified grasp as it
-    stands after refinement."""
+    stands after refinement. ``completion_allowance``: the stand-in's (`CloudPreCheck.of_cloud`)."""
     if ranking not in RANKINGS:
         raise ValueError(f"refine_split: ranking '{ranking}': one of {RANKINGS}")
     min_gain = accept_margin(views) if min_gain is None else min_gain
     protocol = protocol if protocol is not None else ProtocolConfig()
     refiner, encoder = load_refiner(REFINER_WEIGHTS[0])
     good = np.array([v is not None and v.precheck_failure is None for v in verified], dtype=bool)
-    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views)
+    precheck = CloudPreCheck.of_cloud(hand, points_O, normals_O, protocol, views, completion_allowance)
     unverified, failed = split.unverified, np.concatenate([split.to_verify[~good], split.failed])
     if ranking == "verified-first":
         return refine_verified(refiner, encoder, split.to_verify, verified, good, points_O, hand, num_grasps,

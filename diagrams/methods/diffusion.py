@@ -31,7 +31,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diagrams.methods.grasp_projection import CloudPreCheck, GraspProjection, ProjectionConfig, cloud_projection
+from diagrams.methods.grasp_projection import (
+    COMPLETION_ALLOWANCE,
+    CloudPreCheck,
+    GraspProjection,
+    ProjectionConfig,
+    cloud_projection,
+)
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.protocol.precheck import passes_penetration
 from diagrams.station.config import ProtocolConfig
@@ -114,6 +120,9 @@ class DiffusionMethod(GraspMethod):
     contact_weight: float = CONTACT_WEIGHT
     """The contact-coverage term's weight in `rank_candidates` (0: the ranking before it, as
     `benchmarks/partial_view_sr.py --contact-weight 0` measures it)."""
+    completion_allowance: float | None = COMPLETION_ALLOWANCE
+    """The stand-in's allowance on the learned completion's depth from views (`CloudPreCheck`;
+    None: without the completion, as `benchmarks/partial_view_sr.py --no-completion` measures it)."""
 
     def load_weights(self) -> tuple[Path, ...]:
         model = _model(self.weights)
@@ -130,7 +139,7 @@ class DiffusionMethod(GraspMethod):
         precheck = None
         if request.verifier is None or self.contact_weight:
             precheck = CloudPreCheck.of_cloud(request.hand, request.points_O, request.normals_O, ProtocolConfig(),
-                                              request.views)  # protocol v1's bound on the stand-in
+                                              request.views, self.completion_allowance)  # protocol v1's bound
         coverage = None
         if request.verifier is not None:
             depth = request.verifier.penetration(candidates.q)

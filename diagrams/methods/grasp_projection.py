@@ -21,7 +21,10 @@ The object's signed distance comes from one of
   gets the unseen side wrong both ways: behind the visible surface every point is "inside",
   however far behind, and near the silhouette the back of the object is "outside". With it, the
   boxes' probe points (`HandGeometry.box_probe_points`) are queried too, since the unseen side
-  has no cloud points to find inside them.
+  has no cloud points to find inside them;
+- `CompletedDistance`, where the cameras are known: the learned view completion's signed distance
+  (`learned.completion.model.ViewCompletion`), which also places the object's unseen back. The
+  pre-check's stand-in reads it beside `ViewAwareDistance` (`CloudPreCheck`).
 """
 
 from __future__ import annotations
@@ -36,7 +39,8 @@ from diagrams.methods.force_closure.hand_geometry import HandGeometry
 from diagrams.protocol.precheck import passes_penetration
 from diagrams.station.config import ProtocolConfig
 from hand_models import HandKinematics, HandSpec, grasp_to_transform, matrix_to_rotation_6d, rotation_6d_to_matrix
-from learned.points.free_space import DepthView, FreeSpace
+from learned.completion.model import ViewCompletion, camera_directions, shipped_completion
+from learned.points.free_space import VIEW_CENTRE_OFFSET, DepthView, FreeSpace, seen_centre
 
 
 class CloudDistance:
@@ -108,6 +112,34 @@ class ViewAwareDistance:
         """phi (B, N) at points p_OQ (B, N, 3)."""
         occupied = self.free_space.occupied_depth(p_OQ)
         return torch.where(occupied > 0, -occupied, self.cloud.query(p_OQ).abs())
+
+
+class CompletedDistance:
+    """The signed distance a `ViewCompletion` predicts from a cloud (points, normals (N, 3) in a
+    frame F) and its cameras' ``views`` (in F), each query taken in the cloud frame K the model
+    reads (F shifted to `seen_centre`, as `diagrams.runs.cloud_grasps.cloud_frame` puts it). The
+    cloud is encoded once. ``query`` has `TorchSdf.query`'s signature."""
+
+    def __init__(self, model: ViewCompletion, points_F: torch.Tensor, normals_F: torch.Tensor,
+                 views: tuple[DepthView, ...]):
+        if not views:
+            raise ValueError("completed distance: needs the cameras' views")
+        self.model = model
+        param = next(model.parameters())
+        p_FK = seen_centre(points_F.detach().cpu().numpy(), views, VIEW_CENTRE_OFFSET)
+        self.p_FK = torch.as_tensor(p_FK, dtype=param.dtype, device=param.device)
+        cameras = camera_directions(np.array([np.asarray(v.X_FC, float)[:3, 3] for v in views]) - p_FK)
+        with torch.no_grad():
+            self.encoding = model.encode(points_F.to(param)[None] - self.p_FK,
+                                         torch.nn.functional.normalize(normals_F.to(param), dim=-1)[None],
+                                         torch.as_tensor(cameras, dtype=param.dtype, device=param.device)[None])
+
+    def query(self, p_FQ: torch.Tensor) -> torch.Tensor:
+        """phi (B, N) at points p_FQ (B, N, 3)."""
+        param = self.p_FK
+        with torch.no_grad():
+            phi = self.model.decode(self.encoding, p_FQ.reshape(1, -1, 3).to(param) - self.p_FK)
+        return phi.reshape(p_FQ.shape[:-1]).to(p_FQ)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -233,6 +265,14 @@ holdout (palm-diffusion's 64 candidates on 39 objects, from the whole cloud): at
 best 8 per object); at 2 mm none do, and 1.5% fewer grasps pass."""
 
 
+COMPLETION_ALLOWANCE = 0.004
+"""m: where the cameras are known, the stand-in's depth is also the learned completion's
+(`CompletedDistance`) less this allowance, so a grasp passes only if the completion puts the hand
+no deeper than the stand-in's bound plus this into the object. The completion's depth is smooth
+and errs both ways near the surface. Chosen on the selection holdout (docs/results.md, "From a
+cloud alone")."""
+
+
 CONTACT_GAP = 0.01
 """m: a capsule sphere this near the cloud's surface counts toward a grasp's contact coverage
 (`CloudPreCheck.coverage`)."""
@@ -242,22 +282,35 @@ class CloudPreCheck:
     """Phase 1's stand-in where only a cloud is known: the deepest overlap of the hand with the
     cloud's surface at q (`GraspProjection.deepest`), against the protocol's bound less
     `STAND_IN_MARGIN`; `of_cloud` signs the cloud's distance by its winding number
-    (`WindingDistance`). It has `diagrams.protocol.precheck.PreCheck`'s ``depths``, ``passes`` and
-    ``protocol`` (here the protocol with the stand-in's bound), so a ranker reads either."""
+    (`WindingDistance`), or with the cameras' views reads their free space and the learned
+    completion (``completion``, a `GraspProjection` on a `CompletedDistance`: the depth is the
+    larger of the two, the completion's less ``completion_allowance``,
+    `COMPLETION_ALLOWANCE` as shipped; None: without the completion, the stand-in before it). It has
+    `diagrams.protocol.precheck.PreCheck`'s ``depths``, ``passes`` and ``protocol`` (here the
+    protocol with the stand-in's bound), so a ranker reads either."""
 
-    def __init__(self, projection: GraspProjection, protocol: ProtocolConfig):
-        self.projection = projection
+    def __init__(self, projection: GraspProjection, protocol: ProtocolConfig,
+                 completion: GraspProjection | None = None, completion_allowance: float | None = COMPLETION_ALLOWANCE):
+        self.projection, self.completion, self.completion_allowance = projection, completion, completion_allowance
         self.protocol = dataclasses.replace(
             protocol, max_penetration=max(0.0, protocol.max_penetration - STAND_IN_MARGIN))
 
     @classmethod
     def of_cloud(cls, hand: HandSpec, points_O, normals_O, protocol: ProtocolConfig,
-                 views: tuple[DepthView, ...] = ()) -> CloudPreCheck:
-        return cls(cloud_projection(hand, points_O, normals_O, views=views, winding=True), protocol)
+                 views: tuple[DepthView, ...] = (), completion_allowance: float | None = COMPLETION_ALLOWANCE
+                 ) -> CloudPreCheck:
+        projection = cloud_projection(hand, points_O, normals_O, views=views, winding=True)
+        completion = None
+        if views and completion_allowance is not None:
+            points, normals = (torch.as_tensor(np.asarray(a), dtype=torch.float32) for a in (points_O, normals_O))
+            completion = GraspProjection(hand, points, CompletedDistance(shipped_completion(), points, normals, views),
+                                         probe_boxes=True)
+        return cls(projection, protocol, completion, completion_allowance)
 
     def depths(self, q: np.ndarray) -> np.ndarray:
         """The stand-in penetration (m) at each grasp q (B, 29)."""
-        return self.projection.deepest(self._grasps(q)).double().cpu().numpy()
+        grasps = self._grasps(q)
+        return self._completed(self.projection.deepest(grasps), grasps).double().cpu().numpy()
 
     def passes(self, q: np.ndarray) -> np.ndarray:
         """Whether each grasp q (B, 29) is within the protocol's penetration bound."""
@@ -270,8 +323,14 @@ class CloudPreCheck:
 
     def depths_and_coverage(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """`depths` and `coverage` at grasps q (B, 29), in one pass."""
-        depths, near = self.projection.deepest_and_near(self._grasps(q), CONTACT_GAP)
-        return depths.double().cpu().numpy(), near.cpu().numpy()
+        grasps = self._grasps(q)
+        depths, near = self.projection.deepest_and_near(grasps, CONTACT_GAP)
+        return self._completed(depths, grasps).double().cpu().numpy(), near.cpu().numpy()
+
+    def _completed(self, depths: torch.Tensor, grasps: torch.Tensor) -> torch.Tensor:
+        if self.completion is None:
+            return depths
+        return torch.maximum(depths, self.completion.deepest(grasps) - self.completion_allowance)
 
     def _grasps(self, q: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)

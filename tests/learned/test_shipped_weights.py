@@ -2,6 +2,7 @@
 
 import pytest
 
+from learned.completion.model import ViewCompletion
 from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.refiner.model import REFINER_WEIGHTS, TactileRefiner
 from learned.tactile.encoder import GraphTactileEncoder, MlpTactileEncoder
@@ -13,9 +14,10 @@ from object_models import ObjectLibrary
                                           (GraspDiffusion, UNANCHORED_WEIGHTS),
                                           (GraphTactileEncoder, GraphTactileEncoder.default_weights),
                                           (MlpTactileEncoder, MlpTactileEncoder.default_weights),
+                                          (ViewCompletion, ViewCompletion.default_weights),
                                           *((TactileRefiner, d) for d in REFINER_WEIGHTS)],
                          ids=["where2grasp", "palm_diffusion", "diffusion_unanchored", "tactile_graph_encoder",
-                              "tactile_mlp_encoder", *(d.name for d in REFINER_WEIGHTS)])
+                              "tactile_mlp_encoder", "view_completion", *(d.name for d in REFINER_WEIGHTS)])
 def test_shipped_weights_were_trained_and_selected_on_seen_objects_only(cls, weights):
     library = ObjectLibrary.default()
     provenance = cls.from_pretrained(weights).provenance

@@ -4,12 +4,15 @@ import torch
 from pydrake.math import RigidTransform, RotationMatrix
 
 from diagrams.methods.grasp_projection import (
+    COMPLETION_ALLOWANCE,
     STAND_IN_MARGIN,
     WINDING_NEAR,
     CloudDistance,
     CloudPreCheck,
+    CompletedDistance,
     GraspProjection,
     ProjectionConfig,
+    ViewAwareDistance,
     WindingDistance,
     cloud_projection,
 )
@@ -18,6 +21,8 @@ from diagrams.station.cameras import capture_views
 from diagrams.station.config import ProtocolConfig, load_station_config
 from diagrams.station.station import MakeGraspStation
 from hand_models import rigid_transform_to_grasp
+from learned.completion.model import shipped_completion
+from learned.points.free_space import FreeSpace
 from object_models.sdf_torch import TorchSdf
 
 
@@ -209,3 +214,45 @@ def test_one_pass_gives_the_stand_ins_depths_and_coverage(hand, can, can_seen_fr
     np.testing.assert_array_equal(depths, precheck.depths(grasps))
     np.testing.assert_array_equal(coverage, precheck.coverage(grasps))
     assert depths[2] > depths[0] and coverage[1] > 0 and coverage[3] == 0
+
+
+def test_the_learned_completion_places_the_unseen_back_of_one_view(can, can_seen_from_one_side):
+    """Points round the half of the can that the camera on +x never saw, 5 mm or more from its
+    surface: the shipped completion tells those inside from those outside as the true can
+    does far more often than the view's free space, which calls everything beyond the shadow
+    free and the whole shadow occupied."""
+    view = can_seen_from_one_side
+    points, normals = (torch.as_tensor(a, dtype=torch.float32) for a in (view.points_O, view.normals_O))
+    rng = np.random.default_rng(0)
+    queries = can.points_O[rng.integers(len(can.points_O), size=3000)] + rng.normal(0.0, 0.015, (3000, 3))
+    queries = queries[queries[:, 0] < -0.01]
+    truth = can.sdf.query(queries)
+    far = np.abs(truth) > 0.005
+    p = torch.as_tensor(queries[far], dtype=torch.float32)[None]
+    agree = {}
+    for name, distance in (("completion", CompletedDistance(shipped_completion(), points, normals, view.views)),
+                           ("free space", ViewAwareDistance(CloudDistance(points, normals), FreeSpace(view.views)))):
+        agree[name] = np.mean((distance.query(p)[0].numpy() > 0) == (truth[far] > 0))
+    assert far.sum() > 500
+    assert agree["completion"] > 0.92 and agree["completion"] > agree["free space"] + 0.08, agree
+
+
+def test_the_stand_in_from_views_also_reads_the_completion_less_its_allowance(hand, can, can_seen_from_one_side):
+    """Palms touching the can all round it and pushed 1.5 cm in, seen from +x: the stand-in's
+    depth is the larger of the free-space stand-in's and the completion's less
+    `COMPLETION_ALLOWANCE`. The completion alone passes every touching palm, on the unseen side
+    too, and puts each pushed palm deeper than the touching one at its side."""
+    view = can_seen_from_one_side
+    angles = np.linspace(-np.pi, np.pi, 9)[:-1]
+    touching, pushed = (_palms_at_the_side(hand, can, angles, np.full(8, depth)) for depth in (0.0, 0.015))
+    completed = CloudPreCheck.of_cloud(hand, view.points_O, view.normals_O, ProtocolConfig(), view.views)
+    free_only = CloudPreCheck.of_cloud(hand, view.points_O, view.normals_O, ProtocolConfig(), view.views,
+                                       completion_allowance=None)
+    assert free_only.completion is None and CloudPreCheck.of_cloud(hand, can.points_O, can.normals_O,
+                                                                   ProtocolConfig()).completion is None
+    grasps = np.concatenate([touching, pushed])
+    completion = completed.completion.deepest(torch.as_tensor(grasps, dtype=torch.float32)).double().numpy()
+    np.testing.assert_allclose(completed.depths(grasps), np.maximum(free_only.depths(grasps),
+                                                                    completion - COMPLETION_ALLOWANCE), atol=1e-7)
+    bound = completed.protocol.max_penetration
+    assert np.all(completion[:8] - COMPLETION_ALLOWANCE <= bound) and np.all(completion[8:] > completion[:8])

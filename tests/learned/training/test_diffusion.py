@@ -114,27 +114,6 @@ def test_a_batch_scales_the_cloud_and_the_palm_but_not_the_joints():
     assert np.abs(batch["points"].numpy()).max() == pytest.approx(1.1 * np.abs(o.whole.points_K).max(), rel=0.05)
 
 
-@pytest.fixture(scope="module")
-def view_corpus(tmp_path_factory):
-    """Two one-sided views of each sample object, from +x and -x above it (no render: the points
-    whose normals face the camera), as `palmgrasp dataset views` writes them."""
-    from learned.datasets.view_shards import VIEW_DIR, ViewShard, write_view_shard
-    root, library = tmp_path_factory.mktemp("view_corpus"), ObjectLibrary.default()
-    directions = np.array([[1.0, 0.0, 0.5], [-1.0, 0.0, 0.5]]) / np.sqrt(1.25)
-    for path in shard_paths(SAMPLE):
-        object_id = read_shard(path).attrs["object_id"]
-        asset = library.load(object_id)
-        seen = [np.flatnonzero(asset.normals_O @ d > 0.2)[:300] for d in directions]
-        arrays = {"points_O": np.stack([asset.points_O[i] for i in seen]),
-                  "normals_O": np.stack([asset.normals_O[i] for i in seen]),
-                  "p_OC": 0.5 * directions, "p_OS": np.stack([asset.points_O[i].mean(axis=0) for i in seen]),
-                  "shadow_depth": np.array([0.03, 0.03]), "directions_O": directions,
-                  "raw_points": np.array([300, 300])}
-        write_view_shard(root / VIEW_DIR / shard_name(object_id), ViewShard({"object_id": object_id, "build_id": "t"},
-                                                                             arrays))
-    return root
-
-
 def test_a_view_draw_is_a_seen_cloud_in_k_with_its_grasps_moved_into_k(view_corpus):
     hand = HandSpec.load()
     config = dataclasses.replace(tiny(), corpus=(str(SAMPLE.with_name("force-closure")),), view_corpus=str(view_corpus),
