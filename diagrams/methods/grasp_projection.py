@@ -136,9 +136,8 @@ class CompletedDistance:
 
     def query(self, p_FQ: torch.Tensor) -> torch.Tensor:
         """phi (B, N) at points p_FQ (B, N, 3)."""
-        param = self.p_FK
         with torch.no_grad():
-            phi = self.model.decode(self.encoding, p_FQ.reshape(1, -1, 3).to(param) - self.p_FK)
+            phi = self.model.decode(self.encoding, p_FQ.reshape(1, -1, 3).to(self.p_FK) - self.p_FK)
         return phi.reshape(p_FQ.shape[:-1]).to(p_FQ)
 
 
