@@ -15,7 +15,8 @@ the space they never saw (`learned.points.free_space`).
 
 depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
 which a method may run), or from a cloud alone the pre-check's stand-in (`CloudPreCheck`, whose
-signed distance the winding number signs); a grasp the pre-check would reject ranks below every other.
+signed distance the winding number signs, or with the cameras' views their free space and the
+learned view completion); a grasp the pre-check would reject ranks below every other.
 coverage is how many of the hand's capsule spheres come near the cloud's surface
 (`CloudPreCheck.coverage`, from the cloud, also where the verifier gives the depth): how much of
 the hand wraps the object (`CONTACT_WEIGHT`).
