@@ -129,6 +129,7 @@ def main():
     parser.add_argument("--compare", type=Path, default=None,
                         help="another run's --out (e.g. before a change): paired differences per cloud")
     args = parser.parse_args()
+    method = make_method(args.method)
     candidate_weight = args.contact_weight not in (None, 0.0, CONTACT_WEIGHT)
     candidate_allowance = args.completion_allowance not in (None, COMPLETION_ALLOWANCE)
     if args.no_completion and args.completion_allowance is not None:
@@ -139,8 +140,8 @@ def main():
                                      ("--no-completion", args.no_completion or None, False)):
         if candidate and args.split != "selection":
             parser.error(f"{option}: a candidate is tried on --split selection only")
-        allowed = hasattr(make_method(args.method), "completion_allowance") if option == "--no-completion" else \
-            isinstance(make_method(args.method), DiffusionMethod)
+        allowed = hasattr(method, "completion_allowance") if option == "--no-completion" else \
+            isinstance(method, DiffusionMethod)
         if value is not None and not allowed:
             parser.error(f"{option}: {args.method} is not a diffusion method" +
                          (" or one that proposes with it" if option == "--no-completion" else ""))
@@ -150,7 +151,7 @@ def main():
                              "completion_allowance", "no_completion")}
     if args.weights is not None:  # runs with the shipped weights and ranking keep their settings as they were
         settings["weights"] = str(args.weights)
-    if isinstance(make_method(args.method), DiffusionMethod):  # runs ranked without the term carry no weight
+    if isinstance(method, DiffusionMethod):  # runs ranked without the term carry no weight
         contact_weight = CONTACT_WEIGHT if args.contact_weight is None else args.contact_weight
         if contact_weight:
             settings["contact_weight"] = contact_weight

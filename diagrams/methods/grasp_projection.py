@@ -205,9 +205,19 @@ class GraspProjection:
         gaps = self._sphere_gaps(X_OL)
         return self._deepest(X_OL, points, gaps), (gaps < gap).sum(-1)
 
+    @torch.no_grad()
+    def deepest_by_distance(self, q: torch.Tensor) -> torch.Tensor:
+        """The part of `deepest` (B,) that reads the signed distance alone: how deep the capsule
+        spheres (and, with ``probe_boxes``, the boxes' probe points) reach into the object, in m."""
+        X_OL, _ = self._link_poses_and_points(q)
+        return self._distance_depth(X_OL, self._sphere_gaps(X_OL))
+
     def _deepest(self, X_OL: torch.Tensor, points: torch.Tensor, sphere_gaps: torch.Tensor) -> torch.Tensor:
-        deepest = torch.maximum(self.geometry.penetration(X_OL, points, deepest=True),
-                                (-sphere_gaps).amax(-1).clamp(min=0.0))
+        return torch.maximum(self.geometry.penetration(X_OL, points, deepest=True),
+                             self._distance_depth(X_OL, sphere_gaps))
+
+    def _distance_depth(self, X_OL: torch.Tensor, sphere_gaps: torch.Tensor) -> torch.Tensor:
+        deepest = (-sphere_gaps).amax(-1).clamp(min=0.0)
         return torch.maximum(deepest, self._box_depths(X_OL).amax(-1)) if self.probe_boxes else deepest
 
     def _sphere_gaps(self, X_OL: torch.Tensor) -> torch.Tensor:
@@ -329,7 +339,8 @@ class CloudPreCheck:
     def _completed(self, depths: torch.Tensor, grasps: torch.Tensor) -> torch.Tensor:
         if self.completion is None:
             return depths
-        return torch.maximum(depths, self.completion.deepest(grasps) - self.completion_allowance)
+        # the cloud points inside the hand's boxes are in ``depths`` already; the completion adds its distance
+        return torch.maximum(depths, self.completion.deepest_by_distance(grasps) - self.completion_allowance)
 
     def _grasps(self, q: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.atleast_2d(np.asarray(q, dtype=float))).to(self.projection.points_O)
