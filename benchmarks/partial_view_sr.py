@@ -120,6 +120,9 @@ def main():
     parser.add_argument("--no-completion", action="store_true",
                         help="a diffusion method's stand-in from views (or a method's that proposes with one) without "
                              "the learned completion (the runs before it)")
+    parser.add_argument("--seen-cloud", action="store_true",
+                        help="from views, plan on the seen cloud, not the one the learned completion completes (the "
+                             "runs before it)")
     parser.add_argument("--objects", type=int, default=100)
     parser.add_argument("--grasps", type=int, default=8)
     parser.add_argument("--candidates", type=int, default=64)
@@ -137,18 +140,19 @@ def main():
     for option, value, candidate in (("--weights", args.weights, args.weights is not None),
                                      ("--contact-weight", args.contact_weight, candidate_weight),
                                      ("--completion-allowance", args.completion_allowance, candidate_allowance),
-                                     ("--no-completion", args.no_completion or None, False)):
+                                     ("--no-completion", args.no_completion or None, False),
+                                     ("--seen-cloud", args.seen_cloud or None, False)):
         if candidate and args.split != "selection":
             parser.error(f"{option}: a candidate is tried on --split selection only")
-        allowed = hasattr(method, "completion_allowance") if option == "--no-completion" else \
-            isinstance(method, DiffusionMethod)
+        either = option in ("--no-completion", "--seen-cloud")  # also a method that proposes with one
+        allowed = hasattr(method, "complete_views") if either else isinstance(method, DiffusionMethod)
         if value is not None and not allowed:
             parser.error(f"{option}: {args.method} is not a diffusion method" +
-                         (" or one that proposes with it" if option == "--no-completion" else ""))
+                         (" or one that proposes with it" if either else ""))
     # the object count is not a setting: each object's records are its own, so a run can grow
     settings = {k: v for k, v in vars(args).items()
                 if k not in ("workers", "out", "compare", "weights", "contact_weight", "objects",
-                             "completion_allowance", "no_completion")}
+                             "completion_allowance", "no_completion", "seen_cloud")}
     if args.weights is not None:  # runs with the shipped weights and ranking keep their settings as they were
         settings["weights"] = str(args.weights)
     if isinstance(method, DiffusionMethod):  # runs ranked without the term carry no weight
@@ -160,9 +164,13 @@ def main():
     overrides = {name: value for name, value in given if value is not None}
     if args.no_completion:
         overrides["completion_allowance"] = None
+    if args.no_completion or args.seen_cloud:
+        overrides["complete_views"] = False
     if set(args.conditions) - {"full"} and not args.no_completion:  # runs from views before the completion carry none
         settings["view_completion"] = {"weights_sha256": file_sha256(COMPLETION_WEIGHTS / WEIGHTS_FILE),
                                        "allowance": overrides.get("completion_allowance", COMPLETION_ALLOWANCE)}
+        if not args.seen_cloud:  # the runs that planned on the seen cloud carry none
+            settings["view_completion"]["completed_cloud"] = True
     ids = benchmark_objects(args.split, args.objects, args.seed)
     start = time.perf_counter()
     task = (args.method, overrides, args.grasps, args.candidates, args.seed, tuple(args.conditions),

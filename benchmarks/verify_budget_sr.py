@@ -58,13 +58,14 @@ from diagrams.methods.refined import settle_close
 from diagrams.methods.registry import make_method
 from diagrams.protocol.rollout import RolloutRunner
 from diagrams.runs.benchmark_clouds import CLOUDS, benchmark_clouds
-from diagrams.runs.cloud_grasps import VerifierInCloudFrame, moved_grasps
+from diagrams.runs.cloud_grasps import VerifierInCloudFrame
 from diagrams.runs.jsonl import read_jsonl
 from diagrams.runs.metrics import format_difference, format_rates, paired_difference, summarize
 from diagrams.runs.objects import benchmark_objects, worker_context
 from diagrams.runs.propose import grasp_request
 from diagrams.runs.resumable import resume_object_records
 from diagrams.station.config import load_station_config
+from hand_models import moved_grasps
 from learned.threads import torch_threads
 
 BASE, PROXY = "palm-diffusion (cloud)", "proxy only (k=0)"

@@ -106,3 +106,11 @@ def rigid_transform_to_grasp(X_OH: RigidTransform, theta) -> np.ndarray:
         raise ValueError(f"theta: expected shape ({NUM_JOINTS},), got {theta.shape}")
     R = X_OH.rotation().matrix()
     return np.concatenate([X_OH.translation(), R[:, 0], R[:, 1], theta])
+
+
+def moved_grasps(q_K: np.ndarray, p_FK: np.ndarray) -> np.ndarray:
+    """Grasps q_K (..., 29) in a frame K as grasps in F, where K is F shifted to ``p_FK`` (3,)
+    with the same axes: their palm positions moved by ``p_FK`` (-p_FK for the way back)."""
+    q_F = np.array(q_K, dtype=float)
+    q_F[..., :3] += p_FK
+    return q_F

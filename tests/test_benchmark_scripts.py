@@ -28,6 +28,8 @@ def test_every_benchmark_script_imports_and_has_a_main(script, load_benchmark):
      "--no-completion: heuristic is not a diffusion method or one that proposes with it"),
     (["--no-completion", "--completion-allowance", "0.004"],
      "--no-completion: not with --completion-allowance"),
+    (["--seen-cloud", "--method", "force-closure"],
+     "--seen-cloud: force-closure is not a diffusion method or one that proposes with it"),
 ])
 def test_candidates_are_tried_on_the_selection_holdout_only(argv, words, load_benchmark, monkeypatch, capsys):
     _refused("partial_view_sr.py", argv, words, load_benchmark, monkeypatch, capsys)

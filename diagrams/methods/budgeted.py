@@ -126,6 +126,8 @@ class BudgetedTactileRefined(TactileRefinedMethod):
     completion_allowance: float | None = COMPLETION_ALLOWANCE
     """The pre-check stand-in's allowance on the learned completion from views, for the base
     method's ranking, the split and the refined grasps (`CloudPreCheck`; None: without it)."""
+    complete_views: bool = True
+    """Whether the base method plans on the completed cloud from views (`DiffusionMethod.complete_views`)."""
 
     def load_weights(self):
         """The full pipeline's weights and the proxy's."""
@@ -141,7 +143,7 @@ class BudgetedTactileRefined(TactileRefinedMethod):
         start = time.perf_counter()
         from_cloud = dataclasses.replace(request, verifier=None, num_grasps=request.num_candidates)
         base = make_method(self.base)
-        base.completion_allowance = self.completion_allowance
+        base.completion_allowance, base.complete_views = self.completion_allowance, self.complete_views
         candidates = base.propose(from_cloud).q
         split = split_for_verification(candidates, request.points_O, request.normals_O, request.hand, self.verify,
                                        views=request.views, contact_weight=self.contact_weight,

@@ -32,8 +32,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from diagrams.methods.completed_cloud import completed_cloud
 from diagrams.methods.grasp_projection import (
     COMPLETION_ALLOWANCE,
+    CONTACT_GAP,
     CloudPreCheck,
     GraspProjection,
     ProjectionConfig,
@@ -42,6 +44,7 @@ from diagrams.methods.grasp_projection import (
 from diagrams.methods.interface import GraspMethod, GraspRequest, RankedGrasps
 from diagrams.protocol.precheck import passes_penetration
 from diagrams.station.config import ProtocolConfig
+from hand_models import moved_grasps
 from learned.diffusion.grasp_diffusion import ANCHORED_WEIGHTS, UNANCHORED_WEIGHTS, GraspDiffusion
 from learned.where2grasp.model import Where2Grasp
 
@@ -125,31 +128,49 @@ class DiffusionMethod(GraspMethod):
     """The stand-in's allowance on the learned completion's depth from views (`CloudPreCheck`;
     None: without the completion, as `benchmarks/partial_view_sr.py --no-completion` measures it)."""
 
+    complete_views: bool = True
+    """From views, plan on the cloud the learned view completion completes (`completed_cloud`, its
+    frame at its centroid): the anchors, the samples, the projection and the coverage read it, the
+    stand-in the seen cloud (False: the seen cloud throughout, as `benchmarks/partial_view_sr.py
+    --seen-cloud` measures it)."""
+
     def load_weights(self) -> tuple[Path, ...]:
         model = _model(self.weights)
         return (self.weights, _where2grasp().weights_dir) if model.config.anchored else (self.weights,)
 
     def propose(self, request: GraspRequest) -> RankedGrasps:
         model = _model(self.weights)
-        scores = _where2grasp().predict(request.points_O) if model.config.anchored else None
+        points, normals, views, p_OC = request.points_O, request.normals_O, request.views, np.zeros(3)
+        completing = bool(views) and self.complete_views
+        if completing:  # plan in the completed cloud's frame C, at its centroid
+            points, normals = completed_cloud(points, normals, views)
+            p_OC = points.mean(axis=0)
+            points, views = points - p_OC, tuple(view.moved(p_OC) for view in views)
+        scores = _where2grasp().predict(points) if model.config.anchored else None
         generator = torch.Generator().manual_seed(int(request.rng.integers(2**63 - 1)))
-        projection = cloud_projection(request.hand, request.points_O, request.normals_O, PROJECTION,
-                                      views=request.views)
-        candidates = sample_candidates(model, request.points_O, request.normals_O, scores, request.num_candidates,
-                                       generator, projection)
+        projection = cloud_projection(request.hand, points, normals, PROJECTION, views=views)
+        candidates = sample_candidates(model, points, normals, scores, request.num_candidates, generator, projection)
+        candidates.q = moved_grasps(candidates.q, p_OC)
         precheck = None
-        if request.verifier is None or self.contact_weight:
+        if request.verifier is None or (self.contact_weight and not completing):
             precheck = CloudPreCheck.of_cloud(request.hand, request.points_O, request.normals_O, ProtocolConfig(),
                                               request.views, self.completion_allowance)  # protocol v1's bound
         coverage = None
         if request.verifier is not None:
             depth = request.verifier.penetration(candidates.q)
             passed = request.verifier.passes(depth)
-            if self.contact_weight:
-                coverage = precheck.coverage(candidates.q)
+        elif completing:
+            depth = precheck.depths(candidates.q)
+            passed = passes_penetration(depth, precheck.protocol)
         else:
             depth, coverage = precheck.depths_and_coverage(candidates.q)
             passed = passes_penetration(depth, precheck.protocol)
+        if self.contact_weight and coverage is None:
+            if completing:  # the spheres near the completed cloud, its unseen side's too
+                q_C = torch.as_tensor(moved_grasps(candidates.q, -p_OC)).to(projection.points_O)
+                coverage = projection.spheres_near(q_C, CONTACT_GAP).cpu().numpy()
+            else:
+                coverage = precheck.coverage(candidates.q)
         return rank_candidates(candidates, scores, depth, passed, request.num_grasps, coverage, self.contact_weight)
 
 

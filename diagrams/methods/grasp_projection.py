@@ -140,6 +140,14 @@ class CompletedDistance:
             phi = self.model.decode(self.encoding, p_FQ.reshape(1, -1, 3).to(self.p_FK) - self.p_FK)
         return phi.reshape(p_FQ.shape[:-1]).to(p_FQ)
 
+    def value_and_normal(self, p_FQ: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(phi (N,), the unit gradient of phi (N, 3), the outward normal) at points p_FQ (N, 3)."""
+        p_KQ = p_FQ.detach().to(self.p_FK).sub(self.p_FK).requires_grad_(True)
+        with torch.enable_grad():
+            phi = self.model.decode(self.encoding, p_KQ[None])[0]
+            (gradient,) = torch.autograd.grad(phi.sum(), p_KQ)
+        return phi.detach().to(p_FQ), torch.nn.functional.normalize(gradient, dim=-1).to(p_FQ)
+
 
 @dataclasses.dataclass(frozen=True)
 class ProjectionConfig:

@@ -44,7 +44,7 @@ from diagrams.runs.jsonl import write_json
 from diagrams.runs.own_object import grasp_record, score_line
 from diagrams.runs.propose import checked_proposal
 from diagrams.station.cameras import VIEW_CENTRE_OFFSET, cloud_frame, estimate_normals
-from hand_models import HandSpec
+from hand_models import HandSpec, moved_grasps
 from learned.points.cloud_checks import (
     MAX_POINTS,
     check_cloud,
@@ -96,14 +96,6 @@ class VerifierInCloudFrame:
     def settle_close(self, q_K: np.ndarray, precheck: bool = True) -> VerifiedGrasp:
         verified = self.verifier.settle_close(moved_grasps(q_K, self.p_FK), precheck)
         return dataclasses.replace(verified, q=moved_grasps(verified.q, -self.p_FK))
-
-
-def moved_grasps(q_K: np.ndarray, p_FK: np.ndarray) -> np.ndarray:
-    """Grasps q_K (..., 29) in a frame K as grasps in F, where K is F shifted to ``p_FK`` (3,)
-    with the same axes: their palm positions moved by ``p_FK`` (-p_FK for the way back)."""
-    q_F = np.array(q_K, dtype=float)
-    q_F[..., :3] += p_FK
-    return q_F
 
 
 def in_cloud_frame(points_F: np.ndarray, views: tuple[DepthView, ...] = (),

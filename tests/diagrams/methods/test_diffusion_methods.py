@@ -3,9 +3,11 @@ import pytest
 import torch
 
 from diagrams.methods.diffusion import DiffusionMethod, GraspCandidates, rank_candidates
-from diagrams.methods.registry import method_names
+from diagrams.methods.grasp_projection import CloudPreCheck
+from diagrams.methods.interface import GraspRequest
+from diagrams.methods.registry import make_method, method_names
 from diagrams.runs.propose import grasp_request
-from diagrams.station.config import load_station_config
+from diagrams.station.config import ProtocolConfig, load_station_config
 from learned.diffusion.grasp_diffusion import GraspDiffusion, GraspDiffusionConfig
 
 
@@ -40,3 +42,20 @@ def test_the_contact_coverage_reorders_the_passing_grasps_and_never_the_failing_
     assert first == [0, 1, 3, 2, 4]
     ranked = rank_candidates(candidates, scores, depth, passed, 5, coverage, contact_weight=0.05)
     assert [int(q[0]) for q in ranked.q] == [1, 0, 3, 2, 4]
+
+
+def test_from_one_view_palm_diffusion_wraps_more_of_the_can_on_the_completed_cloud(hand, can, can_seen_from_one_side):
+    """The can seen from +x: planned on the cloud the learned completion completes (as shipped),
+    the best 8 of 32 grasps bring far more of the hand's capsule spheres near the whole can's
+    surface (its back included) than planned on the seen cloud, and none goes into it."""
+    view = can_seen_from_one_side
+    whole = CloudPreCheck.of_cloud(hand, can.points_O, can.normals_O, ProtocolConfig())
+    coverage = {}
+    for complete in (False, True):
+        method = make_method("palm-diffusion")
+        method.complete_views = complete
+        request = GraspRequest(view.points_O, view.normals_O, hand, 32, 8, np.random.default_rng(0), None,
+                               views=view.views)
+        depths, coverage[complete] = whole.depths_and_coverage(method.propose(request).q)
+    assert make_method("palm-diffusion").complete_views and np.all(depths < whole.protocol.max_penetration)
+    assert coverage[True].mean() > 1.4 * coverage[False].mean(), coverage

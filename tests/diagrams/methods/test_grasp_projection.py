@@ -3,6 +3,7 @@ import pytest
 import torch
 from pydrake.math import RigidTransform, RotationMatrix
 
+from diagrams.methods.completed_cloud import completed_cloud
 from diagrams.methods.grasp_projection import (
     COMPLETION_ALLOWANCE,
     STAND_IN_MARGIN,
@@ -17,9 +18,7 @@ from diagrams.methods.grasp_projection import (
     cloud_projection,
 )
 from diagrams.protocol.precheck import PreCheck
-from diagrams.station.cameras import capture_views
-from diagrams.station.config import ProtocolConfig, load_station_config
-from diagrams.station.station import MakeGraspStation
+from diagrams.station.config import ProtocolConfig
 from hand_models import rigid_transform_to_grasp
 from learned.completion.model import shipped_completion
 from learned.points.free_space import FreeSpace
@@ -140,15 +139,6 @@ def test_a_grasp_clear_of_the_object_stays_where_it_is(hand, can):
     assert torch.equal(unchanged, torch.as_tensor(far))
 
 
-@pytest.fixture(scope="module")
-def can_seen_from_one_side(hand, can):
-    """The can's cloud from one camera view along +x (and a little above), with the view."""
-    config = load_station_config("diagrams/station/camera_station.yaml")
-    station = MakeGraspStation(config, hand, can, tactile=False)
-    direction = np.array([1.0, 0.0, 0.3]) / np.linalg.norm([1.0, 0.0, 0.3])
-    return capture_views(station, station.CreateDefaultContext(), config.cameras, direction[None], 0.5, 0.25)
-
-
 def test_the_cloud_stand_in_passes_a_grasp_by_the_protocols_bound_less_its_margin(hand, can):
     """Palms pushed ever deeper into the can (the stand-in 2.5-6 mm deep): those between 2 and
     5 mm pass the protocol's bound but not the stand-in's."""
@@ -256,3 +246,22 @@ def test_the_stand_in_from_views_also_reads_the_completion_less_its_allowance(ha
                                                                     completion - COMPLETION_ALLOWANCE), atol=1e-7)
     bound = completed.protocol.max_penetration
     assert np.all(completion[:8] - COMPLETION_ALLOWANCE <= bound) and np.all(completion[8:] > completion[:8])
+
+
+def test_the_completed_cloud_of_one_view_covers_the_unseen_back(can, can_seen_from_one_side):
+    """The can seen from +x, completed (`completed_cloud`): as many points as the view, the view's
+    own kept where they are, the back the camera never saw filled in near the true surface with
+    outward normals, so the whole can's cloud lies far nearer the completed cloud than the view."""
+    view = can_seen_from_one_side
+    points, normals = completed_cloud(view.points_O, view.normals_O, view.views)
+    assert points.shape == normals.shape == view.points_O.shape
+    seen = torch.cdist(torch.as_tensor(points), torch.as_tensor(view.points_O)).amin(-1).numpy() < 1e-9
+    back = ~seen
+    assert 0.25 < back.mean() < 0.75 and np.all(points[back, 0] < can.points_O[:, 0].max())
+    assert np.median(np.abs(can.sdf.query(points[back]))) < 0.005
+    nearest = torch.cdist(torch.as_tensor(points[back]), torch.as_tensor(can.points_O)).argmin(-1).numpy()
+    assert np.mean((normals[back] * can.normals_O[nearest]).sum(-1) > 0.5) > 0.9
+
+    def reach(cloud):  # mean distance from each of the whole can's points to the cloud
+        return torch.cdist(torch.as_tensor(can.points_O), torch.as_tensor(cloud)).amin(-1).mean().item()
+    assert reach(points) < 0.4 * reach(view.points_O), (reach(points), reach(view.points_O))
