@@ -5,6 +5,7 @@ with the camera's render + cloud time per view.
     python benchmarks/partial_view_sr.py [--method palm-diffusion] [--split unseen] [--objects 100]
         [--grasps 8] [--candidates 64] [--seed 0] [--conditions full "one view" "two views"]
         [--view-centre-offset X] [--weights DIR] [--contact-weight W] [--completion-allowance A | --no-completion]
+        [--seen-cloud]
         [--workers N] [--out runs/partial_view_sr] [--compare DIR]
 
 Objects: ``--split unseen``, the seeded choice of the unseen split that ``palmgrasp eval
@@ -19,7 +20,9 @@ view completion (`diagrams.methods.grasp_projection.CloudPreCheck`; its weights'
 allowance are in the run's settings): ``--completion-allowance`` tries a diffusion method's
 stand-in with another allowance on the selection holdout only, ``--no-completion`` without the
 completion on any split, also for a method that proposes with one (its runs, from
-before it, carry none). Views (`diagrams.runs.benchmark_clouds`):
+before it, carry none). From views a diffusion method also plans on the cloud the completion
+completes (`diagrams.methods.completed_cloud`; the run's settings say ``completed_cloud``);
+``--seen-cloud`` plans on the seen cloud, as the runs before it did. Views (`diagrams.runs.benchmark_clouds`):
 the camera of ``diagrams/station/camera_station.yaml`` sees the object from two fixed, seeded
 directions of a camera above a table (the upper hemisphere of O, seeded per object and recorded
 with each grasp as ``view_directions_O``), 0.5 m away; one view is the first direction, two
