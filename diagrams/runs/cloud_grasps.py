@@ -16,9 +16,10 @@ position), in metres; the viewpoint of a PLY (or of an NPZ without one) is given
 file (``grasp --cloud FILE --viewpoint X Y Z``). Missing normals are estimated with Drake (`PointCloud.EstimateNormals`)
 and turned toward the viewpoint or, without one, away from the centroid, which is wrong on
 concave surfaces seen from outside them (the inside of a bowl): give normals or a viewpoint there.
-With a viewpoint the camera's view is rendered back from the cloud (`DepthView.from_cloud`) and
-the hand is kept out of the space it never saw; without one that space counts as free, and
-``grasp --cloud`` says so.
+With a viewpoint the camera's view is rendered back from the cloud (`DepthView.from_cloud`), the
+hand is kept out of the space it never saw and the diffusion methods plan on the cloud the learned
+view completion completes (`diagrams.methods.completed_cloud`); without one that space counts as
+free, and ``grasp --cloud`` says so.
 
 A cloud is refused, in one line naming it, when it is not that of a hand-held object (largest
 extent 1 cm to 0.5 m, `object_models.user_mesh.check_extent`, with the meshes' hint at
