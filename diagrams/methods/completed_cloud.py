@@ -25,19 +25,20 @@ COMPLETION_CELLS = 32
 BACK_GAP = 0.006
 """m: a completed surface point nearer a seen point than this is the seen side, left to the camera."""
 NEWTON_STEPS = 5
+"""Newton steps from the grid onto the completion's zero level."""
 ON_SURFACE = 0.0002
-"""m: a point the Newton steps leave farther than this from the completion's zero level is dropped."""
+"""m: a point the Newton steps leave farther than this from the completion's zero level is dropped.
+With `NEWTON_STEPS`, chosen on the selection holdout: palm-diffusion from one view held 84.6% at 5
+steps and 0.2 mm, 82.4% at 2 steps and 2 mm, whose rougher back Where2Grasp scores lower
+(docs/results.md, "Planning on the completed cloud")."""
 
 
-def completed_cloud(points_F, normals_F, views: tuple[DepthView, ...], distance: CompletedDistance | None = None
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def completed_cloud(points_F, normals_F, views: tuple[DepthView, ...]) -> tuple[np.ndarray, np.ndarray]:
     """(points, normals) (N, 3) in F: the cloud (points, normals (N, 3) in F) seen by ``views``
-    (in F) completed by the shipped view completion (or ``distance``, a `CompletedDistance` of
-    the same cloud), N its size. A ValueError without views."""
+    (in F) completed by the shipped view completion, N its size. A ValueError without views."""
     points_F, normals_F = np.asarray(points_F, float), np.asarray(normals_F, float)
-    if distance is None:
-        distance = CompletedDistance(shipped_completion(), torch.as_tensor(points_F, dtype=torch.float32),
-                                     torch.as_tensor(normals_F, dtype=torch.float32), views)
+    distance = CompletedDistance(shipped_completion(), torch.as_tensor(points_F, dtype=torch.float32),
+                                 torch.as_tensor(normals_F, dtype=torch.float32), views)
     back_points, back_normals = _completed_surface(distance, points_F)
     union = np.concatenate([points_F, back_points])
     keep = farthest_point_index(union, len(points_F))
