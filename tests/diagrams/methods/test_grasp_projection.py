@@ -265,3 +265,5 @@ def test_the_completed_cloud_of_one_view_covers_the_unseen_back(can, can_seen_fr
     def reach(cloud):  # mean distance from each of the whole can's points to the cloud
         return torch.cdist(torch.as_tensor(can.points_O), torch.as_tensor(cloud)).amin(-1).mean().item()
     assert reach(points) < 0.4 * reach(view.points_O), (reach(points), reach(view.points_O))
+    with pytest.raises(ValueError, match="needs the cameras' views"):
+        completed_cloud(can.points_O, can.normals_O, ())
