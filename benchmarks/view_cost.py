@@ -83,7 +83,7 @@ def main():
                          plans["with"][1]))
             print(f"{object_id:<28} view {view_s:.3f} s, free-space test {1e3 * test_s:.1f} ms, stand-in without / "
                   f"with the completion {1e3 * stand_in_s[0]:.0f} / {1e3 * stand_in_s[1]:.0f} ms, completed cloud "
-                  f"{completion_s:.2f} s, plan without the view / on the seen cloud / on the completed cloud "
+                  f"{completion_s:.2f} core-s, plan without the view / on the seen cloud / on the completed cloud "
                   f"{plans['without'][1]:.2f} / {plans['seen'][1]:.2f} / {plans['with'][1]:.2f} core-s", flush=True)
     median = np.median(np.array(rows), axis=0)
     print(f"median over {len(rows)} objects: view (render, cloud, normals, depth view) {median[0]:.3f} core-s; "
@@ -91,6 +91,7 @@ def main():
           f"{1e3 * median[2]:.0f} ms without the completion, {1e3 * median[3]:.0f} ms with it; the completed cloud "
           f"{median[4]:.2f} core-s; palm-diffusion's proposal {median[5]:.2f} core-s without the view, "
           f"{median[6]:.2f} with it on the seen cloud, {median[7]:.2f} on the completed cloud")
+
 
 if __name__ == "__main__":
     main()

@@ -11,7 +11,9 @@ Both project every sampled grasp out of the object before ranking it
 (`diagrams.methods.grasp_projection`, `PROJECTION`): a few gradient steps on the penetration of the
 hand into the object, whose signed distance they take from the cloud alone (`CloudDistance`),
 as a real camera's cloud allows, and, where the request carries its cameras' depth views, out of
-the space they never saw (`learned.points.free_space`).
+the space they never saw (`learned.points.free_space`). From views they plan on the cloud the
+learned view completion completes (`diagrams.methods.completed_cloud`): Where2Grasp, the sampler,
+the projection and the coverage read it, the stand-in the seen cloud.
 
 depth is the pre-check penetration at q from the request's verifier (protocol phase 1,
 which a method may run), or from a cloud alone the pre-check's stand-in (`CloudPreCheck`, whose
